@@ -20,6 +20,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._batch import column
 from ._validation import TIMEBASES, timebase_dt
 from .controllers import ControllerGains, backstepping_controller, ppb_controller
 from .faults import actuator_fault
@@ -99,8 +100,11 @@ def tracking_monitor(performance: PerformanceFunction | None = None, *,
     perf = PerformanceFunction() if performance is None else performance
 
     def out(t, x, u, params):
-        phi = performance_function(t, perf.phi0, perf.phi_inf, perf.delta)[0]
-        return np.concatenate([u[0:3] - u[3:6], phi, -perf.lower * phi, perf.upper * phi])
+        e = u[0:3] - u[3:6]
+        phi = np.broadcast_to(column(performance_function(t, perf.phi0, perf.phi_inf,
+                                                          perf.delta)[0], e), e.shape)
+        return np.concatenate([e, phi, -column(perf.lower, e) * phi,
+                               column(perf.upper, e) * phi])
 
     return ct.nlsys(None, out, inputs=signal_names("chi1", 3) + signal_names("yd", 3),
                     outputs=signal_names("e", 3) + signal_names("bound", 3)

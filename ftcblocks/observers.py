@@ -38,6 +38,7 @@ __all__ = [
     "DEFAULT_PADE_ORDER",
     "pade_realization",
     "learning_law",
+    "observer_rate",
     "learning_observer",
     "observer_initial_state",
 ]
@@ -163,7 +164,26 @@ def learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
             + column(l3, xtilde) * xtilde_delayed)
 
 
-def _observer_derivative(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
+def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
+    """χ̂̇₂ = f(χ) + J u + Q χ̃₂ + d̂ (the observer's state equation).
+
+    Parameters
+    ----------
+    chi1, chi2 : ndarray
+        Measured attitude and rates, shape (3,) or (3, B).
+    chi2hat : ndarray
+        Estimated rates.
+    u : ndarray, shape (m,) or (m, B)
+        Commanded thrust.
+    dhat : ndarray
+        Disturbance estimate.
+    q : ndarray
+        Diagonal of Q.
+    model_k, omega0, sigma : ndarray or float
+        Nominal model parameters of f (see :func:`~ftcblocks.plant.attitude_f`).
+    J : ndarray, shape (3, m)
+        Nominal thruster matrix.
+    """
     xtilde = chi2 - chi2hat
     return attitude_f(chi1, chi2, model_k, omega0, sigma) + J @ u + column(q, xtilde) * xtilde \
         + dhat
@@ -237,7 +257,7 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
             dhat, xtilde = estimate(x, u, params)
             q = params[gain_keys[0]]
             k, omega0, sigma, J = (params[key] for key in model_keys)
-            chi2hat_next = chi2hat + h * _observer_derivative(chi1, chi2, chi2hat, ucmd, dhat,
+            chi2hat_next = chi2hat + h * observer_rate(chi1, chi2, chi2hat, ucmd, dhat,
                                                               q, k, omega0, sigma, J)
             tail = x.shape[1:]
             # Shift registers: newest first, the oldest (t − Tᵢ) falls off the end.
@@ -285,7 +305,7 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
             q = params[gain_keys[0]]
             k, omega0, sigma, J = (params[key] for key in model_keys)
             tail = x.shape[1:]
-            dchi2hat = _observer_derivative(chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0,
+            dchi2hat = observer_rate(chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0,
                                             sigma, J)
             dpd = np.tensordot(A, pd, axes=(1, 0)) + np.multiply.outer(B, dhat)
             dpx = np.tensordot(A, px, axes=(1, 0)) + np.multiply.outer(B, xtilde)
