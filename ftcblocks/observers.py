@@ -43,11 +43,12 @@ __all__ = [
     "observer_initial_state",
 ]
 
-#: Padé order of the continuous observer's delays.  Chosen from the accuracy study in
-#: ``tests/test_observers.py::test_pade_observer_converges_to_sampled`` (see docs): the
-#: continuous ILO's d̂ differs from the exact-delay sampled one by a relative RMS that falls
-#: with the order; order 5 is the smallest whose difference is at the level of the h = 1e-3
-#: discretization itself.
+#: Padé order of the continuous observer's delays, from ``analysis/pade_order_study.py``
+#: (paper ILO and disturbance, 3 s, RK45 rtol 1e-8): the relative RMS difference of d̂ from
+#: the exact-delay sampled observer at h = 2.5e-4 falls 7.0e-3, 3.3e-3, 4.5e-3, 3.0e-3,
+#: 1.4e-3, 1.5e-3, 9.8e-4, 9.0e-4 for orders 1, 2, 3, 4, 5, 6, 8, 10.  Order 5 is within
+#: 1.6x of order 10; even orders make the loop stiff (D = +1 gives the algebraic factor
+#: 1/(1 − l₁) = 8.3 instead of 1/(1 + l₁)), costing 5-20x the solver time.
 DEFAULT_PADE_ORDER = 5
 
 
