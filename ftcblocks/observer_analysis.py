@@ -1376,11 +1376,14 @@ def fit_decay_rate(
     t_max: float | None = None,
     floor: float = 1e-11,
 ) -> float:
-    """Exponential decay rate of the envelope of a signal, by a log-linear least-squares fit.
+    """Exponential rate of the envelope of a signal, by a log-linear least-squares fit.
 
-    The envelope is :math:`\\max_{\\tau \\ge t}|y(\\tau)|` (a non-increasing upper envelope),
-    fitted as :math:`\\log` envelope :math:`\\approx a + \\sigma t` on ``[t_min, t_max]``,
-    excluding samples below ``floor`` times the initial envelope (round-off).
+    Two monotone upper envelopes are formed on the window: the backward running maximum
+    :math:`\\max_{\\tau \\ge t}|y(\\tau)|` (tight for a decaying signal) and the forward
+    running maximum :math:`\\max_{\\tau \\le t}|y(\\tau)|` (tight for a growing one).  Each
+    is fitted as :math:`\\log` envelope :math:`\\approx a + \\sigma t`; the loose envelope
+    is nearly flat, so the fit with the larger :math:`|\\sigma|` is returned.  Samples below
+    ``floor`` times the largest value in the window are ignored (round-off).
 
     Parameters
     ----------
@@ -1398,19 +1401,25 @@ def fit_decay_rate(
     Returns
     -------
     float
-        Fitted rate :math:`\\sigma` [1/s] (negative for decay).
+        Fitted rate :math:`\\sigma` [1/s] (negative for decay, positive for growth).
     """
     t = np.asarray(t, dtype=float)
     y = np.abs(np.asarray(y, dtype=float))
     if t.shape != y.shape or t.ndim != 1:
         raise ValueError(f"t and y must be 1-D of equal length; got {t.shape} and {y.shape}")
-    env = np.maximum.accumulate(y[::-1])[::-1]
     t_max = t[-1] if t_max is None else float(t_max)
-    sel = (t >= t_min) & (t <= t_max) & (env > floor * env[0])
-    if sel.sum() < 3:
+    win = (t >= t_min) & (t <= t_max)
+    tw, yw = t[win], y[win]
+    if tw.size < 3 or not np.any(yw > 0):
+        raise ValueError("fewer than 3 samples (or only zeros) in the fit window; widen it")
+    slopes = []
+    for env in (np.maximum.accumulate(yw[::-1])[::-1], np.maximum.accumulate(yw)):
+        sel = env > floor * yw.max()
+        if sel.sum() >= 3:
+            slopes.append(np.polyfit(tw[sel], np.log(env[sel]), 1)[0])
+    if not slopes:
         raise ValueError("fewer than 3 samples in the fit window above the floor; widen it")
-    slope, _ = np.polyfit(t[sel], np.log(env[sel]), 1)
-    return float(slope)
+    return float(max(slopes, key=abs))
 
 
 # ---------------------------------------------------------------------------- Padé model
