@@ -112,6 +112,8 @@ def fault_fraction(t: float, onset: np.ndarray, ramp: np.ndarray) -> np.ndarray:
     onset, ramp : ndarray
         Onset times and build-up durations [s] (shape (m,) or (m, B)).
     """
+    onset, ramp = np.asarray(onset), np.asarray(ramp)
+    onset, ramp = column(onset, ramp), column(ramp, onset)
     started = t >= onset
     with np.errstate(divide="ignore", invalid="ignore"):
         progress = np.where(ramp > 0, (t - onset) / np.where(ramp > 0, ramp, 1.0), 1.0)
@@ -120,12 +122,17 @@ def fault_fraction(t: float, onset: np.ndarray, ramp: np.ndarray) -> np.ndarray:
 
 def effectiveness_at(t: float, effectiveness, onset, ramp) -> np.ndarray:
     """Effectiveness Λ(t) (diagonal) at time ``t``; see :class:`ActuatorFault`."""
-    return 1.0 + (np.asarray(effectiveness) - 1.0) * fault_fraction(t, onset, ramp)
+    effectiveness = np.asarray(effectiveness)
+    frac = fault_fraction(t, onset, ramp)
+    # Either may carry the batch axis (a batch of fault magnitudes, or of onset times).
+    return 1.0 + (column(effectiveness, frac) - 1.0) * column(frac, effectiveness)
 
 
 def bias_at(t: float, bias, onset, ramp) -> np.ndarray:
     """Additive bias Δu(t) at time ``t``; see :class:`ActuatorFault`."""
-    return np.asarray(bias) * fault_fraction(t, onset, ramp)
+    bias = np.asarray(bias)
+    frac = fault_fraction(t, onset, ramp)
+    return column(bias, frac) * column(frac, bias)
 
 
 def delivered_thrust(u: np.ndarray, effectiveness: np.ndarray, bias: np.ndarray) -> np.ndarray:
