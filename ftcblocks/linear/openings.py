@@ -28,7 +28,15 @@ import numpy as np
 from ..signals import signal_names
 from .trim import OperatingPoint, require_smooth
 
-__all__ = ["loop_signals", "open_loop", "loop_transfers", "LoopTransfers", "INJECTED_SUFFIX"]
+__all__ = [
+    "loop_signals",
+    "open_loop",
+    "rebuild_open",
+    "signal_value",
+    "loop_transfers",
+    "LoopTransfers",
+    "INJECTED_SUFFIX",
+]
 
 #: Suffix of the injected input's base name: opening ``u`` gives inputs ``u_inj[i]``.
 INJECTED_SUFFIX = "_inj"
@@ -108,7 +116,10 @@ def _resolve(loop, signal: str, to) -> tuple[dict, tuple[str, ...]]:
 
 
 def open_loop(
-    loop: ct.InterconnectedSystem, signal: str, *, to: str | Sequence[str] | None = None
+    loop: ct.InterconnectedSystem,
+    signal: str,
+    *,
+    to: str | Sequence[str] | None = None,
 ) -> ct.InterconnectedSystem:
     """Rebuild the loop with ``signal`` cut.
 
@@ -135,13 +146,43 @@ def open_loop(
         If ``signal`` is not a signal read by a block (the message lists the valid names) or
         ``to`` names a block that does not read it.
     """
+    return rebuild_open(loop, signal, to=to)
+
+
+def rebuild_open(
+    loop: ct.InterconnectedSystem,
+    signal: str,
+    *,
+    to: str | Sequence[str] | None = None,
+    replace: dict | None = None,
+    extra_inputs: Sequence[str] = (),
+    extra_outputs: Sequence[str] = (),
+) -> ct.InterconnectedSystem:
+    """:func:`open_loop` with blocks replaced and extra external signals.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        An assembled loop.
+    signal : str
+        Signal to open.
+    to : str or sequence of str, optional
+        Destinations to cut (default all).
+    replace : dict, optional
+        Role → block to use instead of the loop's (same position in the state vector).
+    extra_inputs, extra_outputs : sequence of str
+        Further external inputs (placed before the injected ones) and outputs (before the
+        returned ones), e.g. the open delay channels of :mod:`~ftcblocks.linear.delays`.
+    """
     entry, cut = _resolve(loop, signal, to)
+    replace = replace or {}
     n = entry["size"]
     names = signal_names(signal, n)
     injected = signal_names(signal + INJECTED_SUFFIX, n)
     rename = dict(zip(names, injected, strict=True))
     syslist = []
     for role, sys in _roles(loop):
+        sys = replace.get(role, sys)
         if role in cut:
             new = sys.copy(name=sys.name)
             new.update_names(inputs=[rename.get(lab, lab) for lab in sys.input_labels])
@@ -150,8 +191,8 @@ def open_loop(
             syslist.append(sys)
     broken = ct.interconnect(
         syslist,
-        inputs=injected,
-        outputs=names,
+        inputs=list(extra_inputs) + injected,
+        outputs=list(extra_outputs) + names,
         name=f"{loop.name}-open-{signal}",
         dt=loop.dt,
         check_unused=False,

@@ -1,0 +1,433 @@
+"""The loop's frequency response with the observer's exact delay e^{−jωTᵢ}.
+
+python-control has no delay element, so the continuous design model replaces e^{−sTᵢ} by
+Padé approximants.  Here the delay is kept exact in the frequency domain:
+
+1. :func:`open_delay_observer` is the learning observer with its two delay channels
+   *opened*: the delayed signals w = [d̂(t−Tᵢ), χ̃₂(t−Tᵢ)] are inputs, the signals to be
+   delayed z = [d̂(t), χ̃₂(t)] are outputs (built from
+   :func:`ftcblocks.observers.learning_law` and :func:`~ftcblocks.observers.observer_rate`,
+   so no equation is rewritten);
+2. the loop, opened at the analysis signal as well, is linearized into P with inputs
+   (w, s_inj) and outputs (z, s);
+3. at each frequency the delay channels are closed, w = Δ(jω) z with
+   Δ = e^{−jωTᵢ} I₆ (a lower LFT):
+
+.. math::
+
+    G(j\\omega) = P_{22} + P_{21} \\Delta (I - P_{11} \\Delta)^{-1} P_{12}, \\qquad
+    L(j\\omega) = -G(j\\omega).
+
+Replacing Δ by the Padé approximant of order n reproduces, to rounding, the linearization
+of the Padé loop (checked in the tests); with the exact Δ it is the exact-delay response.
+
+The operating point must be an equilibrium (a trim point): there the delayed signals equal
+their current values.  A Padé approximant has unit DC gain, so the Padé loop's equilibrium
+is also the exact-delay loop's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+import pandas as pd
+
+from ..observers import learning_law, observer_rate
+from ..signals import signal_names
+from .openings import _roles, loop_transfers, rebuild_open, signal_value
+from .trim import OperatingPoint, require_smooth, steady_loop, trim_loop
+
+__all__ = [
+    "open_delay_observer",
+    "DelayResponse",
+    "exact_delay_response",
+    "pade_response",
+    "compare_delay_models",
+    "DELAY_INPUTS",
+    "DELAY_OUTPUTS",
+]
+
+#: Delayed signals (inputs of the open-delay observer): d̂(t−Tᵢ), χ̃₂(t−Tᵢ).
+DELAY_INPUTS = signal_names("dhat_del", 3) + signal_names("xtilde_del", 3)
+#: Signals that are delayed (outputs): d̂(t), χ̃₂(t).
+DELAY_OUTPUTS = signal_names("dhat", 3) + signal_names("xtilde", 3)
+
+
+def open_delay_observer(
+    params: dict, *, m: int = 4, name: str = "observer"
+) -> ct.NonlinearIOSystem:
+    """The learning observer with its delay channels opened.
+
+    Parameters
+    ----------
+    params : dict
+        The observer block's parameters (keys ``name + '.q'``, ``'.l1'``, ``'.l2'``,
+        ``'.l3'``, ``'.k'``, ``'.omega0'``, ``'.sigma'``, ``'.J'``), e.g.
+        ``learning_observer(...).params``.
+    m : int, optional
+        Number of thrusters.
+    name : str, optional
+        Block name (the parameter prefix).
+
+    Returns
+    -------
+    NonlinearIOSystem
+        Inputs ``chi1``, ``chi2``, ``u[0..m-1]``, ``dhat_del``, ``xtilde_del``; outputs
+        ``dhat``, ``chi2hat``, ``xtilde``; states ``chi2hat`` (3).
+    """
+    keys = [f"{name}.{k}" for k in ("q", "l1", "l2", "l3", "k", "omega0", "sigma", "J")]
+    missing = [k for k in keys if k not in params]
+    if missing:
+        raise ValueError(
+            f"observer parameters missing {missing}; pass the learning observer block's params"
+        )
+
+    def split(u):
+        return (u[0:3], u[3:6], u[6 : 6 + m], u[6 + m : 9 + m], u[9 + m : 12 + m])
+
+    def estimate(x, u, p):
+        _, chi2, _, dhat_del, xtilde_del = split(u)
+        xtilde = chi2 - x[0:3]
+        dhat = learning_law(dhat_del, xtilde, xtilde_del, p[keys[1]], p[keys[2]], p[keys[3]])
+        return dhat, xtilde
+
+    def updfcn(t, x, u, p):
+        chi1, chi2, ucmd, _, _ = split(u)
+        dhat, _ = estimate(x, u, p)
+        return observer_rate(
+            chi1,
+            chi2,
+            x[0:3],
+            ucmd,
+            dhat,
+            p[keys[0]],
+            p[keys[4]],
+            p[keys[5]],
+            p[keys[6]],
+            p[keys[7]],
+        )
+
+    def outfcn(t, x, u, p):
+        dhat, xtilde = estimate(x, u, p)
+        return np.concatenate([dhat, x[0:3], xtilde])
+
+    inputs = signal_names("chi1", 3) + signal_names("chi2", 3) + signal_names("u", m) + DELAY_INPUTS
+    outputs = signal_names("dhat", 3) + signal_names("chi2hat", 3) + signal_names("xtilde", 3)
+    return ct.nlsys(
+        updfcn,
+        outfcn,
+        inputs=inputs,
+        outputs=outputs,
+        states=signal_names("chi2hat", 3),
+        params=dict(params),
+        name=name,
+    )
+
+
+def _lft(Pw: np.ndarray, Dw: np.ndarray, nd: int) -> np.ndarray:
+    """Lower LFT per frequency: P22 + P21 Δ (I − P11 Δ)⁻¹ P12, Δ = diag(Dw) (nd × nd)."""
+    P = Pw.transpose(2, 0, 1)
+    P11, P12, P21, P22 = P[:, :nd, :nd], P[:, :nd, nd:], P[:, nd:, :nd], P[:, nd:, nd:]
+    Delta = Dw.T[:, :, None] * np.eye(nd)[None]
+    inner = np.linalg.solve(np.eye(nd)[None] - P11 @ Delta, P12)
+    return (P22 + P21 @ Delta @ inner).transpose(1, 2, 0)
+
+
+def _pade_fresp(delay: float, order: int, w: np.ndarray) -> np.ndarray:
+    num, den = ct.pade(delay, order)
+    s = 1j * w
+    return np.polyval(num, s) / np.polyval(den, s)
+
+
+@dataclass
+class DelayResponse:
+    """Frequency response of an opened loop with the delay channels closed per frequency.
+
+    Parameters
+    ----------
+    P : StateSpace
+        Linearization with inputs (delayed signals w, injected signal) and outputs
+        (signals to delay z, returned signal).
+    delay : float
+        Tᵢ [s].
+    signal : str
+        Opened signal.
+    to : tuple of str
+        Cut destinations.
+    channels : list of str
+        Channel labels ``<signal>[i]``.
+    pade_order : int or None
+        None: exact e^{−jωTᵢ}; n: the Padé approximant of order n (for comparison).
+    info : dict
+        Loop labels (observer, controller, robust, epsilon...).
+    omega : ndarray
+        Default grid of :attr:`L`, :attr:`S`, :attr:`T`.
+    """
+
+    P: ct.StateSpace
+    delay: float
+    signal: str
+    to: tuple
+    channels: list
+    pade_order: int | None = None
+    info: dict = field(default_factory=dict)
+    omega: np.ndarray | None = None
+
+    @property
+    def model(self) -> str:
+        """``'exact-delay'`` or ``'pade-<n> (LFT)'``."""
+        return "exact-delay" if self.pade_order is None else f"pade-{self.pade_order} (LFT)"
+
+    def delay_response(self, omega: np.ndarray) -> np.ndarray:
+        """Δ(jω) per delay channel, shape (6, len(omega)).
+
+        Parameters
+        ----------
+        omega : ndarray
+            Frequencies [rad/s].
+        """
+        w = np.atleast_1d(np.asarray(omega, float))
+        if self.pade_order is None:
+            one = np.exp(-1j * w * self.delay)
+        else:
+            one = _pade_fresp(self.delay, self.pade_order, w)
+        return np.broadcast_to(one, (len(DELAY_INPUTS), w.size))
+
+    def evaluate(self, omega: np.ndarray) -> np.ndarray:
+        """L(jω) = −G(jω), complex (n, n, len(omega)).
+
+        Parameters
+        ----------
+        omega : ndarray
+            Frequencies [rad/s].
+        """
+        w = np.atleast_1d(np.asarray(omega, float))
+        ntot = self.P.ninputs
+        Pw = np.asarray(self.P(1j * w), complex).reshape(ntot, ntot, w.size)
+        return -_lft(Pw, self.delay_response(w), len(DELAY_INPUTS))
+
+    def _frd(self, data, name):
+        return ct.frd(
+            data,
+            self.omega,
+            inputs=[f"{c.split('[')[0]}_inj[{c.split('[')[1]}" for c in self.channels],
+            outputs=list(self.channels),
+            name=name,
+        )
+
+    @property
+    def L(self) -> ct.FrequencyResponseData:
+        """L(jω) on :attr:`omega` as FrequencyResponseData."""
+        return self._frd(self.evaluate(self.omega), f"L({self.signal}, {self.model})")
+
+    @property
+    def S(self) -> ct.FrequencyResponseData:
+        """(I + L)⁻¹ on :attr:`omega`."""
+        from .margins import _sensitivity
+
+        return self._frd(_sensitivity(self.evaluate(self.omega)), f"S({self.signal}, {self.model})")
+
+    @property
+    def T(self) -> ct.FrequencyResponseData:
+        """I − S on :attr:`omega`."""
+        from .margins import _sensitivity
+
+        n = len(self.channels)
+        S = _sensitivity(self.evaluate(self.omega))
+        return self._frd(np.eye(n)[:, :, None] - S, f"T({self.signal}, {self.model})")
+
+    def with_pade(self, order: int | None) -> DelayResponse:
+        """The same P with the delay closed by a Padé approximant (None: exact).
+
+        Parameters
+        ----------
+        order : int or None
+            Padé order n ≥ 1, or None for the exact delay.
+        """
+        if order is not None and (int(order) != order or order < 1):
+            raise ValueError(f"Padé order must be an integer >= 1 or None; got {order!r}")
+        return DelayResponse(
+            self.P,
+            self.delay,
+            self.signal,
+            self.to,
+            self.channels,
+            None if order is None else int(order),
+            self.info,
+            self.omega,
+        )
+
+
+def _state_slices(loop) -> dict[str, slice]:
+    out, k = {}, 0
+    for role, sys in _roles(loop):
+        out[role] = slice(k, k + sys.nstates)
+        k += sys.nstates
+    return out
+
+
+def exact_delay_response(
+    loop: ct.InterconnectedSystem,
+    signal: str,
+    point: OperatingPoint,
+    *,
+    to: str | Sequence[str] | None = None,
+    delay: float | None = None,
+    omega: np.ndarray | None = None,
+    eps: float = 1e-6,
+) -> DelayResponse:
+    """The opened loop's response with the observer's exact delay e^{−jωTᵢ}.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        A continuous loop with a learning observer (its Padé states are discarded) and the
+        boundary-layer robust term.
+    signal : str
+        Signal to open (see :func:`~ftcblocks.linear.openings.open_loop`).
+    point : OperatingPoint
+        An equilibrium of ``loop`` (from :func:`~ftcblocks.linear.trim.trim_loop`).
+    to : str or sequence of str, optional
+        Destinations to cut (default all).
+    delay : float, optional
+        Tᵢ [s] (default: the loop scenario's observer delay).
+    omega : ndarray, optional
+        Grid of the returned FRDs (default :func:`~ftcblocks.linear.margins.frequency_grid`).
+    eps : float, optional
+        Finite-difference step of :func:`control.linearize`.
+
+    Returns
+    -------
+    DelayResponse
+        ``.L``, ``.S``, ``.T`` are ``control.FrequencyResponseData``; ``.evaluate(ω)`` gives
+        L at any frequency; ``.with_pade(n)`` the same LFT closed by a Padé approximant.
+    """
+    from .margins import frequency_grid
+
+    labels = require_smooth(loop)
+    if not isinstance(point, OperatingPoint):
+        raise ValueError(
+            "the exact-delay response needs an equilibrium (an OperatingPoint "
+            "from trim_loop): at a non-equilibrium state the delayed signals "
+            "are not known from the state"
+        )
+    info = loop.ftc
+    if delay is None:
+        if info.scenario is None:
+            raise ValueError("give delay= (T_i [s]): the loop has no scenario")
+        delay = float(info.scenario.observer_gains.delay)
+    obs = info.blocks["observer"]
+    m = info.blocks["plant"].ninputs - 3
+    open_obs = open_delay_observer(obs.params, m=m, name=obs.name)
+    sl = _state_slices(loop)
+    parts = []
+    for role, _sys in _roles(loop):
+        xs = point.x[sl[role]]
+        parts.append(xs[:3] if role == "observer" else xs)
+    x = np.concatenate(parts)
+    z_eq = np.concatenate(
+        [
+            signal_value(loop, "dhat", point.x, point.t),
+            signal_value(loop, "chi2", point.x, point.t) - point.x[sl["observer"]][:3],
+        ]
+    )
+    broken = rebuild_open(
+        loop,
+        signal,
+        to=to,
+        replace={"observer": open_obs},
+        extra_inputs=DELAY_INPUTS,
+        extra_outputs=DELAY_OUTPUTS,
+    )
+    inj = signal_value(loop, signal, point.x, point.t)
+    P = ct.linearize(broken, x, np.concatenate([z_eq, inj]), t=point.t, eps=eps)
+    n = len(inj)
+    return DelayResponse(
+        P=P,
+        delay=float(delay),
+        signal=signal,
+        to=broken.ftc_opening["to"],
+        channels=signal_names(signal, n),
+        pade_order=None,
+        info={**labels, "pade_order": None},
+        omega=frequency_grid() if omega is None else np.asarray(omega, float),
+    )
+
+
+def pade_response(response: DelayResponse, order: int) -> DelayResponse:
+    """``response`` with its delay closed by the Padé approximant of order ``order``.
+
+    Parameters
+    ----------
+    response : DelayResponse
+        From :func:`exact_delay_response`.
+    order : int
+        Padé order n ≥ 1.
+    """
+    return response.with_pade(order)
+
+
+def compare_delay_models(
+    scenario="paper",
+    *,
+    observer: str = "ilo",
+    controller: str = "ppb",
+    signal: str = "u",
+    to: str | Sequence[str] | None = "fault",
+    orders: Sequence[int] = (1, 2, 3, 4, 5, 6, 8),
+    omega: np.ndarray | None = None,
+    skew: float = 0.0,
+    epsilon: float | None = None,
+) -> pd.DataFrame:
+    """Margins of the steady loop with Padé delays of each order and with the exact delay.
+
+    For each order n the steady loop is built with Padé order n, trimmed and linearized
+    (state space); the exact-delay margins come from :func:`exact_delay_response` at the
+    trim point of the highest order.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        Base scenario (made steady by :func:`~ftcblocks.linear.trim.steady_scenario`).
+    observer : {'ilo', 'tlo'}
+        Observer variant.
+    controller : {'ppb', 'backstepping'}
+        Controller variant.
+    signal : str, optional
+        Signal to open.
+    to : str or sequence of str, optional
+        Destinations to cut.
+    orders : sequence of int, optional
+        Padé orders.
+    omega : ndarray, optional
+        Frequency grid.
+    skew : float, optional
+        Disk-margin skew.
+    epsilon : float, optional
+        Boundary-layer width.
+
+    Returns
+    -------
+    DataFrame
+        :func:`~ftcblocks.linear.margins.margin_table` rows with ``observer``,
+        ``controller`` and ``model`` (``'pade-<n>'``, ``'exact-delay'``).
+    """
+    from .margins import margin_table
+
+    frames = []
+    op = loop = None
+    for n in orders:
+        loop = steady_loop(
+            scenario, observer=observer, controller=controller, epsilon=epsilon, pade_order=int(n)
+        )
+        op = trim_loop(loop)
+        frames.append(margin_table(loop_transfers(loop, signal, op, to=to), omega=omega, skew=skew))
+    exact = exact_delay_response(loop, signal, op, to=to, omega=omega)
+    frames.append(margin_table(exact, omega=omega, skew=skew))
+    frame = pd.concat(frames, ignore_index=True)
+    frame.insert(0, "controller", controller)
+    frame.insert(0, "observer", observer)
+    return frame
