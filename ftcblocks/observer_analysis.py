@@ -87,7 +87,7 @@ Its roots near :math:`z^N = l_1` are the sampled images of the chain
 frequency :math:`\pi/h`), which has no continuous-time counterpart.
 
 Sufficient conditions (29)-(31) of the paper (:func:`sufficient_conditions`)
----------------------------------------------------------------------------
+----------------------------------------------------------------------------
 Reconstructed from the text copy (lines 125-160; minus signs, fractions and squares lost
 there).  The error :math:`\tilde d = l_1\tilde d(\vartheta) - l_2\tilde\chi_2 -
 l_3\tilde\chi_2(\vartheta) + k(t)` is squared and its six cross terms bounded by Young's
