@@ -26,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Fault-tolerant spacecraft attitude control as python-control blocks.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for name, module in _COMMANDS.items():
+    for module in _COMMANDS.values():
         try:
             mod = importlib.import_module(module)
         except ModuleNotFoundError as exc:  # a study not yet built is simply absent

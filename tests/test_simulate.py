@@ -1,0 +1,59 @@
+"""Tests of ftcblocks.simulate: stop-and-report, grids, frames."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from ftcblocks.errors import SimulationDivergedError
+from ftcblocks.loop import paper_loop
+from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_plant
+from ftcblocks.simulate import simulate, time_grid, trajectory_frame
+
+
+def test_time_grid():
+    assert_allclose(time_grid(0.01, 1e-3), np.arange(11) * 1e-3)
+    with pytest.raises(ValueError, match="whole multiple"):
+        time_grid(0.0105, 1e-3)
+
+
+def test_divergence_stops_and_reports():
+    """Thrusters mounted the other way round (J sign-flipped): the no-PPB loop runs away."""
+    plant = attitude_plant(PlantModel(J=-DEFAULT_THRUSTER_MATRIX), timebase="sampled", h=1e-3,
+                           divergence_limit=1e3)
+    loop = paper_loop(controller="backstepping", plant=plant)
+    with pytest.raises(SimulationDivergedError, match="diverged at t = ") as info:
+        simulate(loop, 1.0)
+    assert 0 < info.value.time < 1.0
+    resp = simulate(loop, 1.0, on_violation="truncate")
+    assert resp.time[-1] < info.value.time and np.all(np.isfinite(resp.outputs))
+
+
+def test_frame_columns_follow_python_control_names():
+    frame = trajectory_frame(simulate(paper_loop(), 0.01))
+    assert list(frame.columns[:4]) == ["time", "chi1[0]", "chi1[1]", "chi1[2]"]
+    assert len(frame) == 11
+    assert {"u[3]", "ua[0]", "dhat[2]", "d_l[1]", "bound[0]"} <= set(frame.columns)
+
+
+def test_continuous_and_sampled_agree_on_a_short_horizon():
+    """The continuous design model (Padé, tanh) stays close to the faithful sampled one."""
+    t_final = 1.0
+    fs = trajectory_frame(simulate(paper_loop(), t_final))
+    fc = trajectory_frame(simulate(paper_loop(timebase="continuous", epsilon=0.01), t_final,
+                                   rtol=1e-7, atol=1e-9))
+    cols = [f"chi1[{i}]" for i in range(3)]
+    # Different models (boundary layer ε = 0.01 vs sgn at h = 1e-3): agree to ~1e-3 rad.
+    assert_allclose(fc[cols].to_numpy(), fs[cols].to_numpy(), atol=5e-3)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(engine="jit"), "engine"),
+        (dict(on_violation="ignore"), "on_violation"),
+        (dict(x0=np.zeros(3)), "x0 must have shape"),
+    ],
+)
+def test_bad_simulate_arguments_rejected(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        simulate(paper_loop(), 0.01, **kwargs)
