@@ -21,7 +21,7 @@ TRAJECTORY_COLUMNS = ("chi1", "chi2", "e", "bound", "bound_lo", "bound_hi", "u",
 
 def run(out_dir: str | Path, *, scenario: str = "paper", observer: str = "ilo",
         controller: str = "ppb", timebase: str = "sampled", h: float = 1e-3,
-        t_final: float | None = None, engine: str = "control") -> dict:
+        t_final: float | None = None, engine: str = "fast") -> dict:
     """Simulate one loop and write ``trajectory.csv`` and ``metrics.json`` to ``out_dir``.
 
     Parameters
@@ -103,6 +103,6 @@ def add_parser(subparsers) -> None:
     p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
-    p.add_argument("--engine", default="control", choices=list(ENGINES))
+    p.add_argument("--engine", default="fast", choices=list(ENGINES))
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)

@@ -1,0 +1,540 @@
+"""Flatten a python-control interconnected diagram once, for fast batched evaluation.
+
+:func:`flatten` reads an :class:`~control.InterconnectedSystem`'s connection maps
+(``connect_map``, ``input_map``, ``output_map``), finds which subsystem outputs depend
+directly on which inputs (direct feedthrough), and orders the subsystems so that every
+output is computed exactly once per evaluation, after the outputs it depends on.  The
+subsystems' own functions (``updfcn``, ``outfcn``; ``A, B, C, D`` for state-space blocks)
+are then called on a trailing batch axis: no equation is rewritten here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+__all__ = ["FlatBlock", "FlatDiagram", "BatchedParams", "flatten", "probe_feedthrough"]
+
+
+def _as_batch(value, rows: int, batch: int | None) -> np.ndarray:
+    """``value`` as an (rows, batch) array, or (rows,) when ``batch`` is None (one run).
+
+    Sources return (rows,) whatever the batch: broadcast explicitly rather than leaving
+    it to numpy, which would silently misalign a (3, B) signal against a (3,) one.
+    """
+    arr = np.asarray(value, dtype=float)
+    if batch is None:
+        if arr.size == rows:
+            return arr.reshape(rows)
+        raise ValueError(f"a block returned shape {arr.shape}; expected ({rows},)")
+    if arr.shape == (rows, batch):
+        return arr
+    if arr.ndim == 1 and arr.shape[0] == rows:
+        return np.broadcast_to(arr[:, None], (rows, batch))
+    if arr.ndim == 0 and rows == 1:
+        return np.broadcast_to(arr.reshape(1, 1), (rows, batch))
+    raise ValueError(f"a block returned shape {arr.shape}; expected ({rows},) or ({rows}, {batch})")
+
+
+class BatchedParams(dict):
+    """A block's parameters with batched values, plus the per-run dicts.
+
+    Given to blocks that are called run by run, so that each call sees one run's values.
+    """
+
+    def __init__(self, merged: dict, per_run: list[dict]):
+        super().__init__(merged)
+        self.per_run = per_run
+
+
+def _columnwise(fn, rows):
+    """Wrap a callback that only accepts 1-D signals so that it takes (n, B) signals."""
+
+    def wrapped(t, x, u, params):
+        if x.ndim < 2 and u.ndim < 2:
+            return fn(t, x, u, params)
+        batch = u.shape[1] if u.ndim == 2 else x.shape[1]
+        per_run = getattr(params, "per_run", None)
+        cols = [
+            np.asarray(
+                fn(t, x[:, b], u[:, b], params if per_run is None else per_run[b]), dtype=float
+            ).reshape(-1)
+            for b in range(batch)
+        ]
+        return np.stack(cols, axis=1) if cols else np.zeros((rows, 0))
+
+    wrapped.columnwise = True
+    return wrapped
+
+
+@dataclass
+class FlatBlock:
+    """One subsystem of a flattened diagram.
+
+    Parameters
+    ----------
+    name : str
+        Subsystem name.
+    sys : InputOutputSystem
+        The python-control subsystem.
+    kind : {'ss', 'nl'}
+        State-space (evaluated through A, B, C, D) or nonlinear (its updfcn/outfcn).
+    states, inputs, outputs : slice
+        Its rows in the diagram's state vector, subsystem-input list and output list.
+    feedthrough : ndarray of bool, shape (noutputs, ninputs)
+        Which outputs depend directly on which inputs.
+    feedthrough_source : str
+        How ``feedthrough`` was found (``'D matrix'``, ``'declared'``, ``'probed'``,
+        ``'no outfcn'``, ``'assumed'``).
+    update, output : callable
+        ``(t, x, u, params)`` callbacks on (n, B) arrays.
+    params : dict
+        The parameters python-control would pass it (its own, the diagram's, overrides).
+    """
+
+    name: str
+    sys: object
+    kind: str
+    states: slice
+    inputs: slice
+    outputs: slice
+    feedthrough: np.ndarray
+    feedthrough_source: str
+    update: object = None
+    output: object = None
+    params: dict = field(default_factory=dict)
+
+    @property
+    def nstates(self) -> int:
+        """Number of states."""
+        return self.states.stop - self.states.start
+
+    @property
+    def ninputs(self) -> int:
+        """Number of inputs."""
+        return self.inputs.stop - self.inputs.start
+
+    @property
+    def noutputs(self) -> int:
+        """Number of outputs."""
+        return self.outputs.stop - self.outputs.start
+
+    @property
+    def columnwise(self) -> bool:
+        """Whether the block is called run by run (its callbacks reject (n, B) signals)."""
+        return any(getattr(fn, "columnwise", False) for fn in (self.update, self.output))
+
+    @property
+    def has_feedthrough(self) -> bool:
+        """Whether any output depends directly on an input."""
+        return bool(self.feedthrough.any())
+
+
+class _Gather:
+    """Signals as rows of a stacked buffer (a zero row at the end for unconnected ones).
+
+    The connection maps are 0/±gain matrices; a row with a single unit entry is a plain
+    copy, which keeps the result bit-identical to python-control's matrix product.
+    """
+
+    def __init__(self, matrix: np.ndarray, zero_row: int):
+        matrix = np.asarray(matrix, dtype=float)
+        nnz = (matrix != 0).sum(axis=1)
+        self.simple = bool(np.all(nnz <= 1))
+        if self.simple:
+            self.index = np.where(nnz == 1, np.argmax(matrix != 0, axis=1), zero_row)
+            gains = matrix[np.arange(matrix.shape[0]), np.argmax(matrix != 0, axis=1)]
+            gains = np.where(nnz == 1, gains, 1.0)
+            self.gains = None if np.all(gains == 1.0) else gains
+        else:
+            cols = np.flatnonzero(np.any(matrix != 0, axis=0))
+            self.cols, self.sub = cols, matrix[:, cols]
+
+    def __call__(self, buffer: np.ndarray) -> np.ndarray:
+        if self.simple:
+            out = buffer[self.index]
+            if self.gains is None:
+                return out
+            return out * self.gains.reshape((-1,) + (1,) * (buffer.ndim - 1))
+        return self.sub @ buffer[self.cols]
+
+
+class FlatDiagram:
+    """A diagram flattened by :func:`flatten`: evaluation order and batched callbacks.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    blocks : list of FlatBlock
+        Its subsystems, in ``loop.syslist`` order.
+    order : list of int
+        Indices into ``blocks`` in the order their outputs are computed.
+    """
+
+    def __init__(self, loop, blocks: list[FlatBlock], order: list[int]):
+        self.loop = loop
+        self.blocks = blocks
+        self.order = order
+        self.dt = loop.dt
+        self.sampled = loop.dt not in (0, None)
+        self.nstates = loop.nstates
+        self.noutputs_sub = loop.connect_map.shape[1]
+        self.ninputs_sub = loop.connect_map.shape[0]
+        # External inputs are held at 0 (simulate() passes U = 0 to python-control), so
+        # input_map contributes nothing to the subsystem inputs.
+        self._in_gather = [_Gather(loop.connect_map[b.inputs], self.noutputs_sub) for b in blocks]
+        self._out_gather = _Gather(loop.output_map, self.noutputs_sub + self.ninputs_sub)
+        self.stateful = [i for i, b in enumerate(blocks) if b.nstates]
+        ny, nu = self.noutputs_sub, self.ninputs_sub
+        self._nbuf = ny + nu + 1
+        owner = np.full(ny, -1)
+        for i, b in enumerate(blocks):
+            owner[b.outputs] = i
+        position = {blk: k for k, blk in enumerate(order)}
+        self._plan, self._late = [], []
+        for i in order:
+            b = blocks[i]
+            cols = np.flatnonzero(np.any(loop.connect_map[b.inputs] != 0, axis=0))
+            complete = all(position[int(owner[c])] < position[i] for c in cols)
+            inputs = slice(ny + b.inputs.start, ny + b.inputs.stop)
+            gather = self._in_gather[i] if b.ninputs else None
+            if b.noutputs or b.ninputs:
+                self._plan.append(
+                    (i, b.states, b.outputs, inputs, gather, b.output, b.noutputs, complete)
+                )
+            if b.ninputs and not complete:
+                self._late.append((inputs, gather))
+
+    @property
+    def order_names(self) -> list[str]:
+        """Subsystem names in evaluation order."""
+        return [self.blocks[i].name for i in self.order]
+
+    def block_params(self, overrides: dict | None = None) -> list[dict]:
+        """Per-block parameter dicts as python-control builds them, plus ``overrides``.
+
+        Parameters
+        ----------
+        overrides : dict, optional
+            Values replacing the defaults in every block (python-control's ``params=``).
+        """
+        return [{**b.params, **(overrides or {})} for b in self.blocks]
+
+    def signals(self, t: float, x: np.ndarray, params: list[dict]):
+        """Every subsystem's outputs and inputs at (t, x).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : ndarray, shape (nstates, B) or (nstates,)
+            Diagram state (1-D for one run: the blocks then see python-control's shapes).
+        params : list of dict
+            From :meth:`block_params`, one per block.
+
+        Returns
+        -------
+        ylist : ndarray, shape (noutputs_sub + ninputs_sub + 1, B)
+            Subsystem outputs, then subsystem inputs, then a zero row.
+        """
+        tail = x.shape[1:]
+        batch = tail[0] if tail else None
+        buf = np.zeros((self._nbuf,) + tail)
+        for i, states, outs, inputs, gather, fn, rows, complete in self._plan:
+            u = gather(buf) if gather is not None else np.zeros((0,) + tail)
+            if complete:
+                buf[inputs] = u
+            y = fn(t, x[states], u, params[i])
+            buf[outs] = (
+                y if getattr(y, "shape", None) == (rows,) + tail else _as_batch(y, rows, batch)
+            )
+        # Inputs read before all their sources were computed (only on channels without
+        # feedthrough, which did not matter then) are gathered again now.
+        for inputs, gather in self._late:
+            buf[inputs] = gather(buf)
+        return buf
+
+    def outputs(self, buf: np.ndarray) -> np.ndarray:
+        """The diagram's outputs (``output_map`` applied) from :meth:`signals`' buffer."""
+        return self._out_gather(buf)
+
+    def update(self, t: float, x: np.ndarray, buf: np.ndarray, params: list[dict]):
+        """Next state (sampled) or state derivative (continuous) of every subsystem.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : ndarray, shape (nstates, B)
+            Diagram state.
+        buf : ndarray
+            From :meth:`signals` at the same (t, x).
+        params : list of dict
+            From :meth:`block_params`.
+        """
+        ny = self.noutputs_sub
+        out = np.empty_like(x)
+        for i in self.stateful:
+            blk = self.blocks[i]
+            u = buf[ny + blk.inputs.start : ny + blk.inputs.stop]
+            out[blk.states] = _as_batch(
+                blk.update(t, x[blk.states], u, params[i]),
+                blk.nstates,
+                x.shape[1] if x.ndim == 2 else None,
+            )
+        return out
+
+
+def _ss_callbacks(sys):
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+
+    def update(t, x, u, params):
+        return A @ x + B @ u
+
+    def output(t, x, u, params):
+        return C @ x + D @ u
+
+    return update, output
+
+
+def _nl_callbacks(sys):
+    n, p, q = sys.nstates, sys.ninputs, sys.noutputs
+    update = sys.updfcn
+    if sys.outfcn is None:
+
+        def output(t, x, u, params):
+            return x if q is None else x[:q]
+    else:
+        output = sys.outfcn
+    # Vectorized blocks (all of ftcblocks) are called on the whole batch; a block that
+    # only takes 1-D signals is wrapped to be called once per run.
+    params = sys.params
+    rng = np.random.default_rng(0)
+    x2 = np.zeros((n, 2)) + 1e-3 * rng.standard_normal((n, 2))
+    u2 = np.zeros((p, 2)) + 1e-3 * rng.standard_normal((p, 2))
+    checks = [("output", output, q)] + ([("update", update, n)] if n else [])
+    wrapped = {}
+    for label, fn, rows in checks:
+        ok = False
+        try:
+            with np.errstate(all="ignore"):
+                both = np.asarray(fn(0.0, x2, u2, params), dtype=float)
+                cols = [
+                    np.asarray(fn(0.0, x2[:, b], u2[:, b], params), dtype=float) for b in range(2)
+                ]
+            if both.shape == (rows, 2):
+                ok = np.allclose(both, np.stack(cols, 1), rtol=1e-12, atol=0, equal_nan=True)
+            elif both.ndim == 1 and both.shape == (rows,) and p == 0 and n == 0:
+                ok = True  # a source: (rows,) whatever the batch
+        except Exception:  # noqa: BLE001 - any failure means "call it run by run"
+            ok = False
+        wrapped[label] = fn if ok else _columnwise(fn, rows)
+    return wrapped.get("update"), wrapped["output"]
+
+
+def probe_feedthrough(sys, output, *, x0=None, t: float = 0.0, params=None) -> np.ndarray:
+    """Which outputs of a block move when each input is perturbed alone.
+
+    Parameters
+    ----------
+    sys : NonlinearIOSystem
+        The block.
+    output : callable
+        Its batched output callback ``(t, x, u, params)``.
+    x0 : ndarray, optional
+        State to probe at (zeros if omitted); a second point nearby is probed too.
+    t : float, optional
+        Time to probe at [s].
+    params : dict, optional
+        Parameters (the block's own if omitted).
+
+    Returns
+    -------
+    ndarray of bool, shape (noutputs, ninputs)
+        True where the output changed.  A probe that fails (exception, non-finite output)
+        marks every entry True: assuming feedthrough is the safe side.
+    """
+    n, p, q = sys.nstates, sys.ninputs, sys.noutputs
+    params = sys.params if params is None else params
+    base_x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
+    rng = np.random.default_rng(1)
+    result = np.zeros((q, p), dtype=bool)
+    if p == 0:
+        return result
+    for scale in (0.0, 1e-2):
+        u0 = scale * rng.standard_normal(p)
+        x = base_x + scale * rng.standard_normal(n)
+        step = 1e-4 * (1.0 + np.abs(u0)) * rng.choice([-1.0, 1.0], p)
+        U = np.repeat(u0[:, None], p + 1, axis=1)
+        U[np.arange(p), np.arange(1, p + 1)] += step
+        X = np.repeat(x[:, None], p + 1, axis=1)
+        try:
+            with np.errstate(all="ignore"):
+                Y = _as_batch(output(t, X, U, params), q, p + 1)
+        except Exception:  # noqa: BLE001 - unknown behaviour: assume feedthrough
+            return np.ones((q, p), dtype=bool)
+        if not np.all(np.isfinite(Y)):
+            return np.ones((q, p), dtype=bool)
+        # A threshold, not !=: BLAS kernels may round the columns of one batch differently.
+        result |= np.abs(Y[:, 1:] - Y[:, :1]) > 1e-10 * (1.0 + np.abs(Y[:, :1]))
+    return result
+
+
+def _declared_feedthrough(value, q, p):
+    arr = np.asarray(value, dtype=bool)
+    if arr.ndim == 0:
+        return np.full((q, p), bool(arr))
+    if arr.shape != (q, p):
+        raise ValueError(
+            f"declared feedthrough must be a bool or a ({q}, {p}) bool array; got shape {arr.shape}"
+        )
+    return arr
+
+
+def _find_cycle_blocks(edges: dict[int, set[int]], nodes: set[int]) -> list[int]:
+    """Blocks on cycles: repeatedly drop nodes with no successor (or no predecessor) left."""
+    remaining = set(nodes)
+    changed = True
+    while changed:
+        changed = False
+        for v in list(remaining):
+            succ = edges[v] & remaining
+            pred = {u for u in remaining if v in edges[u]}
+            if not succ or not pred:
+                remaining.discard(v)
+                changed = True
+    return sorted(remaining)
+
+
+def flatten(
+    loop: ct.InterconnectedSystem, *, feedthrough: dict | None = None, x0=None
+) -> FlatDiagram:
+    """Flatten an interconnected diagram: evaluation order and batched block callbacks.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        A diagram built by :func:`control.interconnect` (or :func:`~ftcblocks.loop.closed_loop`)
+        from NonlinearIOSystem and StateSpace subsystems.
+    feedthrough : dict, optional
+        Block name → bool or (noutputs, ninputs) bool array, overriding the automatic
+        detection (state-space: ``D != 0``; a block attribute ``direct_feedthrough``;
+        otherwise probing the output function).
+    x0 : array_like, optional
+        Diagram state at which output functions are probed (``loop.ftc.x0`` if present,
+        else zeros).
+
+    Returns
+    -------
+    FlatDiagram
+
+    Raises
+    ------
+    ValueError
+        If the diagram has an algebraic loop (the message names the blocks on it), or is
+        not an interconnected system.
+    """
+    if not isinstance(loop, ct.InterconnectedSystem):
+        raise ValueError(
+            f"flatten needs a diagram made by control.interconnect; got {type(loop).__name__}"
+        )
+    feedthrough = feedthrough or {}
+    if x0 is None:
+        info = getattr(loop, "ftc", None)
+        x0 = getattr(info, "x0", None)
+    x0 = np.zeros(loop.nstates) if x0 is None else np.asarray(x0, dtype=float)
+    names = {idx: name for name, idx in loop.syslist_index.items()}
+    blocks = []
+    for idx, sys in enumerate(loop.syslist):
+        name = names.get(idx, sys.name)
+        states = slice(loop.state_offset[idx], loop.state_offset[idx] + sys.nstates)
+        inputs = slice(loop.input_offset[idx], loop.input_offset[idx] + sys.ninputs)
+        outputs = slice(loop.output_offset[idx], loop.output_offset[idx] + sys.noutputs)
+        # python-control's own merge (InterconnectedSystem._update_params).
+        params = {**sys.params, **loop.params}
+        if isinstance(sys, ct.StateSpace):
+            update, output = _ss_callbacks(sys)
+            ft, source = np.asarray(sys.D) != 0, "D matrix"
+            kind = "ss"
+        elif isinstance(sys, ct.NonlinearIOSystem):
+            update, output = _nl_callbacks(sys)
+            kind = "nl"
+            if sys.outfcn is None:
+                ft, source = np.zeros((sys.noutputs, sys.ninputs), bool), "no outfcn"
+            elif getattr(sys, "direct_feedthrough", None) is not None:
+                ft = _declared_feedthrough(sys.direct_feedthrough, sys.noutputs, sys.ninputs)
+                source = "declared"
+            else:
+                ft = probe_feedthrough(sys, output, x0=x0[states], params=params)
+                source = "probed"
+        else:
+            raise ValueError(
+                f"subsystem {name!r} is a {type(sys).__name__}; flatten handles "
+                "NonlinearIOSystem and StateSpace subsystems"
+            )
+        if name in feedthrough:
+            ft = _declared_feedthrough(feedthrough[name], sys.noutputs, sys.ninputs)
+            source = "declared"
+        blocks.append(
+            FlatBlock(
+                name,
+                sys,
+                kind,
+                states,
+                inputs,
+                outputs,
+                np.asarray(ft),
+                source,
+                update,
+                output,
+                params,
+            )
+        )
+    unknown = set(feedthrough) - {b.name for b in blocks}
+    if unknown:
+        raise ValueError(
+            f"feedthrough given for unknown block(s) {sorted(unknown)}; blocks "
+            f"are {[b.name for b in blocks]}"
+        )
+
+    # Block j must wait for block i when an input of j that feeds j's outputs directly is
+    # connected to an output of i.
+    owner = np.empty(loop.connect_map.shape[1], dtype=int)
+    for i, b in enumerate(blocks):
+        owner[b.outputs] = i
+    edges: dict[int, set[int]] = {i: set() for i in range(len(blocks))}
+    for j, b in enumerate(blocks):
+        direct = b.feedthrough.any(axis=0)
+        rows = loop.connect_map[b.inputs][direct]
+        for col in np.flatnonzero(np.any(rows != 0, axis=0)):
+            edges[int(owner[col])].add(j)
+    indeg = {j: 0 for j in edges}
+    for i in edges:
+        for j in edges[i]:
+            indeg[j] += 1
+    ready = [j for j in range(len(blocks)) if indeg[j] == 0]
+    order = []
+    while ready:
+        i = ready.pop(0)
+        order.append(i)
+        for j in sorted(edges[i]):
+            indeg[j] -= 1
+            if indeg[j] == 0:
+                ready.append(j)
+    if len(order) < len(blocks):
+        stuck = _find_cycle_blocks(edges, set(range(len(blocks))) - set(order))
+        detail = "; ".join(
+            f"{blocks[i].name} -> {sorted(blocks[j].name for j in edges[i] if j in stuck)}"
+            for i in stuck
+        )
+        raise ValueError(
+            f"algebraic loop through blocks {[blocks[i].name for i in stuck]} (each output "
+            f"depends directly on the next block's: {detail}); break it with a block "
+            "that has state, or declare a block's feedthrough if the probe was wrong "
+            f"(feedthrough found by: "
+            f"{ {blocks[i].name: blocks[i].feedthrough_source for i in stuck} })"
+        )
+    return FlatDiagram(loop, blocks, order)
