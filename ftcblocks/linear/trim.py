@@ -16,6 +16,7 @@ when the root search fails; here a non-converged search raises :class:`TrimError
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 
 import control as ct
@@ -160,7 +161,8 @@ def find_equilibrium(
     residual = float(np.max(np.abs(result.fun))) if np.size(result.fun) else 0.0
     if not np.all(np.isfinite(x)) or not np.isfinite(residual):
         residual = np.inf
-    if not result.success or residual > tol:
+    # The residual decides: MINPACK's hybr may flag 'not making good progress' at a root.
+    if residual > tol:
         raise TrimError(
             f"the operating-point search of {sys.name!r} did not converge at t = {t:g} s: "
             f"solver says {result.message!r}; residual max|F| = {residual:.3g} "
@@ -404,15 +406,18 @@ def trim_plant(
         name="plant-trim",
     )
     x0 = np.concatenate([att, np.zeros(3)])
-    op = find_equilibrium(
-        sys,
-        x0,
-        np.concatenate([np.zeros(3), dist]),
-        ix=list(range(6)),
-        iu=[3, 4, 5],
-        idx=[3, 4, 5],
-        tol=tol,
-    )
+    with warnings.catch_warnings():
+        # python-control counts all outputs as constraints even when no y0 is given.
+        warnings.filterwarnings("ignore", message="number of constraints")
+        op = find_equilibrium(
+            sys,
+            x0,
+            np.concatenate([np.zeros(3), dist]),
+            ix=list(range(6)),
+            iu=[3, 4, 5],
+            idx=[3, 4, 5],
+            tol=tol,
+        )
     torque = op.u[:3]
     ua = Jp @ torque
     return OperatingPoint(
