@@ -1,0 +1,55 @@
+"""Write the table of every block's signals and parameters from the blocks themselves."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def _blocks():
+    from ftcblocks.controllers import backstepping_controller, ppb_controller
+    from ftcblocks.faults import actuator_fault
+    from ftcblocks.loop import tracking_monitor
+    from ftcblocks.observers import learning_observer
+    from ftcblocks.plant import attitude_plant
+    from ftcblocks.sources import disturbance_source, reference_source
+
+    return [
+        ("attitude_plant", "ftcblocks.plant.attitude_plant", attitude_plant()),
+        ("actuator_fault", "ftcblocks.faults.actuator_fault", actuator_fault()),
+        ("learning_observer (sampled)", "ftcblocks.observers.learning_observer",
+         learning_observer(timebase="sampled", h=1e-3)),
+        ("learning_observer (continuous)", "ftcblocks.observers.learning_observer",
+         learning_observer(timebase="continuous")),
+        ("ppb_controller", "ftcblocks.controllers.ppb_controller", ppb_controller()),
+        ("backstepping_controller", "ftcblocks.controllers.backstepping_controller",
+         backstepping_controller()),
+        ("reference_source", "ftcblocks.sources.reference_source", reference_source()),
+        ("disturbance_source", "ftcblocks.sources.disturbance_source", disturbance_source()),
+        ("tracking_monitor", "ftcblocks.loop.tracking_monitor", tracking_monitor()),
+    ]
+
+
+def _bases(labels):
+    """Compress ``x[0], x[1], x[2]`` into ``x[0..2]``."""
+    out, seen = [], {}
+    for lab in labels:
+        base = lab.split("[")[0]
+        seen.setdefault(base, []).append(lab)
+    for base, labs in seen.items():
+        out.append(f"``{base}[0..{len(labs) - 1}]``" if len(labs) > 1 or "[" in labs[0]
+                   else f"``{base}``")
+    return ", ".join(out) or "(none)"
+
+
+def write(path: Path) -> None:
+    """Write the list-table to ``path``."""
+    lines = [".. list-table:: Signals and parameters of every block (generated from the "
+             "blocks)", "   :header-rows: 1", "   :widths: 18 22 22 10 28", "",
+             "   * - Block", "     - Inputs", "     - Outputs", "     - States",
+             "     - Parameter keys"]
+    for title, target, sys in _blocks():
+        params = ", ".join(f"``{k}``" for k in sys.params) or "(none)"
+        lines += [f"   * - :func:`{title} <{target}>`", f"     - {_bases(sys.input_labels)}",
+                  f"     - {_bases(sys.output_labels)}", f"     - {sys.nstates}",
+                  f"     - {params}"]
+    Path(path).write_text("\n".join(lines) + "\n")
