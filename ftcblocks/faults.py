@@ -7,9 +7,11 @@ from t = 0 are ``onset = 0, ramp = 0``.
 
 With faults the plant sees χ̇₂ = f + J u + d_l with the lumped disturbance
 
-    d_l = J Δu + J (Λ − I) u + d(t),
+    d_l = J Δu + J (Λ − I) u + d(t)    (= J(u_a − u) + d),
 
-computed here only (:func:`lumped_disturbance`), and output by the fault block.
+computed here only (:func:`lumped_disturbance`), and output by the fault block.  The block
+can also saturate each thruster at ``limit`` (u_a = Λ sat(u) + Δu), a variant the paper
+leaves to future work; by default there is no limit.
 """
 
 from __future__ import annotations
@@ -135,14 +137,30 @@ def bias_at(t: float, bias, onset, ramp) -> np.ndarray:
     return column(bias, frac) * column(frac, bias)
 
 
-def delivered_thrust(u: np.ndarray, effectiveness: np.ndarray, bias: np.ndarray) -> np.ndarray:
-    """u_a = Λ u + Δu for commanded thrust ``u`` (m,) or (m, B)."""
-    return column(effectiveness, u) * u + column(bias, u)
+def delivered_thrust(u: np.ndarray, effectiveness: np.ndarray, bias: np.ndarray,
+                     limit: np.ndarray | float = np.inf) -> np.ndarray:
+    """u_a = Λ sat(u) + Δu for commanded thrust ``u`` (m,) or (m, B).
+
+    Parameters
+    ----------
+    u : ndarray
+        Commanded thrust.
+    effectiveness, bias : ndarray
+        Λ and Δu at the current time, shape (m,) or (m, B).
+    limit : float or ndarray, optional
+        Thrust magnitude limit per thruster (sat clips u to [−limit, limit]); ``inf`` (the
+        paper's assumption) leaves u unchanged.
+    """
+    limit = column(np.asarray(limit, dtype=float), u)
+    return column(effectiveness, u) * np.clip(u, -limit, limit) + column(bias, u)
 
 
-def lumped_disturbance(J: np.ndarray, u: np.ndarray, effectiveness: np.ndarray,
-                       bias: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """d_l = J Δu + J (Λ − I) u + d, the disturbance the observers must estimate.
+def lumped_disturbance(J: np.ndarray, u: np.ndarray, ua: np.ndarray, d: np.ndarray
+                       ) -> np.ndarray:
+    """d_l = J (u_a − u) + d, the disturbance the observers must estimate.
+
+    Without saturation u_a − u = Δu + (Λ − I)u, so this is the spec's
+    d_l = J Δu + J (Λ − I) u + d; with it, the clipped thrust joins the lumped disturbance.
 
     Parameters
     ----------
@@ -150,17 +168,17 @@ def lumped_disturbance(J: np.ndarray, u: np.ndarray, effectiveness: np.ndarray,
         True thruster matrix.
     u : ndarray, shape (m,) or (m, B)
         Commanded thrust.
-    effectiveness, bias : ndarray
-        Λ and Δu at the current time, shape (m,) or (m, B).
+    ua : ndarray, shape (m,) or (m, B)
+        Delivered thrust.
     d : ndarray, shape (3,) or (3, B)
         External disturbance.
     """
-    return J @ column(bias, u) + J @ ((column(effectiveness, u) - 1.0) * u) + d
+    return J @ (ua - u) + d
 
 
 def actuator_fault(fault: ActuatorFault | None = None, *, J: ArrayLike | None = None,
-                   timebase: str = "continuous", h: float | None = None,
-                   name: str = "fault") -> ct.NonlinearIOSystem:
+                   limit: ArrayLike = np.inf, timebase: str = "continuous",
+                   h: float | None = None, name: str = "fault") -> ct.NonlinearIOSystem:
     """The actuator fault as a static block.
 
     Parameters
@@ -169,13 +187,16 @@ def actuator_fault(fault: ActuatorFault | None = None, *, J: ArrayLike | None = 
         The fault schedule (healthy thrusters if omitted).
     J : array_like, shape (3, m), optional
         The true thruster matrix, used for the lumped disturbance output (the default J).
+    limit : float or array_like, shape (m,), optional
+        Thrust magnitude limit per thruster, > 0 (``inf``: no saturation, the paper's
+        assumption).  The saturated thrust is part of d_l.
     timebase : {'continuous', 'sampled'}
         Timebase of the block.
     h : float, optional
         Sample time [s] for ``'sampled'``.
     name : str, optional
         Block name; parameter keys ``name + '.effectiveness'``, ``'.bias'``, ``'.onset'``,
-        ``'.ramp'``, ``'.J'``.
+        ``'.ramp'``, ``'.limit'``, ``'.J'``.
 
     Returns
     -------
@@ -189,17 +210,21 @@ def actuator_fault(fault: ActuatorFault | None = None, *, J: ArrayLike | None = 
     if fault.n_thrusters != m:
         raise ValueError(f"the fault describes {fault.n_thrusters} thrusters but J has {m} "
                          "columns; give one effectiveness and bias per thruster")
-    keys = [f"{name}.{key}" for key in ("effectiveness", "bias", "onset", "ramp", "J")]
+    limit = np.broadcast_to(np.asarray(limit, dtype=float), (m,)).copy()
+    if np.any(np.isnan(limit)) or np.any(limit <= 0):
+        raise ValueError(f"limit must be > 0 per thruster (inf for none); got {limit}")
+    keys = [f"{name}.{key}" for key in ("effectiveness", "bias", "onset", "ramp", "limit",
+                                        "J")]
 
     def out(t, x, inp, params):
-        lam_f, bias_f, onset, ramp, J_true = (params[key] for key in keys)
+        lam_f, bias_f, onset, ramp, lim, J_true = (params[key] for key in keys)
         u, d = inp[:m], inp[m:m + 3]
         lam = effectiveness_at(t, lam_f, onset, ramp)
         bias = bias_at(t, bias_f, onset, ramp)
-        return np.concatenate([delivered_thrust(u, lam, bias),
-                               lumped_disturbance(J_true, u, lam, bias, d)])
+        ua = delivered_thrust(u, lam, bias, lim)
+        return np.concatenate([ua, lumped_disturbance(J_true, u, ua, d)])
 
     return ct.nlsys(None, out, inputs=signal_names("u", m) + signal_names("d", 3),
                     outputs=signal_names("ua", m) + signal_names("d_l", 3), name=name,
-                    params={**fault.params(name), f"{name}.J": J},
+                    params={**fault.params(name), f"{name}.limit": limit, f"{name}.J": J},
                     dt=timebase_dt(timebase, h))

@@ -91,3 +91,23 @@ def test_bad_fault_rejected(kwargs, match):
 def test_fault_thruster_count_must_match_J():
     with pytest.raises(ValueError, match="4 columns"):
         actuator_fault(ActuatorFault.healthy(3), J=DEFAULT_THRUSTER_MATRIX)
+
+
+def test_lumped_disturbance_matches_spec_formula():
+    """J(u_a − u) + d equals the spec's JΔu + J(Λ − I)u + d without saturation."""
+    rng = np.random.default_rng(7)
+    lam, bias = rng.uniform(0, 1, 4), rng.normal(size=4)
+    u, d = rng.normal(size=4), rng.normal(size=3)
+    J = DEFAULT_THRUSTER_MATRIX
+    out = actuator_fault(ActuatorFault(lam, bias))._out(0.0, [], np.concatenate([u, d]))
+    assert_allclose(out[4:], J @ bias + J @ ((lam - 1) * u) + d, atol=1e-12)
+
+
+def test_saturation_limits_thrust_and_enters_d_l():
+    block = actuator_fault(ActuatorFault([0.5, 1, 1, 1], [1.0, 0, 0, 0]), limit=2.0)
+    u, d = np.array([5.0, -3.0, 1.0, 0.0]), np.zeros(3)
+    out = block._out(0.0, [], np.concatenate([u, d]))
+    assert_allclose(out[:4], [0.5 * 2.0 + 1.0, -2.0, 1.0, 0.0])
+    assert_allclose(out[4:], DEFAULT_THRUSTER_MATRIX @ (out[:4] - u), atol=1e-12)
+    with pytest.raises(ValueError, match="limit must be > 0"):
+        actuator_fault(limit=0.0)
