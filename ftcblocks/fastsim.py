@@ -255,6 +255,8 @@ def _run_continuous(
 
     def rhs(t, y):
         if runs.one:
+            if runs.alive.size == 0:
+                return np.zeros(n)
             _, _, _, d = _evaluate(flat, runs, t, y, labels, update=True)
             return np.zeros(n) if d is None else d
         X = y.reshape(n, B)
@@ -289,7 +291,10 @@ def _run_continuous(
         if solver.status == "finished":
             status = 0
         elif solver.status == "failed":
-            raise RuntimeError(f"solve_ivp failed: {message}")
+            if runs.one or runs.alive.size == 0:
+                raise RuntimeError(f"solve_ivp failed: {message}")  # as python-control
+            solver = _drop_stiffest(solver, solver_cls, rhs, runs, n, B, message, options)
+            continue
         # As solve_ivp does with t_eval: the points up to the new time, from the step's
         # dense output.
         i_new = np.searchsorted(t_eval, solver.t, side="right")
@@ -297,6 +302,8 @@ def _run_continuous(
             sol = solver.dense_output()
             ys = sol(t_eval[i_eval:i_new])
             for col, te in enumerate(t_eval[i_eval:i_new]):
+                if runs.alive.size == 0:
+                    break
                 if runs.one:
                     xa = ys[:, col]
                 else:
@@ -313,6 +320,32 @@ def _run_continuous(
     if bar is not None:
         bar.close()
     return t_eval, out, states
+
+
+def _drop_stiffest(solver, solver_cls, rhs, runs, n, B, message, options):
+    """Stop the run the solver is stuck on and restart the solver for the others.
+
+    A flat batch cannot say which run made the step size collapse; the run whose
+    derivative is largest relative to the tolerance scale is the one forcing the tiny
+    steps, so it is stopped (reported as diverged, with the solver's message).
+    """
+    t, y = float(solver.t), np.asarray(solver.y)
+    X = y.reshape(n, B)
+    d = np.asarray(rhs(t, y)).reshape(n, B)
+    scale = np.abs(d) / (options["atol"] + options["rtol"] * np.abs(X))
+    alive = runs.alive
+    per_run = scale[:, alive].max(axis=0)
+    local = int(np.argmax(per_run))
+    axis = int(np.argmax(scale[:, alive[local]]))
+    err = SimulationDivergedError(
+        f"the solver could not continue at t = {t:.6g} s ({message}); run {local} forced "
+        f"the step size to zero (largest scaled derivative, state {axis}) and was stopped",
+        time=t,
+        axis=axis,
+        run=local,
+    )
+    runs.stop(local, err)
+    return solver_cls(rhs, t, y, solver.t_bound, vectorized=False, **options)
 
 
 def _as_params_batch(params_batch, base: dict, known: set) -> tuple[dict, int | None]:
@@ -521,12 +554,13 @@ def _prepare(loop, t_final, x0_batch, params, params_batch, n_runs, output_step,
         raise ValueError(f"decimate must be an integer >= 1; got {decimate!r}")
     if sampled and output_step is not None:
         ratio = output_step / loop.dt
-        every = int(round(ratio))
-        if every < 1 or abs(every - ratio) > 1e-9 * max(1.0, ratio):
+        whole = int(round(ratio))
+        if whole < 1 or abs(whole - ratio) > 1e-9 * max(1.0, ratio):
             raise ValueError(
                 f"output_step = {output_step!r} s must be a whole multiple of the "
                 f"sample time {loop.dt!r} s"
             )
+        every *= whole
     return flat, T, x0, batched, B, every
 
 
@@ -570,10 +604,10 @@ def simulate_batch(
     params : dict, optional
         Overrides common to all runs (as python-control's ``params=``).
     output_step : float, optional
-        Spacing of the recorded samples [s].  Sampled model: a whole multiple of h
-        (default h).  Continuous model: the output grid (default 1e-3 s).
+        Spacing of the output grid [s].  Sampled model: a whole multiple of h (default h).
+        Continuous model: the grid the solver's dense output is sampled on (default 1e-3 s).
     decimate : int, optional
-        Keep every ``decimate``-th sample of that grid.
+        Keep every ``decimate``-th sample of that grid (combined with ``output_step``).
     signals : sequence of str, optional
         Outputs to record, by label (``'e[0]'``) or base name (``'e'``); all if omitted.
     keep_states : bool, optional

@@ -91,7 +91,8 @@ class FlatBlock:
     update, output : callable
         ``(t, x, u, params)`` callbacks on (n, B) arrays.
     params : dict
-        The parameters python-control would pass it (its own, the diagram's, overrides).
+        The parameters python-control would pass it at flattening time (its own, then the
+        diagram's); :meth:`FlatDiagram.block_params` rereads them at each simulation.
     """
 
     name: str
@@ -221,7 +222,9 @@ class FlatDiagram:
         overrides : dict, optional
             Values replacing the defaults in every block (python-control's ``params=``).
         """
-        return [{**b.params, **(overrides or {})} for b in self.blocks]
+        # Read now, not at flattening: the user may have changed loop.params since.
+        merged = self.loop.params
+        return [{**b.sys.params, **merged, **(overrides or {})} for b in self.blocks]
 
     def signals(self, t: float, x: np.ndarray, params: list[dict]):
         """Every subsystem's outputs and inputs at (t, x).

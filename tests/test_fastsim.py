@@ -302,3 +302,26 @@ def test_cli_default_engine_is_fast():
     simulate_cmd.add_parser(parser.add_subparsers())
     assert parser.parse_args(["simulate"]).engine == "fast"
     assert inspect.signature(simulate_cmd.run).parameters["engine"].default == "fast"
+
+
+def test_continuous_batch_stops_only_the_failing_run():
+    # Run 1's bound shrinks fast: the continuous PPB loop stiffens against it until the
+    # solver's step collapses.  Alone, both engines then raise solve_ivp's RuntimeError;
+    # in a batch only that run is stopped.
+    loop = paper_loop("as-printed", timebase="continuous")
+    delta = np.array([[0.2, 4.0]] * 3)
+    params = {"controller.delta": delta[:, 1]}
+    with pytest.raises(RuntimeError, match="solve_ivp failed") as fast_err:
+        simulate_fast(loop, 0.4, params=params, rtol=RTOL, atol=ATOL)
+    with pytest.raises(RuntimeError, match="solve_ivp failed") as ctl_err:
+        simulate(loop, 0.4, params=params, rtol=RTOL, atol=ATOL)
+    assert str(fast_err.value) == str(ctl_err.value)
+    res = simulate_batch(loop, 0.4, params_batch={"controller.delta": delta}, rtol=RTOL, atol=ATOL)
+    assert res.ok.tolist() == [True, False]
+    assert res.errors[1].run == 1 and 0.1 < res.errors[1].time < 0.4
+    assert np.isfinite(res.outputs[:, :, 0]).all()
+    assert np.isnan(res.outputs[res.time >= res.errors[1].time][:, :, 1]).all()
+    alone = simulate_fast(loop, 0.4, params={"controller.delta": delta[:, 0]}, rtol=RTOL, atol=ATOL)
+    # The survivor took the stiff run's tiny steps and a solver restart: it agrees with its
+    # single run to a looser 1e-4 (d̂, a high-gain output, moves most).
+    assert_allclose(res.outputs[:, :, 0].T, alone.outputs, rtol=1e-3, atol=1e-4)
