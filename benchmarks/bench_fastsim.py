@@ -185,13 +185,13 @@ def numba_probe(t_final, repeats):
     import ftcblocks.observers as O
     import ftcblocks.plant as P
 
-    # The same source text; numba wants a tuple where np.stack is given a list.
-    src = inspect.getsource(P.attitude_f).replace(
-        "np.stack([f1, f2, f3])", "np.stack((f1, f2, f3))"
-    )
+    # The same source text; for the 1-D signals of a single run numba wants np.array
+    # where np.stack is given a list of scalars.
+    src = inspect.getsource(P.attitude_f)
     ns = {"np": np, "ArrayLike": object}
-    exec(src, ns)  # noqa: S102 - measurement only, not library code
+    exec(src.replace("np.stack([f1, f2, f3])", "np.array((f1, f2, f3))"), ns)  # noqa: S102
     compiled = numba.njit(ns["attitude_f"])
+
     loop = paper_loop()
     base, _ = _median_time(lambda: simulate_fast(loop, t_final), repeats)
     original = P.attitude_f
