@@ -142,21 +142,34 @@ def _nonfinite_error(t, y, labels, local):
     )
 
 
-def _evaluate(flat: FlatDiagram, runs: _Runs, t: float, x: np.ndarray, labels, *, update: bool):
+def _evaluate(
+    flat: FlatDiagram,
+    runs: _Runs,
+    t: float,
+    x: np.ndarray,
+    labels,
+    *,
+    update: bool,
+    outputs: bool = True,
+):
     """Signals (and the update) at (t, x) for the alive runs, stopping those that fail.
 
     ``x`` is (n, B_alive), or (n,) for a single run.  Returns (x, ylist, outputs,
-    next state or derivative) restricted to the runs still alive; None when none is.
+    next state or derivative) restricted to the runs still alive (None when none is);
+    with ``outputs=False`` only the blocks the update needs are evaluated, and the
+    outputs are None.
     """
     while True:
         if x.ndim == 2 and x.shape[1] == 0:
             return x, None, None, None
         try:
-            buf = flat.signals(t, x, runs.params)
-            y = flat.outputs(buf)
-            finite = np.atleast_1d(np.isfinite(y).all(axis=0))
-            if not finite.all():
-                raise _nonfinite_error(t, y, labels, int(np.argmin(finite)))
+            buf = flat.signals(t, x, runs.params, update_only=not outputs)
+            y = None
+            if outputs:
+                y = flat.outputs(buf)
+                finite = np.atleast_1d(np.isfinite(y).all(axis=0))
+                if not finite.all():
+                    raise _nonfinite_error(t, y, labels, int(np.argmin(finite)))
             nxt = flat.update(t, x, buf, runs.params) if update else None
             return x, buf, y, nxt
         except SimulationError as err:
@@ -211,10 +224,13 @@ def _run_sampled(flat, runs, T, x0, labels, keep_out, every, keep_states, progre
     j = 0
     for k in range(nt):
         t = float(T[k])
-        x, _, y, nxt = _evaluate(flat, runs, t, x, labels, update=True)
-        if y is None:
+        record = k % every == 0
+        # Between recorded samples only the blocks feeding a state are evaluated (a
+        # non-finite output is then caught at the next recorded sample or by the plant).
+        x, buf, y, nxt = _evaluate(flat, runs, t, x, labels, update=True, outputs=record)
+        if buf is None:
             break
-        if k % every == 0:
+        if record:
             cols = slice(None) if runs.all_alive else runs.alive
             _put(out[j], cols, y[keep_out])
             if keep_states:
@@ -257,13 +273,13 @@ def _run_continuous(
         if runs.one:
             if runs.alive.size == 0:
                 return np.zeros(n)
-            _, _, _, d = _evaluate(flat, runs, t, y, labels, update=True)
+            _, _, _, d = _evaluate(flat, runs, t, y, labels, update=True, outputs=False)
             return np.zeros(n) if d is None else d
         X = y.reshape(n, B)
         xa = X if runs.all_alive else X[:, runs.alive]
         # Once a run has stopped, its state is frozen (zero derivative) and it is no
         # longer evaluated; the solver carries on with the others.
-        _, _, _, d = _evaluate(flat, runs, t, xa, labels, update=True)
+        _, _, _, d = _evaluate(flat, runs, t, xa, labels, update=True, outputs=False)
         dX = np.zeros((n, B))
         if d is not None:
             dX[:, runs.alive] = d

@@ -207,7 +207,26 @@ class FlatDiagram:
                     (i, b.states, b.outputs, inputs, gather, b.output, b.noutputs, complete)
                 )
             if b.ninputs and not complete:
-                self._late.append((inputs, gather))
+                self._late.append((i, inputs, gather))
+        # Blocks the state update needs: the stateful ones and, upstream, every block
+        # feeding them.  The others (a monitor, say) only matter for recorded outputs.
+        needed, frontier = set(self.stateful), list(self.stateful)
+        while frontier:
+            j = frontier.pop()
+            cols = np.flatnonzero(np.any(loop.connect_map[blocks[j].inputs] != 0, axis=0))
+            for c in cols:
+                src = int(owner[c])
+                if src not in needed:
+                    needed.add(src)
+                    frontier.append(src)
+        self.needed_for_update = needed
+        self._plans = {
+            False: (self._plan, self._late),
+            True: (
+                [step for step in self._plan if step[0] in needed],
+                [late for late in self._late if late[0] in needed],
+            ),
+        }
 
     @property
     def order_names(self) -> list[str]:
@@ -226,7 +245,7 @@ class FlatDiagram:
         merged = self.loop.params
         return [{**b.sys.params, **merged, **(overrides or {})} for b in self.blocks]
 
-    def signals(self, t: float, x: np.ndarray, params: list[dict]):
+    def signals(self, t: float, x: np.ndarray, params: list[dict], *, update_only=False):
         """Every subsystem's outputs and inputs at (t, x).
 
         Parameters
@@ -237,6 +256,9 @@ class FlatDiagram:
             Diagram state (1-D for one run: the blocks then see python-control's shapes).
         params : list of dict
             From :meth:`block_params`, one per block.
+        update_only : bool, optional
+            Compute only the blocks the state update needs (the buffer rows of the others
+            stay 0: do not read the diagram's outputs from it).
 
         Returns
         -------
@@ -246,7 +268,8 @@ class FlatDiagram:
         tail = x.shape[1:]
         batch = tail[0] if tail else None
         buf = np.zeros((self._nbuf,) + tail)
-        for i, states, outs, inputs, gather, fn, rows, complete in self._plan:
+        plan, late = self._plans[update_only]
+        for i, states, outs, inputs, gather, fn, rows, complete in plan:
             u = gather(buf) if gather is not None else np.zeros((0,) + tail)
             if complete:
                 buf[inputs] = u
@@ -256,7 +279,7 @@ class FlatDiagram:
             )
         # Inputs read before all their sources were computed (only on channels without
         # feedthrough, which did not matter then) are gathered again now.
-        for inputs, gather in self._late:
+        for _, inputs, gather in late:
             buf[inputs] = gather(buf)
         return buf
 
