@@ -63,7 +63,12 @@ def observer_estimate_figure(
 
 
 def observer_error_figure(
-    ilo: pd.DataFrame, tlo: pd.DataFrame, axis: int, *, title: str | None = None
+    ilo: pd.DataFrame,
+    tlo: pd.DataFrame,
+    axis: int,
+    *,
+    zoom_until: float = 1.0,
+    title: str | None = None,
 ) -> Figure:
     """Paper Figs. 4–6: estimation error d_l − d̂, ILO (red dash-dot), TLO (blue dashed).
 
@@ -73,23 +78,29 @@ def observer_error_figure(
         Trajectories of the loops with the ILO and with the TLO.
     axis : int
         0, 1 or 2.
+    zoom_until : float, optional
+        End [s] of the right-hand panel, which shows the transient.
     title : str, optional
         Figure title.
     """
-    fig, ax = _new()
-    for frame, style, label in ((ilo, "r-.", "ILO"), (tlo, "b--", "TLO")):
-        ax.plot(
-            frame["time"],
-            frame[f"d_l[{axis}]"] - frame[f"dhat[{axis}]"],
-            style,
-            lw=0.9,
-            label=label,
-        )
-    ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel(f"{_DL % (axis + 1)} $-\\hat d$ {_ACC}")
-    ax.set_title(title or f"Fig. {axis + 4}: estimation error for {_DL % (axis + 1)}")
-    ax.legend(loc="best", fontsize=8)
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.4), layout="constrained", width_ratios=(2, 1))
+    for ax, until in zip(axes, (None, zoom_until), strict=True):
+        for frame, style, label in ((ilo, "r-.", "ILO"), (tlo, "b--", "TLO")):
+            part = frame if until is None else frame[frame["time"] <= until]
+            ax.plot(
+                part["time"],
+                part[f"d_l[{axis}]"] - part[f"dhat[{axis}]"],
+                style,
+                lw=0.9,
+                label=label,
+            )
+        ax.axhline(0, color="k", lw=0.5)
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("time [s]")
+    axes[0].set_ylabel(f"{_DL % (axis + 1)} $-\\hat d$ {_ACC}")
+    axes[1].set_title(f"transient, first {zoom_until:g} s", fontsize=9)
+    axes[0].set_title(title or f"Fig. {axis + 4}: estimation error for {_DL % (axis + 1)}")
+    axes[0].legend(loc="best", fontsize=8)
     return fig
 
 
@@ -152,9 +163,15 @@ def thrust_figure(frame: pd.DataFrame, *, title: str | None = None) -> Figure:
         ax.plot(t, ua[i], color="tab:orange", lw=0.5, alpha=0.8, label="delivered $u_a$")
         ax.set_ylabel(f"thruster {i + 1}\n[thrust unit]", fontsize=8)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=2)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title or "Commanded and delivered thrust (ILO, PPB)", fontsize=10)
+    fig.suptitle(
+        title
+        or "Commanded $u$ and delivered $u_a = \\Lambda u + \\Delta u$ "
+        "(ILO, PPB); where they coincide the thruster is healthy",
+        fontsize=10,
+    )
     return fig
 
 

@@ -60,6 +60,12 @@ def _range(values) -> str:
     return f"{v.min():.3g}–{v.max():.3g}"
 
 
+def _between(t: pd.DataFrame) -> int:
+    lo = np.minimum(t["ours_whole_rad"], t["ours_window_rad"])
+    hi = np.maximum(t["ours_whole_rad"], t["ours_window_rad"])
+    return int(np.sum((t["paper_rad"] >= lo) & (t["paper_rad"] <= hi)))
+
+
 def _rmse_text(t: pd.DataFrame) -> str:
     return (
         "The paper does not state over which window its Table 1 RMSE is taken (spec §7.8). "
@@ -67,7 +73,8 @@ def _rmse_text(t: pd.DataFrame) -> str:
         "about 0.1 rad, so the paper's values (≈ 0.01–0.04 rad) must come from a "
         "post-transient window or another definition. Our whole-run RMSE is "
         f"{_range(t['ratio_whole'])} times the paper's; over the stated window [T/2, T] it "
-        f"is {_range(t['ratio_window'])} times. The window was fixed before the runs (the "
+        f"is {_range(t['ratio_window'])} times; the paper's value lies between the two on "
+        f"{_between(t)} of {len(t)} rows. The window was fixed before the runs (the "
         "second half of the run) and not adjusted to approach the paper's numbers."
     )
 
@@ -85,18 +92,29 @@ def _tracking_text(t: pd.DataFrame) -> str:
     )
 
 
+def _faster(t: pd.DataFrame, column: str) -> str:
+    ilo = t.loc[t["observer"] == "ILO", column].to_numpy(float)
+    tlo = t.loc[t["observer"] == "TLO", column].to_numpy(float)
+    n = int(np.sum(ilo < tlo))
+    return f"the ILO is faster on {n} of 3 axes"
+
+
 def _observer_conv_text(t: pd.DataFrame) -> str:
     mean = t[(t["observer"] == "reduction %") & (t["axis"] == "mean")].iloc[0]
     return (
         'The paper\'s "on average 94.1 % faster" is the roll figure alone: its per-axis '
         "reductions are 94.1 / 57.1 / 90.8 %, mean "
-        f"{mean['paper']:.1f} % (spec §7.7). Our mean reduction is {_fmt(mean['ours'])} % "
-        f"(ρ = 0.20) and {_fmt(mean['ours_rho010'])} % (ρ = 0.10). The threshold ρ = 0.20 "
-        "of the axis's peak |d_l| was chosen above both theoretical steady biases so that "
-        "it times the transient, not the bias; with ρ = 0.10 the TLO (17.6 % bias) can "
-        "only meet it where d_l is small, which is why that column is a sensitivity check "
-        "and not the headline. d_l contains the chattering commanded thrust (true sgn "
-        "term), which neither observer can follow; that sets a floor on |d_l − d̂|."
+        f"{mean['paper']:.1f} % (spec §7.7). With the primary criterion (ρ = 0.20) "
+        f"{_faster(t, 'ours')} (mean reduction {_fmt(mean['ours'])} %); with ρ = 0.10 "
+        f"{_faster(t, 'ours_rho010')} (mean reduction {_fmt(mean['ours_rho010'])} %). "
+        'Both thresholds were fixed before the runs. Which observer is "faster" thus '
+        "depends on whether the threshold lies above or below the TLO's steady bias "
+        "(17.6 % of d_l): above it, both settle within a few tenths of a second; below it, "
+        "the TLO meets the threshold only where |d_l| happens to be small, so its "
+        '"convergence time" measures the bias, not the transient. The paper\'s TLO '
+        "times of ≈ 5 s are consistent with a criterion of the second kind. d_l also "
+        "contains the chattering commanded thrust (true sgn term), which neither observer "
+        "can follow; that sets a floor on |d_l − d̂|."
     )
 
 
@@ -106,11 +124,14 @@ def _accuracy_text(t: pd.DataFrame) -> str:
         "The paper reports no bias; the theory (spec §4 [D]) predicts that for slowly "
         "varying d_l the estimate settles at 1/(1 + q(1 − l₁)/(l₂ + l₃)) of it: 8.0 % "
         "short for the ILO and 17.6 % for the TLO. Our measured biases are "
-        f"{_range(ilo['ours_bias_pct'])} % (ILO) and {_range(tlo['ours_bias_pct'])} % (TLO). "
-        "They differ from theory because d_l is not slow: it contains the 1 and 0.5 rad/s "
-        "disturbance, the reference's 1.5 rad/s and the thrust chatter, and the "
-        "least-squares gain keeps only the in-phase part. Estimation RMSE over the whole "
-        f"run: ILO {_range(ilo['error_rmse'])}, TLO {_range(tlo['error_rmse'])} rad/s²."
+        f"{_range(ilo['ours_bias_pct'])} % (ILO) and {_range(tlo['ours_bias_pct'])} % (TLO), "
+        f"{_range(t['ratio'])} times the theory. The theory is a DC gain while d_l varies "
+        "(the 1 and 0.5 rad/s disturbance, the reference's 1.5 rad/s, the thrust chatter) "
+        "and the least-squares gain keeps only the in-phase part, so an exact match is not "
+        "expected. Estimation RMSE over the whole run: ILO "
+        f"{_range(ilo['error_rmse'])}, TLO {_range(tlo['error_rmse'])} rad/s²; the ILO's is "
+        f"smaller on {int(np.sum(ilo['error_rmse'].to_numpy() < tlo['error_rmse'].to_numpy()))}"
+        " of 3 axes."
     )
 
 

@@ -9,10 +9,14 @@ half the sample time.  Each variant is run with the four loops the paper compare
 from __future__ import annotations
 
 import importlib
+import multiprocessing
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
@@ -133,11 +137,130 @@ def study_cases(variants: tuple[str, ...] = VARIANTS) -> list[Case]:
     return [Case(v, obs, ctrl) for v in order for obs, ctrl in COMBOS]
 
 
+def _loop(case: Case):
+    return paper_loop(
+        case.scenario,
+        observer=case.observer,
+        controller=case.controller,
+        timebase="sampled",
+        h=case.h,
+    )
+
+
+def _param_diff(base: dict, other: dict) -> dict | None:
+    """Parameters of ``other`` that differ from ``base``, or None if they are not batchable
+    (different keys, or a differing matrix the blocks cannot broadcast)."""
+    if set(base) != set(other):
+        return None
+    diff = {}
+    for key, val in other.items():
+        a, b = np.asarray(base[key], float), np.asarray(val, float)
+        if a.shape != b.shape:
+            return None
+        if not np.array_equal(a, b):
+            if a.ndim > 1:
+                return None
+            diff[key] = b
+    return diff
+
+
+def _batch_frame(batch, b: int) -> pd.DataFrame:
+    """Run ``b`` of a BatchResult as a trajectory frame, cut where simulate() would cut it."""
+    # Built from the arrays rather than BatchResult.response(), which needs recorded states.
+    frame = pd.DataFrame(batch.outputs[:, :, b], columns=list(batch.output_labels))
+    frame.insert(0, "time", batch.time)
+    err = batch.errors[b]
+    if err is None:
+        return frame
+    # The same cut as simulate(on_violation='truncate') makes on a sampled run: the samples
+    # before the failing one, minus the last (whose update produced the failure).
+    keep = frame["time"].to_numpy() < err.time
+    last = np.nonzero(keep)[0]
+    if last.size > 1:
+        keep[last[-1]] = False
+    return frame[keep].reset_index(drop=True)
+
+
+def _batches(cases: list[Case]) -> list[list[Case]]:
+    """Group cases that share a diagram (controller, sample time) and differ only in
+    batchable parameters; a case that cannot join its group runs alone."""
+    groups: dict[tuple[str, float], list[Case]] = {}
+    for case in cases:
+        groups.setdefault((case.controller, case.h), []).append(case)
+    out = []
+    for members in groups.values():
+        base = _loop(members[0])
+        joined, alone = [], []
+        for case in members:
+            loop = _loop(case)
+            same = (
+                _param_diff(base.params, loop.params) is not None
+                and loop.nstates == base.nstates
+                and np.array_equal(loop.ftc.x0, base.ftc.x0)
+            )
+            (joined if same else alone).append(case)
+        out.append(joined)
+        out += [[c] for c in alone]
+    # Longest first, so that a pool of workers finishes at about the same time.
+    return sorted(out, key=lambda b: -(1 + 0.1 * len(b)) / b[0].h)
+
+
+def _error_record(err: SimulationError | None):
+    # SimulationError subclasses take keyword-only arguments, which pickle cannot rebuild.
+    if err is None:
+        return None
+    fields = {
+        k: getattr(err, k) for k in ("time", "axis", "error", "bound", "run") if hasattr(err, k)
+    }
+    return type(err), str(err), fields
+
+
+def _rebuild_error(record) -> SimulationError | None:
+    if record is None:
+        return None
+    cls, message, fields = record
+    return cls(message, **fields)
+
+
+def _run_batch(members: list[Case], t_final: float) -> list[tuple]:
+    """Simulate one batch with the fast engine; picklable records (for worker processes)."""
+    from ..fastsim import simulate_batch
+
+    base = _loop(members[0])
+    diffs = [_param_diff(base.params, _loop(c).params) for c in members]
+    start = time.perf_counter()
+    batch = simulate_batch(base, t_final, params_batch=diffs, progress=False)
+    wall = (time.perf_counter() - start) / len(members)
+    return [
+        (case, _batch_frame(batch, b), _error_record(batch.errors[b]), wall)
+        for b, case in enumerate(members)
+    ]
+
+
+def _pool(workers: int):
+    ctx = (
+        multiprocessing.get_context("fork")
+        if "fork" in multiprocessing.get_all_start_methods()
+        else multiprocessing.get_context("spawn")
+    )
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+
+
 def run_cases(
-    cases: list[Case], t_final: float, *, engine: str, progress: bool | None = None
+    cases: list[Case],
+    t_final: float,
+    *,
+    engine: str,
+    progress: bool | None = None,
+    workers: int | None = None,
 ) -> dict[Case, RunResult]:
     """Simulate every case to ``t_final``; runs that leave the bound or diverge are kept,
     truncated at the last good sample, with the reason.
+
+    With the fast engine the cases that share a diagram (same controller and sample time)
+    are simulated as one batch (:func:`ftcblocks.fastsim.simulate_batch`), each run with
+    its own parameters, the batches spread over ``workers`` processes; otherwise one at a
+    time with :func:`~ftcblocks.simulate.simulate`.
 
     Parameters
     ----------
@@ -149,25 +272,44 @@ def run_cases(
         Simulation engine of :func:`~ftcblocks.simulate.simulate`.
     progress : bool, optional
         Show a tqdm bar; None (default) shows it only when stderr is a terminal.
+    workers : int, optional
+        Processes for the fast engine's batches (default: min(2, CPU count)); 1 runs
+        them in this process.
 
     Returns
     -------
     dict
         Case → :class:`RunResult`, in the order of ``cases``.
     """
+    if workers is None:
+        workers = min(2, os.cpu_count() or 1)
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be a whole number >= 1; got {workers!r}")
     show = sys.stderr.isatty() if progress is None else bool(progress)
     results = {}
-    for case in tqdm(cases, desc="reproduce", unit="run", disable=not show):
-        loop = paper_loop(
-            case.scenario,
-            observer=case.observer,
-            controller=case.controller,
-            timebase="sampled",
-            h=case.h,
-        )
-        start = time.perf_counter()
-        resp = simulate(loop, t_final, engine=engine, on_violation="truncate")
-        results[case] = RunResult(
-            case, trajectory_frame(resp), resp.violation, time.perf_counter() - start
-        )
-    return results
+
+    def collect(records):
+        for case, frame, err, wall in records:
+            results[case] = RunResult(case, frame, _rebuild_error(err), wall)
+        bar.update(len(records))
+
+    with tqdm(total=len(cases), desc="reproduce", unit="run", disable=not show) as bar:
+        if engine == "fast":
+            batches = _batches(cases)
+            if workers == 1 or len(batches) == 1:
+                for members in batches:
+                    collect(_run_batch(members, t_final))
+            else:
+                with _pool(min(workers, len(batches))) as pool:
+                    futures = [pool.submit(_run_batch, m, t_final) for m in batches]
+                    for fut in as_completed(futures):
+                        collect(fut.result())
+        else:
+            for case in cases:
+                start = time.perf_counter()
+                resp = simulate(_loop(case), t_final, engine=engine, on_violation="truncate")
+                results[case] = RunResult(
+                    case, trajectory_frame(resp), resp.violation, time.perf_counter() - start
+                )
+                bar.update(1)
+    return {case: results[case] for case in cases}

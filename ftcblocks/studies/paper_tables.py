@@ -53,6 +53,7 @@ CLAIMS = {
     "ppb_lower_rmse_whole": "PPB has lower RMSE than without PPB, whole run",
     "ppb_lower_rmse_window": "PPB has lower RMSE than without PPB, [T/2, T]",
     "ilo_faster": "ILO estimates faster than TLO (observer convergence rho = 0.20, PPB)",
+    "ilo_faster_rho010": "ILO estimates faster than TLO (observer convergence rho = 0.10, PPB)",
     "ilo_more_accurate": "ILO estimates more accurately than TLO (RMSE of d_l - d_hat, PPB)",
     "bound_holds": "the prescribed bound holds (PPB with ILO and with TLO)",
 }
@@ -319,7 +320,13 @@ def _compare(summaries, variant, first, second, values, *, full_run: bool) -> st
                 return f"n/a: {s['result'].case.label} stopped ({_stop_text(s['result'])})"
     va, vb = values(a), values(b)
     # inf < inf is False: an axis on which neither run converged does not support the claim.
-    return _axes_verdict(np.asarray(va) < np.asarray(vb))
+    verdict = _axes_verdict(np.asarray(va) < np.asarray(vb))
+    stops = [
+        f"{s['result'].case.label} stopped at {s['result'].violation.time:.3f} s"
+        for s in (a, b)
+        if s["result"].stopped
+    ]
+    return verdict if not stops else f"{verdict}; {'; '.join(stops)}"
 
 
 def claims_table(summaries: dict, variants: tuple[str, ...]) -> pd.DataFrame:
@@ -332,7 +339,7 @@ def claims_table(summaries: dict, variants: tuple[str, ...]) -> pd.DataFrame:
     variants : tuple of str
         Variants to tabulate (``'paper'`` first).
     """
-    rho0 = OBSERVER_TOLERANCES[0]
+    rho0, rho1 = OBSERVER_TOLERANCES
     ppb, without = ("ilo", "ppb"), ("ilo", "backstepping")
     ilo, tlo = ("ilo", "ppb"), ("tlo", "ppb")
     checks = {
@@ -340,6 +347,7 @@ def claims_table(summaries: dict, variants: tuple[str, ...]) -> pd.DataFrame:
         "ppb_lower_rmse_whole": (ppb, without, lambda s: s["tracking"]["rmse_whole"], True),
         "ppb_lower_rmse_window": (ppb, without, lambda s: s["tracking"]["rmse_window"], True),
         "ilo_faster": (ilo, tlo, lambda s: s["observer"]["convergence"][rho0], False),
+        "ilo_faster_rho010": (ilo, tlo, lambda s: s["observer"]["convergence"][rho1], False),
         "ilo_more_accurate": (ilo, tlo, lambda s: s["observer"]["rmse"], True),
     }
     rows = []

@@ -98,6 +98,7 @@ def run(
     engine: str | None = None,
     variants: bool | Iterable[str] = True,
     progress: bool | None = None,
+    workers: int | None = None,
 ) -> dict:
     """Run the reproduction study and write its figures, tables and report.
 
@@ -115,6 +116,8 @@ def run(
         paper scenario only; or a sequence of variant names.
     progress : bool, optional
         Progress bar over the runs; None (default) shows it only on a terminal.
+    workers : int, optional
+        Processes for the fast engine's batches (default min(2, CPU count)).
 
     Returns
     -------
@@ -133,7 +136,9 @@ def run(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
-    results = run_cases(study_cases(chosen), horizon, engine=engine, progress=progress)
+    results = run_cases(
+        study_cases(chosen), horizon, engine=engine, progress=progress, workers=workers
+    )
     summaries = tabs.summarize(results, horizon)
     all_variants = ("paper", *chosen)
     tables = {
@@ -146,7 +151,7 @@ def run(
         "variants": tabs.variants_table(summaries, all_variants),
     }
     for name, table in tables.items():
-        table.to_csv(out / f"{name}.csv", index=False)
+        table.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
     figures = _write_figures(results, out, chosen)
     settings = {
         "engine": engine,
