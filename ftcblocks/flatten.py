@@ -284,7 +284,13 @@ class FlatDiagram:
         return buf
 
     def outputs(self, buf: np.ndarray) -> np.ndarray:
-        """The diagram's outputs (``output_map`` applied) from :meth:`signals`' buffer."""
+        """The diagram's outputs (``output_map`` applied to the subsystem signals).
+
+        Parameters
+        ----------
+        buf : ndarray
+            The buffer :meth:`signals` returned (computed with ``update_only=False``).
+        """
         return self._out_gather(buf)
 
     def update(self, t: float, x: np.ndarray, buf: np.ndarray, params: list[dict]):
