@@ -111,8 +111,9 @@ def _observer_conv_text(t: pd.DataFrame) -> str:
         "depends on whether the threshold lies above or below the TLO's steady bias "
         "(17.6 % of d_l): above it, both settle within a few tenths of a second; below it, "
         "the TLO meets the threshold only where |d_l| happens to be small, so its "
-        '"convergence time" measures the bias, not the transient. The paper\'s TLO '
-        "times of ≈ 5 s are consistent with a criterion of the second kind. d_l also "
+        '"convergence time" measures the bias, not the transient (— in the reduction '
+        "rows: the TLO did not converge within the run). The paper does not state its "
+        "criterion, so neither column can be matched to its numbers directly. d_l also "
         "contains the chattering commanded thrust (true sgn term), which neither observer "
         "can follow; that sets a floor on |d_l − d̂|."
     )
@@ -248,5 +249,5 @@ def render_report(
             "default reads the printed numbers as loss factors (spec §3).",
         ]
     out += ["", "## Figures", ""]
-    out += [f"![{name}]({path})" for name, path in figures.items()]
+    out += [f"![{name}]({path})" for name, path in sorted(figures.items())]
     return "\n".join(out) + "\n"

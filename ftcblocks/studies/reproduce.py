@@ -204,14 +204,16 @@ def _main(args: argparse.Namespace) -> int:
 
 
 def tabs_summary(res: dict) -> str:
-    """A short text summary of a finished study: the claims table.
+    """The claims table in one word per cell (yes / no / partly / n/a); details in the report.
 
     Parameters
     ----------
     res : dict
         Return value of :func:`run`.
     """
-    return res["tables"]["claims"].to_string(index=False)
+    claims = res["tables"]["claims"].set_index("variant")
+    short = claims.apply(lambda col: col.str.split(r"[ :]", n=1, regex=True).str[0])
+    return "claims (details in report.md):\n" + short.to_string()
 
 
 def add_parser(subparsers) -> None:
