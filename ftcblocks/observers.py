@@ -61,7 +61,7 @@ class LearningObserverGains:
     q : array_like, shape (3,)
         Diagonal of Q (> 0) [1/s].
     l1 : array_like, shape (3,)
-        Learning gain on d̂(t − Tᵢ); |l₁| < 1 is necessary for stability.
+        Learning gain on d̂(t − Tᵢ); :math:`|l_1| < 1` is necessary for stability.
     l2 : array_like, shape (3,)
         Gain on χ̃₂(t) [1/s].
     l3 : array_like, shape (3,)
