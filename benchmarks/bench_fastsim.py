@@ -93,6 +93,8 @@ def bench_batch(t_final, runs, repeats, output_step):
     results = []
 
     def run():
+        # Free the previous repeat's outputs first: the peak is then one batch's.
+        results.clear()
         results.append(
             simulate_batch(
                 loop, t_final, params_batch=params_batch, output_step=output_step, progress=False
@@ -221,6 +223,28 @@ def _cpu_model():
     return platform.processor()
 
 
+def _print_batch(b, runs, t_final, output_step):
+    print(
+        f"\nbatch of {runs} sampled runs ({t_final} s, outputs every {output_step} s, "
+        f"{b['nt']} samples x 41 outputs):"
+    )
+    print(
+        f"  batch {b['t_batch']:.2f} s vs one fast run {b['t_one']:.3f} s: "
+        f"{b['ratio']:.1f}x one run (target <= 20x: {b['ratio'] <= 20}); "
+        f"{b['t_batch'] / runs * 1e3:.1f} ms per run"
+    )
+    print(
+        f"  peak RSS of the process: {b['rss_before']:.0f} MiB before, "
+        f"{b['rss_after']:.0f} MiB after the batch (target < 2048 MiB: "
+        f"{b['rss_after'] < 2048}); stored outputs {b['stored_mib']:.0f} MiB"
+    )
+    print(f"  run status: {b['status']}")
+    print(
+        f"  all times: batch {np.round(b['all_batch'], 2).tolist()}, "
+        f"one {np.round(b['all_one'], 3).tolist()}"
+    )
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="2 s horizons and 200 runs")
@@ -231,6 +255,11 @@ def main(argv=None) -> int:
         "--output-step", type=float, default=0.01, help="recorded sample spacing of the batch [s]"
     )
     p.add_argument("--skip-continuous", action="store_true")
+    p.add_argument(
+        "--batch-only",
+        action="store_true",
+        help="only the batch timing and memory (no python-control runs)",
+    )
     p.add_argument(
         "--numba-probe",
         action="store_true",
@@ -247,6 +276,9 @@ def main(argv=None) -> int:
 
     # The batch first, so that the peak RSS after it is the batch's, not the others'.
     b = bench_batch(t_final, runs, args.repeats, args.output_step)
+    if args.batch_only:
+        _print_batch(b, runs, t_final, args.output_step)
+        return 0
     s = bench_single("sampled", t_final, args.repeats)
     rows = [("sampled, h=1e-3", s["t_ctl"], s["t_fast"], s["ratio"], ">= 20x", s["ratio"] >= 20)]
     c = None
@@ -272,25 +304,7 @@ def main(argv=None) -> int:
             f"fast {np.round(c['all_fast'], 3).tolist()}"
         )
 
-    print(
-        f"\nbatch of {runs} sampled runs ({t_final} s, outputs every {args.output_step} s, "
-        f"{b['nt']} samples x 41 outputs):"
-    )
-    print(
-        f"  batch {b['t_batch']:.2f} s vs one fast run {b['t_one']:.3f} s: "
-        f"{b['ratio']:.1f}x one run (target <= 20x: {b['ratio'] <= 20}); "
-        f"{b['t_batch'] / runs * 1e3:.1f} ms per run"
-    )
-    print(
-        f"  peak RSS of the process: {b['rss_before']:.0f} MiB before, "
-        f"{b['rss_after']:.0f} MiB after the batch (target < 2048 MiB: "
-        f"{b['rss_after'] < 2048}); stored outputs {b['stored_mib']:.0f} MiB"
-    )
-    print(f"  run status: {b['status']}")
-    print(
-        f"  all times: batch {np.round(b['all_batch'], 2).tolist()}, "
-        f"one {np.round(b['all_one'], 3).tolist()}"
-    )
+    _print_batch(b, runs, t_final, args.output_step)
 
     if not args.skip_continuous:
         nb = 8
