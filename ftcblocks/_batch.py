@@ -20,7 +20,9 @@ def column(param: np.ndarray, like: np.ndarray) -> np.ndarray:
     like : ndarray
         Signal of shape ``(n,)`` or ``(n, B)``.
     """
-    param = np.asarray(param)
-    if param.ndim == 1 and np.ndim(like) == 2:
-        return param[:, None]
+    # Called dozens of times per step: the one-run case must cost next to nothing.
+    if getattr(like, "ndim", 0) == 2:
+        param = np.asarray(param)
+        if param.ndim == 1:
+            return param[:, None]
     return param

@@ -294,6 +294,9 @@ def ppb_controller(performance: PerformanceFunction | None = None,
             phi = performance_function(t, column(phi0, e), column(phi_inf, e),
                                        column(delta, e))[0]
             check_inside_bound(t, e, phi, lower, upper)
+            return ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf,
+                                       delta, lower, upper)
+        # Outside the bound γ is undefined: NaN thrust marks the run, without warnings.
         with np.errstate(invalid="ignore", divide="ignore"):
             return ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf,
                                        delta, lower, upper)

@@ -116,10 +116,10 @@ def fault_fraction(t: float, onset: np.ndarray, ramp: np.ndarray) -> np.ndarray:
     """
     onset, ramp = np.asarray(onset), np.asarray(ramp)
     onset, ramp = column(onset, ramp), column(ramp, onset)
-    started = t >= onset
-    with np.errstate(divide="ignore", invalid="ignore"):
-        progress = np.where(ramp > 0, (t - onset) / np.where(ramp > 0, ramp, 1.0), 1.0)
-    return np.where(started, np.clip(progress, 0.0, 1.0), 0.0)
+    growing = ramp > 0
+    # Dividing by 1 where ramp = 0 keeps the arithmetic finite without an errstate context.
+    progress = np.where(growing, (t - onset) / np.where(growing, ramp, 1.0), 1.0)
+    return np.where(t >= onset, np.minimum(np.maximum(progress, 0.0), 1.0), 0.0)
 
 
 def effectiveness_at(t: float, effectiveness, onset, ramp) -> np.ndarray:

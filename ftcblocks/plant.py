@@ -13,6 +13,7 @@ f₃ carries the sign σ (−1 as printed, +1 from the rigid-body derivation, sp
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import control as ct
@@ -164,13 +165,21 @@ def attitude_f(chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float,
     ndarray, shape (3,) or (3, B)
         Angular acceleration f(χ) [rad/s²].
     """
-    ph, th, ps = chi1[0], chi1[1], chi1[2]
-    dph, dth, dps = chi2[0], chi2[1], chi2[2]
-    k1, k2, k3 = k[0], k[1], k[2]
-    w, w2 = omega0, omega0 * omega0
-    sph, cph, sth, cth, sps, cps = (np.sin(ph), np.cos(ph), np.sin(th), np.cos(th),
-                                    np.sin(ps), np.cos(ps))
-    s2ph, s2th, s2ps = np.sin(2 * ph), np.sin(2 * th), np.sin(2 * ps)
+    if np.ndim(chi1) == 1 and np.ndim(chi2) == 1:
+        # One run: the same expression on Python floats is ~4x faster than on numpy
+        # scalars, and this function is called six times per step of the loop.
+        ph, th, ps = np.asarray(chi1, dtype=float).tolist()
+        dph, dth, dps = np.asarray(chi2, dtype=float).tolist()
+        sin, cos, pack = math.sin, math.cos, np.array
+    else:
+        ph, th, ps = chi1[0], chi1[1], chi1[2]
+        dph, dth, dps = chi2[0], chi2[1], chi2[2]
+        sin, cos, pack = np.sin, np.cos, np.stack
+    k1, k2, k3 = np.asarray(k, dtype=float).tolist()
+    w, sigma = float(omega0), float(sigma)
+    w2 = w * w
+    sph, cph, sth, cth, sps, cps = sin(ph), cos(ph), sin(th), cos(th), sin(ps), cos(ps)
+    s2ph, s2th, s2ps = sin(2 * ph), sin(2 * th), sin(2 * ps)
 
     f1 = (w * dps * cps * cth - w * dth * sps * sth
           + k1 * (dth * dps + w * dth * cph * sps * sth + w * dth * cps * sph
@@ -188,7 +197,7 @@ def attitude_f(chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float,
           + k3 * (dph * dth + w * dph * cps * cph - w * dph * sps * sth * sph
                   - w * dth * sps * cth - 0.5 * w2 * s2ps * cth * cph
                   + 0.5 * w2 * sps**2 * sph * s2th + sigma * 1.5 * w2 * s2th * sph))
-    return np.stack([f1, f2, f3])
+    return pack([f1, f2, f3])
 
 
 def _plant_derivative(x: np.ndarray, ua: np.ndarray, d: np.ndarray, k, omega0, sigma,
