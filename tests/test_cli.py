@@ -27,8 +27,10 @@ def test_simulate_as_printed_reports_the_loss(tmp_path, capsys):
                  str(tmp_path)])
     assert code == 1
     assert "left the prescribed bound at t = 2.9" in capsys.readouterr().out
-    stopped = json.loads((tmp_path / "metrics.json").read_text())["run"]["stopped"]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    stopped = metrics["run"]["stopped"]
     assert stopped["reason"] == "BoundViolationError" and 2.8 < stopped["time"] < 3.0
+    assert metrics["bound_held"]["value"] is False
 
 
 def test_bad_step_is_reported(tmp_path, capsys):

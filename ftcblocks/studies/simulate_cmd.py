@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from ..errors import SimulationError
+from ..errors import BoundViolationError, SimulationError
 from ..loop import paper_loop
 from ..metrics import tracking_metrics
 from ..simulate import ENGINES, simulate, trajectory_frame
@@ -61,6 +61,11 @@ def run(out_dir: str | Path, *, scenario: str = "paper", observer: str = "ilo",
     frame[cols].to_csv(out / "trajectory.csv", index=False)
     metrics = tracking_metrics(frame)
     violation = resp.violation
+    if isinstance(violation, BoundViolationError):
+        # The kept samples end just before the loss: the run as a whole did not hold it.
+        metrics["bound_held"]["value"] = False
+        metrics["bound_held"]["definition"] += (
+            f"; the run stopped when the error left the bound at t = {violation.time:.6g} s")
     metrics["run"] = {
         **loop.ftc.labels, "engine": engine, "wall_time_s": elapsed,
         "stopped": None if violation is None else {
