@@ -22,9 +22,14 @@ from ftcblocks.benches import observer_bench, observer_bench_initial_state
 from ftcblocks.simulate import time_grid
 
 
-def pade_accuracy(t_final: float = 3.0, *, orders=(1, 2, 3, 4, 5, 6, 8, 10),
-                  steps=(1e-3, 2.5e-4), rtol: float = 1e-8, atol: float = 1e-10
-                  ) -> pd.DataFrame:
+def pade_accuracy(
+    t_final: float = 3.0,
+    *,
+    orders=(1, 2, 3, 4, 5, 6, 8, 10),
+    steps=(1e-3, 2.5e-4),
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+) -> pd.DataFrame:
     """Relative RMS difference of the Padé observer's d̂ from the sampled observer's.
 
     Parameters
@@ -49,9 +54,14 @@ def pade_accuracy(t_final: float = 3.0, *, orders=(1, 2, 3, 4, 5, 6, 8, 10),
     for n in orders:
         bench = observer_bench(timebase="continuous", pade_order=n)
         start = time.perf_counter()
-        resp = ct.input_output_response(bench, grid, 0, observer_bench_initial_state(bench),
-                                        solve_ivp_method="RK45",
-                                        solve_ivp_kwargs=dict(rtol=rtol, atol=atol))
+        resp = ct.input_output_response(
+            bench,
+            grid,
+            0,
+            observer_bench_initial_state(bench),
+            solve_ivp_method="RK45",
+            solve_ivp_kwargs=dict(rtol=rtol, atol=atol),
+        )
         wall = time.perf_counter() - start
         dhat = resp.outputs[3:6]
         scale = np.sqrt(np.mean(dhat**2))

@@ -6,8 +6,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 
-def as_vector(value: ArrayLike, n: int, name: str, *, positive: bool = False,
-              nonnegative: bool = False) -> np.ndarray:
+def as_vector(
+    value: ArrayLike, n: int, name: str, *, positive: bool = False, nonnegative: bool = False
+) -> np.ndarray:
     """Return ``value`` as a float vector of length ``n`` (a scalar is broadcast).
 
     Parameters

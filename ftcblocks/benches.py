@@ -25,10 +25,14 @@ from .sources import DisturbanceSignal, disturbance_source
 __all__ = ["observer_bench", "observer_bench_initial_state"]
 
 
-def observer_bench(gains: LearningObserverGains | None = None,
-                   disturbance: DisturbanceSignal | None = None, *,
-                   timebase: str = "sampled", h: float | None = 1e-3,
-                   pade_order: int = DEFAULT_PADE_ORDER) -> ct.InterconnectedSystem:
+def observer_bench(
+    gains: LearningObserverGains | None = None,
+    disturbance: DisturbanceSignal | None = None,
+    *,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
+    pade_order: int = DEFAULT_PADE_ORDER,
+) -> ct.InterconnectedSystem:
     """A plant (f ≡ 0, u = 0) driven by ``disturbance`` and watched by a learning observer.
 
     Parameters
@@ -52,25 +56,41 @@ def observer_bench(gains: LearningObserverGains | None = None,
     model = PlantModel(inertia=(1.0, 1.0, 1.0), omega0=0.0)
     hh = h if timebase == "sampled" else None
     plant = attitude_plant(model, timebase=timebase, h=hh)
-    obs = learning_observer(gains, model=model, timebase=timebase, h=hh,
-                            pade_order=pade_order)
+    obs = learning_observer(gains, model=model, timebase=timebase, h=hh, pade_order=pade_order)
     src = disturbance_source(disturbance, timebase=timebase, h=hh)
     m = model.n_thrusters
-    zero_thrust = ct.nlsys(None, lambda t, x, u, p: np.zeros(m), inputs=0,
-                           outputs=signal_names("u", m), name="zero_thrust",
-                           dt=timebase_dt(timebase, hh))
+    zero_thrust = ct.nlsys(
+        None,
+        lambda t, x, u, p: np.zeros(m),
+        inputs=0,
+        outputs=signal_names("u", m),
+        name="zero_thrust",
+        dt=timebase_dt(timebase, hh),
+    )
     # The plant reads ua; with no fault the delivered thrust is the commanded one.
-    ua = ct.nlsys(None, lambda t, x, u, p: u, inputs=signal_names("u", m),
-                  outputs=signal_names("ua", m), name="ideal_actuator",
-                  dt=timebase_dt(timebase, hh))
-    return ct.interconnect([plant, obs, src, zero_thrust, ua], inputs=[],
-                           outputs=signal_names("d", 3) + signal_names("dhat", 3)
-                           + signal_names("chi2", 3) + signal_names("chi2hat", 3),
-                           name=f"observer_bench_{timebase}", check_unused=False)
+    ua = ct.nlsys(
+        None,
+        lambda t, x, u, p: u,
+        inputs=signal_names("u", m),
+        outputs=signal_names("ua", m),
+        name="ideal_actuator",
+        dt=timebase_dt(timebase, hh),
+    )
+    return ct.interconnect(
+        [plant, obs, src, zero_thrust, ua],
+        inputs=[],
+        outputs=signal_names("d", 3)
+        + signal_names("dhat", 3)
+        + signal_names("chi2", 3)
+        + signal_names("chi2hat", 3),
+        name=f"observer_bench_{timebase}",
+        check_unused=False,
+    )
 
 
-def observer_bench_initial_state(bench: ct.InterconnectedSystem,
-                                 chi2_0: ArrayLike = (0.5, 1.0, 0.7)) -> np.ndarray:
+def observer_bench_initial_state(
+    bench: ct.InterconnectedSystem, chi2_0: ArrayLike = (0.5, 1.0, 0.7)
+) -> np.ndarray:
     """Initial state of :func:`observer_bench`: χ₁(0) = 0, χ₂(0) = χ̂₂(0) = ``chi2_0``.
 
     Parameters
@@ -81,6 +101,11 @@ def observer_bench_initial_state(bench: ct.InterconnectedSystem,
         Initial rates [rad/s].
     """
     plant, obs = bench.syslist[0], bench.syslist[1]
-    return np.concatenate([np.zeros(3), np.asarray(chi2_0, float),
-                           observer_initial_state(obs, chi2_0),
-                           np.zeros(bench.nstates - plant.nstates - obs.nstates)])
+    return np.concatenate(
+        [
+            np.zeros(3),
+            np.asarray(chi2_0, float),
+            observer_initial_state(obs, chi2_0),
+            np.zeros(bench.nstates - plant.nstates - obs.nstates),
+        ]
+    )

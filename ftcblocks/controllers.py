@@ -85,8 +85,12 @@ class ControllerGains:
 
     def params(self, prefix: str) -> dict:
         """Parameter dict for a controller block, keys ``prefix + '.' + name``."""
-        return {f"{prefix}.lambda1": self.lambda1, f"{prefix}.lambda2": self.lambda2,
-                f"{prefix}.nu": self.nu, f"{prefix}.epsilon": self.epsilon}
+        return {
+            f"{prefix}.lambda1": self.lambda1,
+            f"{prefix}.lambda2": self.lambda2,
+            f"{prefix}.nu": self.nu,
+            f"{prefix}.epsilon": self.epsilon,
+        }
 
 
 def robust_term(z2, kind: str, epsilon: float):
@@ -135,12 +139,15 @@ def check_inside_bound(t: float, e, phi, lower, upper) -> None:
             f"the tracking error left the prescribed bound at t = {t:.6g} s on axis {axis}"
             f"{where}: e = {err:.6g} rad, bound ({lo_i:.6g}, {hi_i:.6g}) rad, "
             f"beyond it by {abs(err) - abs(edge):.3g} rad",
-            time=t, axis=axis, error=err, bound=edge, run=run,
+            time=t,
+            axis=axis,
+            error=err,
+            bound=edge,
+            run=run,
         )
 
 
-def ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower,
-                        upper):
+def ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper):
     """PPB virtual control: returns (z₁, η, α₁, α̇₁).
 
     Parameters
@@ -166,8 +173,12 @@ def ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, de
     h_dot = eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper)
     z1_dot = eta_ * (e_dot - phi_dot * e / phi)
     alpha1 = -lambda1 * h * z1 + yd_dot + phi_dot / phi * e
-    alpha1_dot = (-lambda1 * (h_dot * z1 + h * z1_dot) + yd_ddot
-                  + (phi_ddot / phi - phi_dot**2 / phi**2) * e + phi_dot / phi * e_dot)
+    alpha1_dot = (
+        -lambda1 * (h_dot * z1 + h * z1_dot)
+        + yd_ddot
+        + (phi_ddot / phi - phi_dot**2 / phi**2) * e
+        + phi_dot / phi * e_dot
+    )
     return z1, eta_, alpha1, alpha1_dot
 
 
@@ -187,8 +198,9 @@ def backstepping_virtual_control(e, e_dot, yd_dot, yd_ddot, lambda1):
     return e, np.ones_like(e), -lambda1 * e + yd_dot, -lambda1 * e_dot + yd_ddot
 
 
-def control_input(z1, eta_, alpha1, alpha1_dot, chi2, f, dhat, lambda2, nu, robust, epsilon,
-                  J_pinv):
+def control_input(
+    z1, eta_, alpha1, alpha1_dot, chi2, f, dhat, lambda2, nu, robust, epsilon, J_pinv
+):
     """u = J⁺[−η z₁ − f − d̂ + α̇₁ − Λ₂ z₂ − ν ρ(z₂)], z₂ = χ₂ − α₁, ρ = sgn or tanh(·/ε).
 
     Parameters
@@ -213,15 +225,26 @@ def control_input(z1, eta_, alpha1, alpha1_dot, chi2, f, dhat, lambda2, nu, robu
         Pseudo-inverse of the nominal thruster matrix.
     """
     z2 = chi2 - alpha1
-    accel = (-eta_ * z1 - f - dhat + alpha1_dot - column(lambda2, z2) * z2
-             - nu * robust_term(z2, robust, epsilon))
+    accel = (
+        -eta_ * z1
+        - f
+        - dhat
+        + alpha1_dot
+        - column(lambda2, z2) * z2
+        - nu * robust_term(z2, robust, epsilon)
+    )
     return J_pinv @ accel
 
 
 #: Inputs every controller block takes, in order.
-CONTROLLER_INPUTS = (signal_names("chi1", 3) + signal_names("chi2", 3) + signal_names("dhat", 3)
-                     + signal_names("yd", 3) + signal_names("yd_dot", 3)
-                     + signal_names("yd_ddot", 3))
+CONTROLLER_INPUTS = (
+    signal_names("chi1", 3)
+    + signal_names("chi2", 3)
+    + signal_names("dhat", 3)
+    + signal_names("yd", 3)
+    + signal_names("yd_dot", 3)
+    + signal_names("yd_ddot", 3)
+)
 
 
 def _controller_block(virtual, gains, model, *, timebase, h, name, extra_params):
@@ -234,26 +257,40 @@ def _controller_block(virtual, gains, model, *, timebase, h, name, extra_params)
     robust = gains.robust
 
     def out(t, x, u, params):
-        chi1, chi2, dhat, yd, yd_dot, yd_ddot = (u[3 * i:3 * i + 3] for i in range(6))
+        chi1, chi2, dhat, yd, yd_dot, yd_ddot = (u[3 * i : 3 * i + 3] for i in range(6))
         lambda1, lambda2, nu, epsilon = (params[key] for key in gain_keys)
         k, omega0, sigma = (params[key] for key in model_keys)
-        z1, eta_, alpha1, alpha1_dot = virtual(t, chi1 - yd, chi2 - yd_dot, yd_dot, yd_ddot,
-                                               lambda1, params)
+        z1, eta_, alpha1, alpha1_dot = virtual(
+            t, chi1 - yd, chi2 - yd_dot, yd_dot, yd_ddot, lambda1, params
+        )
         f = attitude_f(chi1, chi2, k, omega0, sigma)
-        return control_input(z1, eta_, alpha1, alpha1_dot, chi2, f, dhat, lambda2, nu, robust,
-                             epsilon, J_pinv)
+        return control_input(
+            z1, eta_, alpha1, alpha1_dot, chi2, f, dhat, lambda2, nu, robust, epsilon, J_pinv
+        )
 
     params = {**gains.params(name), **model.params(name), **extra_params}
     params.pop(f"{name}.J")  # J enters through J⁺, fixed at build time
-    return ct.nlsys(None, out, inputs=CONTROLLER_INPUTS, outputs=signal_names("u", m),
-                    params=params, name=name, dt=timebase_dt(timebase, h))
+    return ct.nlsys(
+        None,
+        out,
+        inputs=CONTROLLER_INPUTS,
+        outputs=signal_names("u", m),
+        params=params,
+        name=name,
+        dt=timebase_dt(timebase, h),
+    )
 
 
-def ppb_controller(performance: PerformanceFunction | None = None,
-                   gains: ControllerGains | None = None, *, model: PlantModel | None = None,
-                   timebase: str = "sampled", h: float | None = 1e-3,
-                   on_violation: str = "raise", name: str = "controller"
-                   ) -> ct.NonlinearIOSystem:
+def ppb_controller(
+    performance: PerformanceFunction | None = None,
+    gains: ControllerGains | None = None,
+    *,
+    model: PlantModel | None = None,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
+    on_violation: str = "raise",
+    name: str = "controller",
+) -> ct.NonlinearIOSystem:
     """The prescribed-performance backstepping fault-tolerant controller.
 
     Parameters
@@ -291,24 +328,36 @@ def ppb_controller(performance: PerformanceFunction | None = None,
     def virtual(t, e, e_dot, yd_dot, yd_ddot, lambda1, params):
         phi0, phi_inf, delta, lower, upper = (params[key] for key in perf_keys)
         if on_violation == "raise":
-            phi = performance_function(t, column(phi0, e), column(phi_inf, e),
-                                       column(delta, e))[0]
+            phi = performance_function(t, column(phi0, e), column(phi_inf, e), column(delta, e))[0]
             check_inside_bound(t, e, phi, lower, upper)
-            return ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf,
-                                       delta, lower, upper)
+            return ppb_virtual_control(
+                t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper
+            )
         # Outside the bound γ is undefined: NaN thrust marks the run, without warnings.
         with np.errstate(invalid="ignore", divide="ignore"):
-            return ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf,
-                                       delta, lower, upper)
+            return ppb_virtual_control(
+                t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper
+            )
 
-    return _controller_block(virtual, gains, model, timebase=timebase, h=h, name=name,
-                             extra_params=performance.params(name))
+    return _controller_block(
+        virtual,
+        gains,
+        model,
+        timebase=timebase,
+        h=h,
+        name=name,
+        extra_params=performance.params(name),
+    )
 
 
-def backstepping_controller(gains: ControllerGains | None = None, *,
-                            model: PlantModel | None = None, timebase: str = "sampled",
-                            h: float | None = 1e-3, name: str = "controller"
-                            ) -> ct.NonlinearIOSystem:
+def backstepping_controller(
+    gains: ControllerGains | None = None,
+    *,
+    model: PlantModel | None = None,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
+    name: str = "controller",
+) -> ct.NonlinearIOSystem:
     """The backstepping fault-tolerant controller without the prescribed bound.
 
     Parameters
@@ -333,5 +382,6 @@ def backstepping_controller(gains: ControllerGains | None = None, *,
     def virtual(t, e, e_dot, yd_dot, yd_ddot, lambda1, params):
         return backstepping_virtual_control(e, e_dot, yd_dot, yd_ddot, lambda1)
 
-    return _controller_block(virtual, gains, model, timebase=timebase, h=h, name=name,
-                             extra_params={})
+    return _controller_block(
+        virtual, gains, model, timebase=timebase, h=h, name=name, extra_params={}
+    )

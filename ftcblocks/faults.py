@@ -100,8 +100,12 @@ class ActuatorFault:
 
     def params(self, prefix: str) -> dict:
         """Parameter dict for the fault block, keys ``prefix + '.' + name``."""
-        return {f"{prefix}.effectiveness": self.effectiveness, f"{prefix}.bias": self.bias,
-                f"{prefix}.onset": self.onset, f"{prefix}.ramp": self.ramp}
+        return {
+            f"{prefix}.effectiveness": self.effectiveness,
+            f"{prefix}.bias": self.bias,
+            f"{prefix}.onset": self.onset,
+            f"{prefix}.ramp": self.ramp,
+        }
 
 
 def fault_fraction(t: float, onset: np.ndarray, ramp: np.ndarray) -> np.ndarray:
@@ -137,8 +141,9 @@ def bias_at(t: float, bias, onset, ramp) -> np.ndarray:
     return column(bias, frac) * column(frac, bias)
 
 
-def delivered_thrust(u: np.ndarray, effectiveness: np.ndarray, bias: np.ndarray,
-                     limit: np.ndarray | float = np.inf) -> np.ndarray:
+def delivered_thrust(
+    u: np.ndarray, effectiveness: np.ndarray, bias: np.ndarray, limit: np.ndarray | float = np.inf
+) -> np.ndarray:
     """u_a = Λ sat(u) + Δu for commanded thrust ``u`` (m,) or (m, B).
 
     Parameters
@@ -155,8 +160,7 @@ def delivered_thrust(u: np.ndarray, effectiveness: np.ndarray, bias: np.ndarray,
     return column(effectiveness, u) * np.clip(u, -limit, limit) + column(bias, u)
 
 
-def lumped_disturbance(J: np.ndarray, u: np.ndarray, ua: np.ndarray, d: np.ndarray
-                       ) -> np.ndarray:
+def lumped_disturbance(J: np.ndarray, u: np.ndarray, ua: np.ndarray, d: np.ndarray) -> np.ndarray:
     """d_l = J (u_a − u) + d, the disturbance the observers must estimate.
 
     Without saturation u_a − u = Δu + (Λ − I)u, so this is the spec's
@@ -176,9 +180,15 @@ def lumped_disturbance(J: np.ndarray, u: np.ndarray, ua: np.ndarray, d: np.ndarr
     return J @ (ua - u) + d
 
 
-def actuator_fault(fault: ActuatorFault | None = None, *, J: ArrayLike | None = None,
-                   limit: ArrayLike = np.inf, timebase: str = "continuous",
-                   h: float | None = None, name: str = "fault") -> ct.NonlinearIOSystem:
+def actuator_fault(
+    fault: ActuatorFault | None = None,
+    *,
+    J: ArrayLike | None = None,
+    limit: ArrayLike = np.inf,
+    timebase: str = "continuous",
+    h: float | None = None,
+    name: str = "fault",
+) -> ct.NonlinearIOSystem:
     """The actuator fault as a static block.
 
     Parameters
@@ -208,23 +218,29 @@ def actuator_fault(fault: ActuatorFault | None = None, *, J: ArrayLike | None = 
     m = J.shape[1]
     fault = ActuatorFault.healthy(m) if fault is None else fault
     if fault.n_thrusters != m:
-        raise ValueError(f"the fault describes {fault.n_thrusters} thrusters but J has {m} "
-                         "columns; give one effectiveness and bias per thruster")
+        raise ValueError(
+            f"the fault describes {fault.n_thrusters} thrusters but J has {m} "
+            "columns; give one effectiveness and bias per thruster"
+        )
     limit = np.broadcast_to(np.asarray(limit, dtype=float), (m,)).copy()
     if np.any(np.isnan(limit)) or np.any(limit <= 0):
         raise ValueError(f"limit must be > 0 per thruster (inf for none); got {limit}")
-    keys = [f"{name}.{key}" for key in ("effectiveness", "bias", "onset", "ramp", "limit",
-                                        "J")]
+    keys = [f"{name}.{key}" for key in ("effectiveness", "bias", "onset", "ramp", "limit", "J")]
 
     def out(t, x, inp, params):
         lam_f, bias_f, onset, ramp, lim, J_true = (params[key] for key in keys)
-        u, d = inp[:m], inp[m:m + 3]
+        u, d = inp[:m], inp[m : m + 3]
         lam = effectiveness_at(t, lam_f, onset, ramp)
         bias = bias_at(t, bias_f, onset, ramp)
         ua = delivered_thrust(u, lam, bias, lim)
         return np.concatenate([ua, lumped_disturbance(J_true, u, ua, d)])
 
-    return ct.nlsys(None, out, inputs=signal_names("u", m) + signal_names("d", 3),
-                    outputs=signal_names("ua", m) + signal_names("d_l", 3), name=name,
-                    params={**fault.params(name), f"{name}.limit": limit, f"{name}.J": J},
-                    dt=timebase_dt(timebase, h))
+    return ct.nlsys(
+        None,
+        out,
+        inputs=signal_names("u", m) + signal_names("d", 3),
+        outputs=signal_names("ua", m) + signal_names("d_l", 3),
+        name=name,
+        params={**fault.params(name), f"{name}.limit": limit, f"{name}.J": J},
+        dt=timebase_dt(timebase, h),
+    )

@@ -30,14 +30,33 @@ from .scenarios import Scenario, get_scenario
 from .signals import signal_names
 from .sources import disturbance_source, reference_source
 
-__all__ = ["tracking_monitor", "closed_loop", "paper_loop", "loop_initial_state", "LoopInfo",
-           "LOOP_OUTPUTS"]
+__all__ = [
+    "tracking_monitor",
+    "closed_loop",
+    "paper_loop",
+    "loop_initial_state",
+    "LoopInfo",
+    "LOOP_OUTPUTS",
+]
 
 ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
 
 #: Signals every assembled loop outputs, by base name (length 3 unless thrust: m).
-LOOP_OUTPUTS = ("chi1", "chi2", "e", "bound", "bound_lo", "bound_hi", "u", "ua", "dhat", "d_l",
-                "chi2hat", "yd", "d")
+LOOP_OUTPUTS = (
+    "chi1",
+    "chi2",
+    "e",
+    "bound",
+    "bound_lo",
+    "bound_hi",
+    "u",
+    "ua",
+    "dhat",
+    "d_l",
+    "chi2hat",
+    "yd",
+    "d",
+)
 
 
 @dataclass
@@ -75,9 +94,13 @@ class LoopInfo:
     labels: dict | None = None
 
 
-def tracking_monitor(performance: PerformanceFunction | None = None, *,
-                     timebase: str = "sampled", h: float | None = 1e-3,
-                     name: str = "monitor") -> ct.NonlinearIOSystem:
+def tracking_monitor(
+    performance: PerformanceFunction | None = None,
+    *,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
+    name: str = "monitor",
+) -> ct.NonlinearIOSystem:
     """Tracking error and prescribed band, for plots and checks.
 
     Parameters
@@ -101,23 +124,38 @@ def tracking_monitor(performance: PerformanceFunction | None = None, *,
 
     def out(t, x, u, params):
         e = u[0:3] - u[3:6]
-        phi = np.broadcast_to(column(performance_function(t, perf.phi0, perf.phi_inf,
-                                                          perf.delta)[0], e), e.shape)
-        return np.concatenate([e, phi, -column(perf.lower, e) * phi,
-                               column(perf.upper, e) * phi])
+        phi = np.broadcast_to(
+            column(performance_function(t, perf.phi0, perf.phi_inf, perf.delta)[0], e), e.shape
+        )
+        return np.concatenate([e, phi, -column(perf.lower, e) * phi, column(perf.upper, e) * phi])
 
-    return ct.nlsys(None, out, inputs=signal_names("chi1", 3) + signal_names("yd", 3),
-                    outputs=signal_names("e", 3) + signal_names("bound", 3)
-                    + signal_names("bound_lo", 3) + signal_names("bound_hi", 3),
-                    name=name, dt=timebase_dt(timebase, h))
+    return ct.nlsys(
+        None,
+        out,
+        inputs=signal_names("chi1", 3) + signal_names("yd", 3),
+        outputs=signal_names("e", 3)
+        + signal_names("bound", 3)
+        + signal_names("bound_lo", 3)
+        + signal_names("bound_hi", 3),
+        name=name,
+        dt=timebase_dt(timebase, h),
+    )
 
 
-def closed_loop(*, plant: ct.NonlinearIOSystem, fault: ct.NonlinearIOSystem,
-                observer: ct.NonlinearIOSystem, controller: ct.NonlinearIOSystem,
-                reference: ct.NonlinearIOSystem, disturbance: ct.NonlinearIOSystem,
-                monitor: ct.NonlinearIOSystem, performance: PerformanceFunction,
-                enforces_bound: bool = False, name: str = "closed_loop",
-                **info) -> ct.InterconnectedSystem:
+def closed_loop(
+    *,
+    plant: ct.NonlinearIOSystem,
+    fault: ct.NonlinearIOSystem,
+    observer: ct.NonlinearIOSystem,
+    controller: ct.NonlinearIOSystem,
+    reference: ct.NonlinearIOSystem,
+    disturbance: ct.NonlinearIOSystem,
+    monitor: ct.NonlinearIOSystem,
+    performance: PerformanceFunction,
+    enforces_bound: bool = False,
+    name: str = "closed_loop",
+    **info,
+) -> ct.InterconnectedSystem:
     """Interconnect the blocks of the loop by signal name.
 
     Parameters
@@ -139,27 +177,44 @@ def closed_loop(*, plant: ct.NonlinearIOSystem, fault: ct.NonlinearIOSystem,
         No external inputs; outputs :data:`LOOP_OUTPUTS`.  ``loop.ftc`` holds a
         :class:`LoopInfo`.
     """
-    blocks = dict(plant=plant, fault=fault, observer=observer, controller=controller,
-                  reference=reference, disturbance=disturbance, monitor=monitor)
+    blocks = dict(
+        plant=plant,
+        fault=fault,
+        observer=observer,
+        controller=controller,
+        reference=reference,
+        disturbance=disturbance,
+        monitor=monitor,
+    )
     dts = {role: sys.dt for role, sys in blocks.items()}
     distinct = {dt for dt in dts.values() if dt is not None}
     if len(distinct) > 1:
-        raise ValueError(f"all blocks must share one timebase (python-control cannot mix "
-                         f"continuous and discrete blocks); got dt by role {dts}")
+        raise ValueError(
+            f"all blocks must share one timebase (python-control cannot mix "
+            f"continuous and discrete blocks); got dt by role {dts}"
+        )
     dt = distinct.pop() if distinct else 0
     m = plant.ninputs - 3
     outputs = []
     for base in LOOP_OUTPUTS:
         outputs += signal_names(base, m if base in ("u", "ua") else 3)
-    loop = ct.interconnect(list(blocks.values()), inputs=[], outputs=outputs, name=name,
-                           dt=dt, check_unused=False)
-    loop.ftc = LoopInfo(blocks=blocks, timebase="continuous" if dt == 0 else "sampled", dt=dt,
-                        performance=performance, enforces_bound=enforces_bound, **info)
+    loop = ct.interconnect(
+        list(blocks.values()), inputs=[], outputs=outputs, name=name, dt=dt, check_unused=False
+    )
+    loop.ftc = LoopInfo(
+        blocks=blocks,
+        timebase="continuous" if dt == 0 else "sampled",
+        dt=dt,
+        performance=performance,
+        enforces_bound=enforces_bound,
+        **info,
+    )
     return loop
 
 
-def loop_initial_state(loop: ct.InterconnectedSystem, chi1_0: ArrayLike,
-                       chi2_0: ArrayLike) -> np.ndarray:
+def loop_initial_state(
+    loop: ct.InterconnectedSystem, chi1_0: ArrayLike, chi2_0: ArrayLike
+) -> np.ndarray:
     """Initial state of an assembled loop: plant at (χ₁(0), χ₂(0)), observer χ̂₂(0) = χ₂(0).
 
     Parameters
@@ -182,11 +237,20 @@ def loop_initial_state(loop: ct.InterconnectedSystem, chi1_0: ArrayLike,
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
-def paper_loop(scenario: str | Scenario = "paper", *, observer: str = "ilo",
-               controller: str = "ppb", timebase: str = "sampled", h: float = 1e-3,
-               pade_order: int = DEFAULT_PADE_ORDER, robust: str | None = None,
-               epsilon: float | None = None, substeps: int = 1,
-               on_violation: str = "raise", **blocks) -> ct.InterconnectedSystem:
+def paper_loop(
+    scenario: str | Scenario = "paper",
+    *,
+    observer: str = "ilo",
+    controller: str = "ppb",
+    timebase: str = "sampled",
+    h: float = 1e-3,
+    pade_order: int = DEFAULT_PADE_ORDER,
+    robust: str | None = None,
+    epsilon: float | None = None,
+    substeps: int = 1,
+    on_violation: str = "raise",
+    **blocks,
+) -> ct.InterconnectedSystem:
     """Build the paper's closed loop (or a variant) in one call.
 
     Parameters
@@ -238,31 +302,53 @@ def paper_loop(scenario: str | Scenario = "paper", *, observer: str = "ilo",
     gains = sc.observer_gains if observer == "ilo" else sc.observer_gains.traditional()
     cg = sc.controller_gains
     robust = robust or ("sgn" if timebase == "sampled" else "tanh")
-    cg = ControllerGains(cg.lambda1, cg.lambda2, cg.nu, robust,
-                         cg.epsilon if epsilon is None else epsilon)
+    cg = ControllerGains(
+        cg.lambda1, cg.lambda2, cg.nu, robust, cg.epsilon if epsilon is None else epsilon
+    )
 
-    unknown = set(blocks) - {"plant", "fault", "observer_block", "controller_block",
-                             "reference", "disturbance", "monitor"}
+    unknown = set(blocks) - {
+        "plant",
+        "fault",
+        "observer_block",
+        "controller_block",
+        "reference",
+        "disturbance",
+        "monitor",
+    }
     if unknown:
         raise ValueError(f"unknown block role(s) {sorted(unknown)}")
     parts = dict(
         plant=blocks.get("plant") or attitude_plant(sc.plant, substeps=substeps, **kw),
         fault=blocks.get("fault") or actuator_fault(sc.fault, J=sc.plant.J, **kw),
-        observer=blocks.get("observer_block") or learning_observer(
-            gains, model=sc.plant, pade_order=pade_order, timebase=timebase, h=hh),
-        controller=blocks.get("controller_block") or (
+        observer=blocks.get("observer_block")
+        or learning_observer(gains, model=sc.plant, pade_order=pade_order, timebase=timebase, h=hh),
+        controller=blocks.get("controller_block")
+        or (
             ppb_controller(sc.performance, cg, model=sc.plant, on_violation=on_violation, **kw)
-            if controller == "ppb" else backstepping_controller(cg, model=sc.plant, **kw)),
+            if controller == "ppb"
+            else backstepping_controller(cg, model=sc.plant, **kw)
+        ),
         reference=blocks.get("reference") or reference_source(sc.reference, **kw),
         disturbance=blocks.get("disturbance") or disturbance_source(sc.disturbance, **kw),
         monitor=blocks.get("monitor") or tracking_monitor(sc.performance, **kw),
     )
-    labels = dict(scenario=sc.name, observer=observer, controller=controller,
-                  timebase=timebase, h=hh, robust=robust, epsilon=cg.epsilon,
-                  pade_order=pade_order if timebase == "continuous" else None)
-    loop = closed_loop(**parts, performance=sc.performance,
-                       enforces_bound=controller == "ppb" and "controller_block" not in blocks,
-                       name=f"{sc.name}-{observer}-{controller}-{timebase}",
-                       scenario=sc, labels=labels)
+    labels = dict(
+        scenario=sc.name,
+        observer=observer,
+        controller=controller,
+        timebase=timebase,
+        h=hh,
+        robust=robust,
+        epsilon=cg.epsilon,
+        pade_order=pade_order if timebase == "continuous" else None,
+    )
+    loop = closed_loop(
+        **parts,
+        performance=sc.performance,
+        enforces_bound=controller == "ppb" and "controller_block" not in blocks,
+        name=f"{sc.name}-{observer}-{controller}-{timebase}",
+        scenario=sc,
+        labels=labels,
+    )
     loop.ftc.x0 = loop_initial_state(loop, sc.chi1_0, sc.chi2_0)
     return loop

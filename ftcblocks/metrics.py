@@ -11,26 +11,35 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-__all__ = ["rmse", "convergence_time", "bound_margin", "DEFINITIONS", "tracking_metrics",
-           "signal_block"]
+__all__ = [
+    "rmse",
+    "convergence_time",
+    "bound_margin",
+    "DEFINITIONS",
+    "tracking_metrics",
+    "signal_block",
+]
 
 #: Default threshold of the tracking convergence time [rad].
 TRACKING_TOLERANCE = 0.01
 
 DEFINITIONS = {
     "rmse": "root-mean-square of e_1 over the samples with t in [t_start, t_end] [rad]",
-    "convergence_time": ("earliest time t_c such that |x(t)| <= tol for every sample "
-                         "t >= t_c (inf if the last sample is above tol) [s]"),
+    "convergence_time": (
+        "earliest time t_c such that |x(t)| <= tol for every sample "
+        "t >= t_c (inf if the last sample is above tol) [s]"
+    ),
     "bound_held": "True if -lower*phi(t) < e_1(t) < upper*phi(t) at every sample",
-    "min_margin": ("smallest distance from e_1 to the nearer bound edge over the run, "
-                   "min_t min(e - lo, hi - e) [rad] (negative: bound crossed)"),
+    "min_margin": (
+        "smallest distance from e_1 to the nearer bound edge over the run, "
+        "min_t min(e - lo, hi - e) [rad] (negative: bound crossed)"
+    ),
     "max_abs_u": "largest |u_i(t)| over samples and thrusters [thrust units]",
     "control_energy": "integral of sum_i u_i(t)^2 dt by the trapezoidal rule",
 }
 
 
-def rmse(t: ArrayLike, x: ArrayLike, *, window: tuple[float, float] | None = None
-         ) -> np.ndarray:
+def rmse(t: ArrayLike, x: ArrayLike, *, window: tuple[float, float] | None = None) -> np.ndarray:
     """Root-mean-square of each row of ``x`` over the samples whose time is in ``window``.
 
     Parameters
@@ -45,8 +54,7 @@ def rmse(t: ArrayLike, x: ArrayLike, *, window: tuple[float, float] | None = Non
     t, x = np.asarray(t), np.atleast_2d(x)
     mask = np.ones_like(t, dtype=bool) if window is None else (t >= window[0]) & (t <= window[1])
     if not mask.any():
-        raise ValueError(f"the window {window} contains no sample (run spans "
-                         f"[{t[0]}, {t[-1]}] s)")
+        raise ValueError(f"the window {window} contains no sample (run spans [{t[0]}, {t[-1]}] s)")
     return np.sqrt(np.mean(x[:, mask] ** 2, axis=1))
 
 
@@ -106,8 +114,12 @@ def signal_block(frame: pd.DataFrame, base: str) -> np.ndarray:
     return frame[cols].to_numpy().T
 
 
-def tracking_metrics(frame: pd.DataFrame, *, tol: float = TRACKING_TOLERANCE,
-                     window: tuple[float, float] | None = None) -> dict:
+def tracking_metrics(
+    frame: pd.DataFrame,
+    *,
+    tol: float = TRACKING_TOLERANCE,
+    window: tuple[float, float] | None = None,
+) -> dict:
     """Per-axis tracking metrics of a run, each with its definition.
 
     Parameters
@@ -136,15 +148,19 @@ def tracking_metrics(frame: pd.DataFrame, *, tol: float = TRACKING_TOLERANCE,
 
     conv = convergence_time(t, e, tol)
     return {
-        "rmse": entry(rmse(t, e, window=win).tolist(),
-                      DEFINITIONS["rmse"] + f"; window [{win[0]:g}, {win[1]:g}] s"),
-        "convergence_time": entry([None if np.isinf(c) else float(c) for c in conv],
-                                  DEFINITIONS["convergence_time"] + f"; x = e_1, tol = {tol:g} "
-                                  "rad; null = not converged"),
+        "rmse": entry(
+            rmse(t, e, window=win).tolist(),
+            DEFINITIONS["rmse"] + f"; window [{win[0]:g}, {win[1]:g}] s",
+        ),
+        "convergence_time": entry(
+            [None if np.isinf(c) else float(c) for c in conv],
+            DEFINITIONS["convergence_time"] + f"; x = e_1, tol = {tol:g} rad; null = not converged",
+        ),
         "bound_held": entry(bool(np.all(margin > 0)), DEFINITIONS["bound_held"]),
         "min_margin": entry(margin.tolist(), DEFINITIONS["min_margin"]),
         "max_abs_u": entry(float(np.max(np.abs(u))), DEFINITIONS["max_abs_u"]),
-        "control_energy": entry(float(np.trapezoid(np.sum(u**2, axis=0), t)),
-                                DEFINITIONS["control_energy"]),
+        "control_energy": entry(
+            float(np.trapezoid(np.sum(u**2, axis=0), t)), DEFINITIONS["control_energy"]
+        ),
         "t_final": entry(float(t[-1]), "last simulated time [s]"),
     }

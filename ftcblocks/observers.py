@@ -104,13 +104,16 @@ class LearningObserverGains:
 
     def params(self, prefix: str) -> dict:
         """Parameter dict for the observer block, keys ``prefix + '.' + name``."""
-        return {f"{prefix}.q": self.q, f"{prefix}.l1": self.l1, f"{prefix}.l2": self.l2,
-                f"{prefix}.l3": self.l3}
+        return {
+            f"{prefix}.q": self.q,
+            f"{prefix}.l1": self.l1,
+            f"{prefix}.l2": self.l2,
+            f"{prefix}.l3": self.l3,
+        }
 
 
 @lru_cache(maxsize=64)
-def pade_realization(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                        float]:
+def pade_realization(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """State-space (A, B, C, D) of the diagonal Padé approximant of e^{−s·delay}.
 
     The companion form of ``control.pade`` is diagonally rescaled (``scipy.linalg.
@@ -161,8 +164,11 @@ def learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
     l1, l2, l3 : ndarray
         Gains, shape (3,) or (3, B).
     """
-    return (column(l1, xtilde) * dhat_delayed + column(l2, xtilde) * xtilde
-            + column(l3, xtilde) * xtilde_delayed)
+    return (
+        column(l1, xtilde) * dhat_delayed
+        + column(l2, xtilde) * xtilde
+        + column(l3, xtilde) * xtilde_delayed
+    )
 
 
 def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
@@ -186,14 +192,20 @@ def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
         Nominal thruster matrix.
     """
     xtilde = chi2 - chi2hat
-    return attitude_f(chi1, chi2, model_k, omega0, sigma) + J @ u + column(q, xtilde) * xtilde \
-        + dhat
+    return (
+        attitude_f(chi1, chi2, model_k, omega0, sigma) + J @ u + column(q, xtilde) * xtilde + dhat
+    )
 
 
-def learning_observer(gains: LearningObserverGains | None = None, *,
-                      model: PlantModel | None = None, timebase: str = "sampled",
-                      h: float | None = 1e-3, pade_order: int = DEFAULT_PADE_ORDER,
-                      name: str = "observer") -> ct.NonlinearIOSystem:
+def learning_observer(
+    gains: LearningObserverGains | None = None,
+    *,
+    model: PlantModel | None = None,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
+    pade_order: int = DEFAULT_PADE_ORDER,
+    name: str = "observer",
+) -> ct.NonlinearIOSystem:
     """A learning observer block (ILO, or TLO when ``gains.l3`` is zero).
 
     Parameters
@@ -232,7 +244,7 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
     outputs = signal_names("dhat", 3) + signal_names("chi2hat", 3)
 
     def split(u):
-        return u[0:3], u[3:6], u[6:6 + m]
+        return u[0:3], u[3:6], u[6 : 6 + m]
 
     if timebase == "sampled":
         if h is None:
@@ -242,8 +254,11 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
 
         def unpack(x):
             tail = x.shape[1:]
-            return (x[0:3], x[3:3 + 3 * N].reshape((N, 3) + tail),
-                    x[3 + 3 * N:3 + 6 * N].reshape((N, 3) + tail))
+            return (
+                x[0:3],
+                x[3 : 3 + 3 * N].reshape((N, 3) + tail),
+                x[3 + 3 * N : 3 + 6 * N].reshape((N, 3) + tail),
+            )
 
         def estimate(x, u, params):
             chi1, chi2, _ = split(u)
@@ -258,8 +273,9 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
             dhat, xtilde = estimate(x, u, params)
             q = params[gain_keys[0]]
             k, omega0, sigma, J = (params[key] for key in model_keys)
-            chi2hat_next = chi2hat + h * observer_rate(chi1, chi2, chi2hat, ucmd, dhat,
-                                                              q, k, omega0, sigma, J)
+            chi2hat_next = chi2hat + h * observer_rate(
+                chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0, sigma, J
+            )
             tail = x.shape[1:]
             # Shift registers: newest first, the oldest (t − Tᵢ) falls off the end.
             dnext = np.concatenate([dhat[None], dhist[:-1]]).reshape((3 * N,) + tail)
@@ -270,11 +286,21 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
             dhat, _ = estimate(x, u, params)
             return np.concatenate([dhat, x[0:3]])
 
-        states = (signal_names("chi2hat", 3)
-                  + [f"dhat_hist[{j},{i}]" for j in range(N) for i in range(3)]
-                  + [f"xtilde_hist[{j},{i}]" for j in range(N) for i in range(3)])
-        return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs, states=states,
-                        params=params, name=name, dt=h)
+        states = (
+            signal_names("chi2hat", 3)
+            + [f"dhat_hist[{j},{i}]" for j in range(N) for i in range(3)]
+            + [f"xtilde_hist[{j},{i}]" for j in range(N) for i in range(3)]
+        )
+        return ct.nlsys(
+            updfcn,
+            outfcn,
+            inputs=inputs,
+            outputs=outputs,
+            states=states,
+            params=params,
+            name=name,
+            dt=h,
+        )
 
     if timebase == "continuous":
         A, B, C, D = pade_realization(gains.delay, pade_order)
@@ -282,8 +308,11 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
 
         def unpack(x):
             tail = x.shape[1:]
-            return (x[0:3], x[3:3 + 3 * n].reshape((n, 3) + tail),
-                    x[3 + 3 * n:3 + 6 * n].reshape((n, 3) + tail))
+            return (
+                x[0:3],
+                x[3 : 3 + 3 * n].reshape((n, 3) + tail),
+                x[3 + 3 * n : 3 + 6 * n].reshape((n, 3) + tail),
+            )
 
         def contract(vec, states):
             return np.tensordot(vec, states, axes=(0, 0))
@@ -295,8 +324,9 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
             _, l1, l2, l3 = (params[key] for key in gain_keys)
             # The delayed signals are C p + D·(current input); for d̂ that input is d̂ itself,
             # so solve d̂ = l₁(C p_d + D d̂) + l₂ χ̃ + l₃(C p_x + D χ̃) for d̂.
-            partial = learning_law(contract(C, pd), xtilde, contract(C, px) + D * xtilde,
-                                   l1, l2, l3)
+            partial = learning_law(
+                contract(C, pd), xtilde, contract(C, px) + D * xtilde, l1, l2, l3
+            )
             return partial / (1.0 - column(l1, xtilde) * D), xtilde
 
         def updfcn(t, x, u, params):
@@ -306,25 +336,30 @@ def learning_observer(gains: LearningObserverGains | None = None, *,
             q = params[gain_keys[0]]
             k, omega0, sigma, J = (params[key] for key in model_keys)
             tail = x.shape[1:]
-            dchi2hat = observer_rate(chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0,
-                                            sigma, J)
+            dchi2hat = observer_rate(chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0, sigma, J)
             dpd = np.tensordot(A, pd, axes=(1, 0)) + np.multiply.outer(B, dhat)
             dpx = np.tensordot(A, px, axes=(1, 0)) + np.multiply.outer(B, xtilde)
-            return np.concatenate([dchi2hat, dpd.reshape((3 * n,) + tail),
-                                   dpx.reshape((3 * n,) + tail)])
+            return np.concatenate(
+                [dchi2hat, dpd.reshape((3 * n,) + tail), dpx.reshape((3 * n,) + tail)]
+            )
 
         def outfcn(t, x, u, params):
             dhat, _ = estimate(x, u, params)
             return np.concatenate([dhat, x[0:3]])
 
         if np.any(np.abs(gains.l1 * D) >= 1):
-            raise ValueError("|l1| must be < 1: the learning law cannot be solved for d̂ "
-                             "(and the observer is unstable)")
-        states = (signal_names("chi2hat", 3)
-                  + [f"pade_dhat[{j},{i}]" for j in range(n) for i in range(3)]
-                  + [f"pade_xtilde[{j},{i}]" for j in range(n) for i in range(3)])
-        return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs, states=states,
-                        params=params, name=name)
+            raise ValueError(
+                "|l1| must be < 1: the learning law cannot be solved for d̂ "
+                "(and the observer is unstable)"
+            )
+        states = (
+            signal_names("chi2hat", 3)
+            + [f"pade_dhat[{j},{i}]" for j in range(n) for i in range(3)]
+            + [f"pade_xtilde[{j},{i}]" for j in range(n) for i in range(3)]
+        )
+        return ct.nlsys(
+            updfcn, outfcn, inputs=inputs, outputs=outputs, states=states, params=params, name=name
+        )
 
     raise ValueError(f"timebase must be 'sampled' or 'continuous'; got {timebase!r}")
 

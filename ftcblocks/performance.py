@@ -58,8 +58,10 @@ class PerformanceFunction:
         phi0 = as_vector(self.phi0, 3, "phi0", positive=True)
         phi_inf = as_vector(self.phi_inf, 3, "phi_inf", positive=True)
         if np.any(phi0 < phi_inf):
-            raise ValueError(f"phi0 must be >= phi_inf on every axis (a shrinking bound); "
-                             f"got phi0 = {phi0}, phi_inf = {phi_inf}")
+            raise ValueError(
+                f"phi0 must be >= phi_inf on every axis (a shrinking bound); "
+                f"got phi0 = {phi0}, phi_inf = {phi_inf}"
+            )
         delta = as_vector(self.delta, 3, "delta", nonnegative=True)
         for label, val in (("lower", self.lower), ("upper", self.upper)):
             arr = as_vector(val, 3, label, positive=True)
@@ -77,8 +79,9 @@ class PerformanceFunction:
     def band(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper edges (−ϕ̲φ, ϕ̄φ) at times ``t``, shape (3, len(t))."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        phi = performance_function(t[None, :], self.phi0[:, None], self.phi_inf[:, None],
-                                   self.delta[:, None])[0]
+        phi = performance_function(
+            t[None, :], self.phi0[:, None], self.phi_inf[:, None], self.delta[:, None]
+        )[0]
         return -self.lower[:, None] * phi, self.upper[:, None] * phi
 
     def check_initial_error(self, e0: ArrayLike) -> None:
@@ -103,9 +106,13 @@ class PerformanceFunction:
 
     def params(self, prefix: str) -> dict:
         """Parameter dict for a block, keys ``prefix + '.' + name``."""
-        return {f"{prefix}.phi0": self.phi0, f"{prefix}.phi_inf": self.phi_inf,
-                f"{prefix}.delta": self.delta, f"{prefix}.lower": self.lower,
-                f"{prefix}.upper": self.upper}
+        return {
+            f"{prefix}.phi0": self.phi0,
+            f"{prefix}.phi_inf": self.phi_inf,
+            f"{prefix}.delta": self.delta,
+            f"{prefix}.lower": self.lower,
+            f"{prefix}.upper": self.upper,
+        }
 
 
 def performance_function(t, phi0, phi_inf, delta):
@@ -205,7 +212,13 @@ def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper):
     """
     lower, upper = column(lower, e), column(upper, e)
     h = eta_inverse(e, phi, lower, upper)
-    return (2.0 / (lower + upper) * (((upper - lower) * phi - 2.0 * e) * e_dot
-                                     + (2.0 * lower * upper * phi + (upper - lower) * e)
-                                     * phi_dot) / phi
-            - h * phi_dot / phi)
+    return (
+        2.0
+        / (lower + upper)
+        * (
+            ((upper - lower) * phi - 2.0 * e) * e_dot
+            + (2.0 * lower * upper * phi + (upper - lower) * e) * phi_dot
+        )
+        / phi
+        - h * phi_dot / phi
+    )

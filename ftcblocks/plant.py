@@ -143,8 +143,9 @@ class PlantModel:
         }
 
 
-def attitude_f(chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float,
-               sigma: float) -> np.ndarray:
+def attitude_f(
+    chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float, sigma: float
+) -> np.ndarray:
     """The paper's attitude drift f(χ) (spec §1), vectorized over a trailing batch axis.
 
     Parameters
@@ -181,6 +182,8 @@ def attitude_f(chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float,
     sph, cph, sth, cth, sps, cps = sin(ph), cos(ph), sin(th), cos(th), sin(ps), cos(ps)
     s2ph, s2th, s2ps = sin(2 * ph), sin(2 * th), sin(2 * ps)
 
+    # Laid out term by term as in spec §1, for checking against it.
+    # fmt: off
     f1 = (w * dps * cps * cth - w * dth * sps * sth
           + k1 * (dth * dps + w * dth * cph * sps * sth + w * dth * cps * sph
                   + w * dps * cps * cph + 0.5 * w2 * s2ps * cph**2 * sth
@@ -197,11 +200,13 @@ def attitude_f(chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float,
           + k3 * (dph * dth + w * dph * cps * cph - w * dph * sps * sth * sph
                   - w * dth * sps * cth - 0.5 * w2 * s2ps * cth * cph
                   + 0.5 * w2 * sps**2 * sph * s2th + sigma * 1.5 * w2 * s2th * sph))
+    # fmt: on
     return pack([f1, f2, f3])
 
 
-def _plant_derivative(x: np.ndarray, ua: np.ndarray, d: np.ndarray, k, omega0, sigma,
-                      J) -> np.ndarray:
+def _plant_derivative(
+    x: np.ndarray, ua: np.ndarray, d: np.ndarray, k, omega0, sigma, J
+) -> np.ndarray:
     chi1, chi2 = x[0:3], x[3:6]
     chi2_dot = attitude_f(chi1, chi2, k, omega0, sigma) + J @ ua + d
     return np.concatenate([chi2, chi2_dot])
@@ -241,13 +246,21 @@ def check_finite_state(t: float, x: np.ndarray, limit: float, block: str) -> Non
         raise SimulationDivergedError(
             f"{block}: state {int(idx[0])} diverged at t = {t:.6g} s{where} "
             f"(value {x[tuple(idx)]!r}, limit {limit:g})",
-            time=t, axis=int(idx[0]), run=run,
+            time=t,
+            axis=int(idx[0]),
+            run=run,
         )
 
 
-def attitude_plant(model: PlantModel | None = None, *, timebase: str = "continuous",
-                   h: float | None = None, substeps: int = 1,
-                   divergence_limit: float = 1e6, name: str = "plant") -> ct.NonlinearIOSystem:
+def attitude_plant(
+    model: PlantModel | None = None,
+    *,
+    timebase: str = "continuous",
+    h: float | None = None,
+    substeps: int = 1,
+    divergence_limit: float = 1e6,
+    name: str = "plant",
+) -> ct.NonlinearIOSystem:
     """The attitude plant as a python-control block.
 
     Parameters
@@ -280,17 +293,23 @@ def attitude_plant(model: PlantModel | None = None, *, timebase: str = "continuo
 
     def derivative(t, x, u, params):
         k, omega0, sigma, J = (params[key] for key in keys)
-        return _plant_derivative(x, u[:m], u[m:m + 3], k, omega0, sigma, J)
+        return _plant_derivative(x, u[:m], u[m : m + 3], k, omega0, sigma, J)
 
     states = ["phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot"]
-    common = dict(inputs=signal_names("ua", m) + signal_names("d", 3),
-                  outputs=signal_names("chi1", 3) + signal_names("chi2", 3),
-                  states=states, name=name, params=model.params(name))
+    common = dict(
+        inputs=signal_names("ua", m) + signal_names("d", 3),
+        outputs=signal_names("chi1", 3) + signal_names("chi2", 3),
+        states=states,
+        name=name,
+        params=model.params(name),
+    )
 
     if timebase == "continuous":
+
         def updfcn(t, x, u, params):
             check_finite_state(t, x, divergence_limit, name)
             return derivative(t, x, u, params)
+
         return ct.nlsys(updfcn, lambda t, x, u, params: x, **common)
     if timebase == "sampled":
         h = as_positive_scalar(h, "h") if h is not None else None
@@ -302,5 +321,6 @@ def attitude_plant(model: PlantModel | None = None, *, timebase: str = "continuo
         def updfcn(t, x, u, params):
             check_finite_state(t, x, divergence_limit, name)
             return rk4_step(lambda xx: derivative(t, xx, u, params), x, h, int(substeps))
+
         return ct.nlsys(updfcn, lambda t, x, u, params: x, dt=h, **common)
     raise ValueError(f"timebase must be 'continuous' or 'sampled'; got {timebase!r}")

@@ -19,8 +19,14 @@ from .performance import PerformanceFunction
 from .plant import LEO_OMEGA0, PlantModel
 from .sources import DisturbanceSignal, ReferenceSignal
 
-__all__ = ["Scenario", "paper_scenario", "as_printed_scenario", "scenario_variants",
-           "SCENARIOS", "get_scenario"]
+__all__ = [
+    "Scenario",
+    "paper_scenario",
+    "as_printed_scenario",
+    "scenario_variants",
+    "SCENARIOS",
+    "get_scenario",
+]
 
 
 @dataclass(frozen=True)
@@ -71,8 +77,10 @@ class Scenario:
         object.__setattr__(self, "chi2_0", as_vector(self.chi2_0, 3, "chi2_0"))
         object.__setattr__(self, "t_final", as_positive_scalar(self.t_final, "t_final"))
         if self.fault.n_thrusters != self.plant.n_thrusters:
-            raise ValueError(f"the fault has {self.fault.n_thrusters} thrusters, the plant's J "
-                             f"{self.plant.n_thrusters}")
+            raise ValueError(
+                f"the fault has {self.fault.n_thrusters} thrusters, the plant's J "
+                f"{self.plant.n_thrusters}"
+            )
 
     @property
     def initial_state(self) -> np.ndarray:
@@ -97,9 +105,11 @@ def paper_scenario() -> Scenario:
     """
     return Scenario(
         name="paper",
-        description=("Paper Sec. 5 (spec §6): faults read as loss factors, "
-                     "Lambda = diag(0.5, 1, 1, 0.7), du = [2, 3, 0, 0] from t = 0; "
-                     "Lambda1 = 0.6 I, Lambda2 = 10 I, nu = 0.5 [G]"),
+        description=(
+            "Paper Sec. 5 (spec §6): faults read as loss factors, "
+            "Lambda = diag(0.5, 1, 1, 0.7), du = [2, 3, 0, 0] from t = 0; "
+            "Lambda1 = 0.6 I, Lambda2 = 10 I, nu = 0.5 [G]"
+        ),
         fault=ActuatorFault(effectiveness=[0.5, 1.0, 1.0, 0.7], bias=[2.0, 3.0, 0.0, 0.0]),
     )
 
@@ -111,8 +121,10 @@ def as_printed_scenario() -> Scenario:
     """
     return paper_scenario().with_(
         name="as-printed",
-        description=("Faults exactly as printed: effectiveness Lambda = diag(0.5, 0, 0, 0.3), "
-                     "du = [2, 3, 0, 0]; thrusters 2 and 3 deliver nothing"),
+        description=(
+            "Faults exactly as printed: effectiveness Lambda = diag(0.5, 0, 0, 0.3), "
+            "du = [2, 3, 0, 0]; thrusters 2 and 3 deliver nothing"
+        ),
         fault=ActuatorFault(effectiveness=[0.5, 0.0, 0.0, 0.3], bias=[2.0, 3.0, 0.0, 0.0]),
     )
 
@@ -131,15 +143,21 @@ def scenario_variants() -> dict[str, Scenario]:
     return {
         "paper": base,
         "as-printed": as_printed_scenario(),
-        "alt-bias": base.with_(name="alt-bias",
-                               description="Bias on the faulty thrusters: du = [2, 0, 0, 3]",
-                               fault=ActuatorFault([0.5, 1.0, 1.0, 0.7], [2.0, 0.0, 0.0, 3.0])),
-        "leo-omega0": base.with_(name="leo-omega0",
-                                 description="Physical LEO orbit rate omega0 = 1.0312e-3 rad/s",
-                                 plant=replace(base.plant, omega0=LEO_OMEGA0)),
-        "sigma+1": base.with_(name="sigma+1",
-                              description="Last term of f3 with the derived sign sigma = +1",
-                              plant=replace(base.plant, sigma=1.0)),
+        "alt-bias": base.with_(
+            name="alt-bias",
+            description="Bias on the faulty thrusters: du = [2, 0, 0, 3]",
+            fault=ActuatorFault([0.5, 1.0, 1.0, 0.7], [2.0, 0.0, 0.0, 3.0]),
+        ),
+        "leo-omega0": base.with_(
+            name="leo-omega0",
+            description="Physical LEO orbit rate omega0 = 1.0312e-3 rad/s",
+            plant=replace(base.plant, omega0=LEO_OMEGA0),
+        ),
+        "sigma+1": base.with_(
+            name="sigma+1",
+            description="Last term of f3 with the derived sign sigma = +1",
+            plant=replace(base.plant, sigma=1.0),
+        ),
     }
 
 

@@ -25,8 +25,10 @@ def time_grid(t_final: float, step: float) -> np.ndarray:
     """
     n = int(round(t_final / step))
     if n < 1 or abs(n * step - t_final) > 1e-9 * max(1.0, t_final):
-        raise ValueError(f"t_final = {t_final!r} s must be a whole multiple of the step "
-                         f"{step!r} s (got {t_final / step:.6g} steps)")
+        raise ValueError(
+            f"t_final = {t_final!r} s must be a whole multiple of the step "
+            f"{step!r} s (got {t_final / step:.6g} steps)"
+        )
     return np.arange(n + 1) * step
 
 
@@ -37,14 +39,25 @@ def _first_nonfinite(resp: ct.TimeResponseData) -> None:
         i = int(np.argmax(bad[:, k]))
         raise SimulationDivergedError(
             f"output {resp.output_labels[i]} became non-finite at t = {resp.time[k]:.6g} s",
-            time=resp.time[k], axis=i)
+            time=resp.time[k],
+            axis=i,
+        )
 
 
-def simulate(loop: ct.InterconnectedSystem, t_final: float | None = None, *,
-             x0: np.ndarray | None = None, engine: str = "control",
-             output_step: float | None = None, method: str = "RK45", rtol: float = 1e-6,
-             atol: float = 1e-8, max_step: float | None = None,
-             on_violation: str = "raise", params: dict | None = None) -> ct.TimeResponseData:
+def simulate(
+    loop: ct.InterconnectedSystem,
+    t_final: float | None = None,
+    *,
+    x0: np.ndarray | None = None,
+    engine: str = "control",
+    output_step: float | None = None,
+    method: str = "RK45",
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_step: float | None = None,
+    on_violation: str = "raise",
+    params: dict | None = None,
+) -> ct.TimeResponseData:
     """Simulate an assembled loop from its initial state.
 
     Parameters
@@ -99,9 +112,18 @@ def simulate(loop: ct.InterconnectedSystem, t_final: float | None = None, *,
     if engine == "fast":
         from . import fastsim
 
-        return fastsim.simulate_fast(loop, t_final, x0=x0, output_step=output_step,
-                                     method=method, rtol=rtol, atol=atol, max_step=max_step,
-                                     on_violation=on_violation, params=params)
+        return fastsim.simulate_fast(
+            loop,
+            t_final,
+            x0=x0,
+            output_step=output_step,
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            max_step=max_step,
+            on_violation=on_violation,
+            params=params,
+        )
 
     sampled = loop.dt not in (0, None)
     step = loop.dt if sampled else (output_step or 1e-3)

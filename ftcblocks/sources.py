@@ -25,12 +25,14 @@ Vector3Fn = Callable[[float], ArrayLike]
 def _check_vector_fn(fn: Vector3Fn, name: str) -> None:
     value = np.asarray(fn(0.0), dtype=float)
     if value.shape != (3,):
-        raise ValueError(f"{name}(t) must return 3 values (roll, pitch, yaw); got shape "
-                         f"{value.shape} at t = 0")
+        raise ValueError(
+            f"{name}(t) must return 3 values (roll, pitch, yaw); got shape {value.shape} at t = 0"
+        )
 
 
-def _check_derivative(fn: Vector3Fn, dfn: Vector3Fn, name: str, times: ArrayLike,
-                      rtol: float) -> None:
+def _check_derivative(
+    fn: Vector3Fn, dfn: Vector3Fn, name: str, times: ArrayLike, rtol: float
+) -> None:
     # A user who passes y_d with a wrong ẏ_d gets a wrong α₁ silently: catch it here.
     step = 1e-5
     for t in np.asarray(times, dtype=float):
@@ -70,8 +72,11 @@ class ReferenceSignal:
     check_derivatives: bool = True
 
     def __post_init__(self):
-        for fn, nm in ((self.value, "y_d"), (self.rate, "y_d_dot"),
-                       (self.acceleration, "y_d_ddot")):
+        for fn, nm in (
+            (self.value, "y_d"),
+            (self.rate, "y_d_dot"),
+            (self.acceleration, "y_d_ddot"),
+        ):
             _check_vector_fn(fn, nm)
         if self.check_derivatives:
             times = (0.0, 0.37, 1.9, 7.3)
@@ -100,8 +105,13 @@ class ReferenceSignal:
         """
         att = as_vector(attitude, 3, "attitude")
         zero = np.zeros(3)
-        return cls(lambda t: att, lambda t: zero, lambda t: zero,
-                   description=f"y_d = {att.tolist()} rad (constant)", check_derivatives=False)
+        return cls(
+            lambda t: att,
+            lambda t: zero,
+            lambda t: zero,
+            description=f"y_d = {att.tolist()} rad (constant)",
+            check_derivatives=False,
+        )
 
 
 @dataclass(frozen=True)
@@ -125,8 +135,10 @@ class DisturbanceSignal:
     @classmethod
     def paper(cls) -> DisturbanceSignal:
         """The paper's d(t) = [1.5 sin t, 2 cos 0.5t, 1] (spec §6)."""
-        return cls(lambda t: np.array([1.5 * np.sin(t), 2.0 * np.cos(0.5 * t), 1.0]),
-                   description="d = [1.5 sin t, 2 cos 0.5t, 1]")
+        return cls(
+            lambda t: np.array([1.5 * np.sin(t), 2.0 * np.cos(0.5 * t), 1.0]),
+            description="d = [1.5 sin t, 2 cos 0.5t, 1]",
+        )
 
     @classmethod
     def zero(cls) -> DisturbanceSignal:
@@ -146,15 +158,27 @@ class DisturbanceSignal:
         return cls(lambda t: val, description=f"d = {val.tolist()} (constant)")
 
 
-def _source_block(outputs: list[str], fn: Callable[[float], np.ndarray], *,
-                  timebase: str, h: float | None, name: str) -> ct.NonlinearIOSystem:
+def _source_block(
+    outputs: list[str],
+    fn: Callable[[float], np.ndarray],
+    *,
+    timebase: str,
+    h: float | None,
+    name: str,
+) -> ct.NonlinearIOSystem:
     dt = timebase_dt(timebase, h)
-    return ct.nlsys(None, lambda t, x, u, params: fn(t), inputs=0, outputs=outputs,
-                    name=name, dt=dt)
+    return ct.nlsys(
+        None, lambda t, x, u, params: fn(t), inputs=0, outputs=outputs, name=name, dt=dt
+    )
 
 
-def reference_source(reference: ReferenceSignal | None = None, *, timebase: str = "continuous",
-                     h: float | None = None, name: str = "reference") -> ct.NonlinearIOSystem:
+def reference_source(
+    reference: ReferenceSignal | None = None,
+    *,
+    timebase: str = "continuous",
+    h: float | None = None,
+    name: str = "reference",
+) -> ct.NonlinearIOSystem:
     """The reference as a block with outputs ``yd``, ``yd_dot``, ``yd_ddot`` (3 each).
 
     Parameters
@@ -173,13 +197,22 @@ def reference_source(reference: ReferenceSignal | None = None, *, timebase: str 
     def out(t):
         return np.concatenate([ref.value(t), ref.rate(t), ref.acceleration(t)])
 
-    return _source_block(signal_names("yd", 3) + signal_names("yd_dot", 3)
-                         + signal_names("yd_ddot", 3), out, timebase=timebase, h=h, name=name)
+    return _source_block(
+        signal_names("yd", 3) + signal_names("yd_dot", 3) + signal_names("yd_ddot", 3),
+        out,
+        timebase=timebase,
+        h=h,
+        name=name,
+    )
 
 
-def disturbance_source(disturbance: DisturbanceSignal | None = None, *,
-                       timebase: str = "continuous", h: float | None = None,
-                       name: str = "disturbance") -> ct.NonlinearIOSystem:
+def disturbance_source(
+    disturbance: DisturbanceSignal | None = None,
+    *,
+    timebase: str = "continuous",
+    h: float | None = None,
+    name: str = "disturbance",
+) -> ct.NonlinearIOSystem:
     """The external disturbance as a block with output ``d[0..2]``.
 
     Parameters
@@ -194,5 +227,10 @@ def disturbance_source(disturbance: DisturbanceSignal | None = None, *,
         Block name.
     """
     dist = DisturbanceSignal.paper() if disturbance is None else disturbance
-    return _source_block(signal_names("d", 3), lambda t: np.asarray(dist.value(t), float),
-                         timebase=timebase, h=h, name=name)
+    return _source_block(
+        signal_names("d", 3),
+        lambda t: np.asarray(dist.value(t), float),
+        timebase=timebase,
+        h=h,
+        name=name,
+    )

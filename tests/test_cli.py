@@ -12,7 +12,7 @@ def test_simulate_writes_trajectory_and_metrics(tmp_path):
     code = main(["simulate", "--t-final", "0.05", "--out", str(tmp_path)])
     assert code == 0
     frame = pd.read_csv(tmp_path / "trajectory.csv")
-    expected = (["time"] + [f"{b}[{i}]" for b in ("chi1", "chi2", "e", "bound") for i in range(3)])
+    expected = ["time"] + [f"{b}[{i}]" for b in ("chi1", "chi2", "e", "bound") for i in range(3)]
     assert list(frame.columns[: len(expected)]) == expected
     assert {"u[3]", "ua[3]", "dhat[2]", "d_l[2]"} <= set(frame.columns)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
@@ -23,8 +23,9 @@ def test_simulate_writes_trajectory_and_metrics(tmp_path):
 
 
 def test_simulate_as_printed_reports_the_loss(tmp_path, capsys):
-    code = main(["simulate", "--scenario", "as-printed", "--t-final", "3.2", "--out",
-                 str(tmp_path)])
+    code = main(
+        ["simulate", "--scenario", "as-printed", "--t-final", "3.2", "--out", str(tmp_path)]
+    )
     assert code == 1
     assert "left the prescribed bound at t = 2.9" in capsys.readouterr().out
     metrics = json.loads((tmp_path / "metrics.json").read_text())

@@ -23,8 +23,9 @@ REF = ReferenceSignal.paper()
 def trajectory(t):
     """A smooth attitude trajectory inside the paper's bound, and its rate."""
     e = np.array([-1.3 * np.exp(-0.3 * t), 0.05 * np.cos(2 * t), 0.6 * np.exp(-t) * np.cos(t)])
-    e_dot = np.array([0.39 * np.exp(-0.3 * t), -0.1 * np.sin(2 * t),
-                      -0.6 * np.exp(-t) * (np.cos(t) + np.sin(t))])
+    e_dot = np.array(
+        [0.39 * np.exp(-0.3 * t), -0.1 * np.sin(2 * t), -0.6 * np.exp(-t) * (np.cos(t) + np.sin(t))]
+    )
     return REF.value(t) + e, REF.rate(t) + e_dot
 
 
@@ -36,9 +37,19 @@ def test_ppb_alpha1_dot_matches_finite_difference(lower, upper, t):
 
     def alpha(tt):
         chi1, chi2 = trajectory(tt)
-        return ppb_virtual_control(tt, chi1 - REF.value(tt), chi2 - REF.rate(tt),
-                                   REF.rate(tt), REF.acceleration(tt), lam1, pf.phi0,
-                                   pf.phi_inf, pf.delta, pf.lower, pf.upper)
+        return ppb_virtual_control(
+            tt,
+            chi1 - REF.value(tt),
+            chi2 - REF.rate(tt),
+            REF.rate(tt),
+            REF.acceleration(tt),
+            lam1,
+            pf.phi0,
+            pf.phi_inf,
+            pf.delta,
+            pf.lower,
+            pf.upper,
+        )
 
     step = 1e-5
     fd = (alpha(t + step)[2] - alpha(t - step)[2]) / (2 * step)
@@ -51,8 +62,9 @@ def test_backstepping_alpha1_dot_matches_finite_difference():
 
     def alpha(tt):
         chi1, chi2 = trajectory(tt)
-        return backstepping_virtual_control(chi1 - REF.value(tt), chi2 - REF.rate(tt),
-                                            REF.rate(tt), REF.acceleration(tt), lam1)
+        return backstepping_virtual_control(
+            chi1 - REF.value(tt), chi2 - REF.rate(tt), REF.rate(tt), REF.acceleration(tt), lam1
+        )
 
     step = 1e-5
     fd = (alpha(1.2 + step)[2] - alpha(1.2 - step)[2]) / (2 * step)
@@ -71,8 +83,18 @@ def test_control_law_closes_the_z2_dynamics():
     u = block._out(t, [], u_in)
     pf = PerformanceFunction()
     z1, eta_, alpha1, alpha1_dot = ppb_virtual_control(
-        t, chi1 - REF.value(t), chi2 - REF.rate(t), REF.rate(t), REF.acceleration(t),
-        gains.lambda1, pf.phi0, pf.phi_inf, pf.delta, pf.lower, pf.upper)
+        t,
+        chi1 - REF.value(t),
+        chi2 - REF.rate(t),
+        REF.rate(t),
+        REF.acceleration(t),
+        gains.lambda1,
+        pf.phi0,
+        pf.phi_inf,
+        pf.delta,
+        pf.lower,
+        pf.upper,
+    )
     z2 = chi2 - alpha1
     f = attitude_f(chi1, chi2, model.k, model.omega0, model.sigma)
     z2_dot = f + DEFAULT_THRUSTER_MATRIX @ u + dhat - alpha1_dot
@@ -100,8 +122,9 @@ def test_bound_violation_reports_time_axis_excess():
 def test_nan_mode_does_not_raise():
     block = ppb_controller(timebase="continuous", on_violation="nan")
     chi1 = REF.value(0.0) + np.array([3.0, 0, 0])
-    u = block._out(0.0, [], np.concatenate([chi1, np.zeros(6), REF.value(0), REF.rate(0),
-                                            REF.acceleration(0)]))
+    u = block._out(
+        0.0, [], np.concatenate([chi1, np.zeros(6), REF.value(0), REF.rate(0), REF.acceleration(0)])
+    )
     assert np.isnan(u).any()
 
 

@@ -43,8 +43,7 @@ def test_fault_fraction(t, onset, ramp, expected):
 
 
 def test_ramp_effectiveness_through_block():
-    fault = ActuatorFault([0.5, 1, 1, 1], [2.0, 0, 0, 0], onset=[1.0, 0, 0, 0],
-                          ramp=[2.0, 0, 0, 0])
+    fault = ActuatorFault([0.5, 1, 1, 1], [2.0, 0, 0, 0], onset=[1.0, 0, 0, 0], ramp=[2.0, 0, 0, 0])
     block = actuator_fault(fault)
     u = np.array([4.0, 1, 1, 1])
     inp = np.concatenate([u, np.zeros(3)])

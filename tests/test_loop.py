@@ -20,10 +20,11 @@ def test_loop_outputs_and_initial_state():
     sc = paper_scenario()
     y0 = loop._out(0.0, loop.ftc.x0, [])
     labels = loop.output_labels
-    assert_allclose(y0[labels.index("chi1[0]"):labels.index("chi1[0]") + 3], sc.chi1_0)
-    assert_allclose(y0[labels.index("e[0]"):labels.index("e[0]") + 3], [-1.3, 0.05, 0.6],
-                    atol=1e-12)
-    assert_allclose(y0[labels.index("chi2hat[0]"):labels.index("chi2hat[0]") + 3], sc.chi2_0)
+    assert_allclose(y0[labels.index("chi1[0]") : labels.index("chi1[0]") + 3], sc.chi1_0)
+    assert_allclose(
+        y0[labels.index("e[0]") : labels.index("e[0]") + 3], [-1.3, 0.05, 0.6], atol=1e-12
+    )
+    assert_allclose(y0[labels.index("chi2hat[0]") : labels.index("chi2hat[0]") + 3], sc.chi2_0)
 
 
 @pytest.mark.parametrize("controller", ["ppb", "backstepping"])

@@ -17,8 +17,7 @@ def run_bench(gains, disturbance, *, timebase, h=1e-3, pade_order=5, t_final=3.0
     kwargs = {}
     if timebase == "continuous":
         kwargs = dict(solve_ivp_method="RK45", solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
-    return ct.input_output_response(bench, grid, 0, observer_bench_initial_state(bench),
-                                    **kwargs)
+    return ct.input_output_response(bench, grid, 0, observer_bench_initial_state(bench), **kwargs)
 
 
 @pytest.mark.parametrize(
@@ -59,8 +58,9 @@ def test_pade_observer_converges_to_sampled():
         ref[h] = np.array([np.interp(grid, r.time, r.outputs[3 + i]) for i in range(3)])
     err = {}
     for n in (1, 5):
-        dhat = run_bench(gains, dist, timebase="continuous", pade_order=n,
-                         t_final=t_final).outputs[3:6]
+        dhat = run_bench(gains, dist, timebase="continuous", pade_order=n, t_final=t_final).outputs[
+            3:6
+        ]
         for h, ref_h in ref.items():
             err[n, h] = np.sqrt(np.mean((dhat - ref_h) ** 2) / np.mean(ref_h**2))
     assert err[5, 2.5e-4] < 0.5 * err[1, 2.5e-4]  # the order matters once h is small

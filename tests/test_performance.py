@@ -54,16 +54,18 @@ def test_eta_is_derivative_of_gamma(lower, upper):
     phi = np.array([2.0, 1.1, 0.5])
     e = np.array([0.3, -0.2, 0.1])
     step = 1e-6
-    fd = (inverse_transform((e + step) / phi, lo, up)
-          - inverse_transform((e - step) / phi, lo, up)) / (2 * step)
+    fd = (
+        inverse_transform((e + step) / phi, lo, up) - inverse_transform((e - step) / phi, lo, up)
+    ) / (2 * step)
     assert_allclose(eta(e / phi, phi, lo, up), fd, rtol=1e-7)
     assert_allclose(eta_inverse(e, phi, lo, up), 1 / eta(e / phi, phi, lo, up), rtol=1e-12)
 
 
 def test_eta_inverse_rate_by_finite_difference():
     lo, up = np.array([0.3, 1.0, 0.7]), np.array([0.8, 1.0, 1.0])
-    pf = PerformanceFunction(phi0=[2.9, 2.0, 1.5], phi_inf=0.1, delta=[0.2, 0.5, 1.0],
-                             lower=lo, upper=up)
+    pf = PerformanceFunction(
+        phi0=[2.9, 2.0, 1.5], phi_inf=0.1, delta=[0.2, 0.5, 1.0], lower=lo, upper=up
+    )
 
     def e_of(t):
         return np.array([0.2 * np.cos(t), 0.1 * np.sin(2 * t), -0.05 * t])
@@ -75,8 +77,9 @@ def test_eta_inverse_rate_by_finite_difference():
     h_of = lambda tt: eta_inverse(e_of(tt), pf(tt)[0], lo, up)  # noqa: E731
     fd = (h_of(t + step) - h_of(t - step)) / (2 * step)
     phi, phi_dot, _ = pf(t)
-    assert_allclose(eta_inverse_rate(e_of(t), edot_of(t), phi, phi_dot, lo, up), fd,
-                    rtol=1e-7, atol=1e-10)
+    assert_allclose(
+        eta_inverse_rate(e_of(t), edot_of(t), phi, phi_dot, lo, up), fd, rtol=1e-7, atol=1e-10
+    )
 
 
 def test_performance_function_derivatives():

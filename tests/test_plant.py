@@ -37,8 +37,7 @@ def test_f_reference_values(omega0, expected, atol):
 
 def test_f_vanishes_at_rest():
     model = PlantModel()
-    assert_allclose(attitude_f(np.zeros(3), np.zeros(3), model.k, model.omega0, -1), 0,
-                    atol=1e-15)
+    assert_allclose(attitude_f(np.zeros(3), np.zeros(3), model.k, model.omega0, -1), 0, atol=1e-15)
 
 
 def test_sigma_changes_only_last_term_of_f3():
@@ -56,9 +55,11 @@ def test_f_batch_equals_columns():
     model = PlantModel()
     batch = attitude_f(X[:3], X[3:], model.k, model.omega0, model.sigma)
     for j in range(7):
-        assert_allclose(batch[:, j],
-                        attitude_f(X[:3, j], X[3:, j], model.k, model.omega0, model.sigma),
-                        rtol=1e-14)
+        assert_allclose(
+            batch[:, j],
+            attitude_f(X[:3, j], X[3:, j], model.k, model.omega0, model.sigma),
+            rtol=1e-14,
+        )
 
 
 def test_pseudo_inverse_is_right_inverse():
@@ -114,8 +115,9 @@ def test_sampled_step_matches_scipy(substeps):
     ua, d = np.array([1.0, -2.0, 0.5, 0.3]), np.array([0.1, 0.2, -0.3])
     x1 = plant._rhs(0.0, X_REF, np.concatenate([ua, d]))
     cont = attitude_plant(model)
-    sol = solve_ivp(lambda t, x: cont._rhs(t, x, np.concatenate([ua, d])), (0, h), X_REF,
-                    rtol=1e-12, atol=1e-14)
+    sol = solve_ivp(
+        lambda t, x: cont._rhs(t, x, np.concatenate([ua, d])), (0, h), X_REF, rtol=1e-12, atol=1e-14
+    )
     # RK4 local error is O(h^5): ~1e-10 per step here at h = 1e-2.
     assert_allclose(x1, sol.y[:, -1], atol=1e-9 / substeps**4 + 1e-13)
 
@@ -123,7 +125,8 @@ def test_sampled_step_matches_scipy(substeps):
 def test_plant_outputs_are_states():
     plant = attitude_plant()
     assert plant.output_labels == [f"chi1[{i}]" for i in range(3)] + [
-        f"chi2[{i}]" for i in range(3)]
+        f"chi2[{i}]" for i in range(3)
+    ]
     assert_allclose(plant._out(0.0, X_REF, np.zeros(7)), X_REF)
 
 

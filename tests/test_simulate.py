@@ -18,8 +18,9 @@ def test_time_grid():
 
 def test_divergence_stops_and_reports():
     """Thrusters mounted the other way round (J sign-flipped): the no-PPB loop runs away."""
-    plant = attitude_plant(PlantModel(J=-DEFAULT_THRUSTER_MATRIX), timebase="sampled", h=1e-3,
-                           divergence_limit=1e3)
+    plant = attitude_plant(
+        PlantModel(J=-DEFAULT_THRUSTER_MATRIX), timebase="sampled", h=1e-3, divergence_limit=1e3
+    )
     loop = paper_loop(controller="backstepping", plant=plant)
     with pytest.raises(SimulationDivergedError, match="diverged at t = ") as info:
         simulate(loop, 1.0)
@@ -39,8 +40,9 @@ def test_continuous_and_sampled_agree_on_a_short_horizon():
     """The continuous design model (Padé, tanh) stays close to the faithful sampled one."""
     t_final = 1.0
     fs = trajectory_frame(simulate(paper_loop(), t_final))
-    fc = trajectory_frame(simulate(paper_loop(timebase="continuous", epsilon=0.01), t_final,
-                                   rtol=1e-7, atol=1e-9))
+    fc = trajectory_frame(
+        simulate(paper_loop(timebase="continuous", epsilon=0.01), t_final, rtol=1e-7, atol=1e-9)
+    )
     cols = [f"chi1[{i}]" for i in range(3)]
     # Different models (boundary layer ε = 0.01 vs sgn at h = 1e-3): agree to ~1e-3 rad.
     assert_allclose(fc[cols].to_numpy(), fs[cols].to_numpy(), atol=5e-3)

@@ -15,13 +15,31 @@ from ..simulate import ENGINES, simulate, trajectory_frame
 __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
 
 #: Signal bases written to trajectory.csv, in order.
-TRAJECTORY_COLUMNS = ("chi1", "chi2", "e", "bound", "bound_lo", "bound_hi", "u", "ua", "dhat",
-                      "d_l")
+TRAJECTORY_COLUMNS = (
+    "chi1",
+    "chi2",
+    "e",
+    "bound",
+    "bound_lo",
+    "bound_hi",
+    "u",
+    "ua",
+    "dhat",
+    "d_l",
+)
 
 
-def run(out_dir: str | Path, *, scenario: str = "paper", observer: str = "ilo",
-        controller: str = "ppb", timebase: str = "sampled", h: float = 1e-3,
-        t_final: float | None = None, engine: str = "fast") -> dict:
+def run(
+    out_dir: str | Path,
+    *,
+    scenario: str = "paper",
+    observer: str = "ilo",
+    controller: str = "ppb",
+    timebase: str = "sampled",
+    h: float = 1e-3,
+    t_final: float | None = None,
+    engine: str = "fast",
+) -> dict:
     """Simulate one loop and write ``trajectory.csv`` and ``metrics.json`` to ``out_dir``.
 
     Parameters
@@ -50,14 +68,14 @@ def run(out_dir: str | Path, *, scenario: str = "paper", observer: str = "ilo",
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    loop = paper_loop(scenario, observer=observer, controller=controller, timebase=timebase,
-                      h=h)
+    loop = paper_loop(scenario, observer=observer, controller=controller, timebase=timebase, h=h)
     start = time.perf_counter()
     resp = simulate(loop, t_final, engine=engine, on_violation="truncate")
     elapsed = time.perf_counter() - start
     frame = trajectory_frame(resp)
-    cols = ["time"] + [c for base in TRAJECTORY_COLUMNS for c in frame.columns
-                       if c.startswith(base + "[")]
+    cols = ["time"] + [
+        c for base in TRAJECTORY_COLUMNS for c in frame.columns if c.startswith(base + "[")
+    ]
     frame[cols].to_csv(out / "trajectory.csv", index=False)
     metrics = tracking_metrics(frame)
     violation = resp.violation
@@ -65,12 +83,20 @@ def run(out_dir: str | Path, *, scenario: str = "paper", observer: str = "ilo",
         # The kept samples end just before the loss: the run as a whole did not hold it.
         metrics["bound_held"]["value"] = False
         metrics["bound_held"]["definition"] += (
-            f"; the run stopped when the error left the bound at t = {violation.time:.6g} s")
+            f"; the run stopped when the error left the bound at t = {violation.time:.6g} s"
+        )
     metrics["run"] = {
-        **loop.ftc.labels, "engine": engine, "wall_time_s": elapsed,
-        "stopped": None if violation is None else {
-            "reason": type(violation).__name__, "time": violation.time,
-            "axis": violation.axis, "message": str(violation)},
+        **loop.ftc.labels,
+        "engine": engine,
+        "wall_time_s": elapsed,
+        "stopped": None
+        if violation is None
+        else {
+            "reason": type(violation).__name__,
+            "time": violation.time,
+            "axis": violation.axis,
+            "message": str(violation),
+        },
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     return metrics
@@ -78,17 +104,29 @@ def run(out_dir: str | Path, *, scenario: str = "paper", observer: str = "ilo",
 
 def _main(args: argparse.Namespace) -> int:
     try:
-        metrics = run(args.out, scenario=args.scenario, observer=args.observer,
-                      controller=args.controller, timebase=args.timebase, h=args.h,
-                      t_final=args.t_final, engine=args.engine)
+        metrics = run(
+            args.out,
+            scenario=args.scenario,
+            observer=args.observer,
+            controller=args.controller,
+            timebase=args.timebase,
+            h=args.h,
+            t_final=args.t_final,
+            engine=args.engine,
+        )
     except (ValueError, SimulationError) as err:
         print(f"ftcblocks simulate: {err}")
         return 2
     stopped = metrics["run"]["stopped"]
-    print(f"wrote {args.out}/trajectory.csv and metrics.json "
-          f"({metrics['run']['wall_time_s']:.1f} s)")
-    print("RMSE [rad]:", ", ".join(f"{v:.4g}" for v in metrics["rmse"]["value"]),
-          "| bound held:", metrics["bound_held"]["value"])
+    print(
+        f"wrote {args.out}/trajectory.csv and metrics.json ({metrics['run']['wall_time_s']:.1f} s)"
+    )
+    print(
+        "RMSE [rad]:",
+        ", ".join(f"{v:.4g}" for v in metrics["rmse"]["value"]),
+        "| bound held:",
+        metrics["bound_held"]["value"],
+    )
     if stopped:
         print("run stopped:", stopped["message"])
         return 1
@@ -99,9 +137,12 @@ def add_parser(subparsers) -> None:
     """Register ``simulate`` on an argparse sub-parser collection."""
     from ..scenarios import scenario_variants
 
-    p = subparsers.add_parser("simulate", help="simulate one closed loop",
-                              description="Simulate the paper's loop (or a variant) and write "
-                              "trajectory.csv and metrics.json.")
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate one closed loop",
+        description="Simulate the paper's loop (or a variant) and write "
+        "trajectory.csv and metrics.json.",
+    )
     p.add_argument("--scenario", default="paper", choices=sorted(scenario_variants()))
     p.add_argument("--observer", default="ilo", choices=["ilo", "tlo"])
     p.add_argument("--controller", default="ppb", choices=["ppb", "backstepping"])
