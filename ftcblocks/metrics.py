@@ -59,7 +59,7 @@ def rmse(t: ArrayLike, x: ArrayLike, *, window: tuple[float, float] | None = Non
 
 
 def convergence_time(t: ArrayLike, x: ArrayLike, tol: float | ArrayLike) -> np.ndarray:
-    """Earliest time after which |x| stays within ``tol`` (see :data:`DEFINITIONS`).
+    """Earliest time after which abs(x) stays within ``tol`` (see :data:`DEFINITIONS`).
 
     Parameters
     ----------

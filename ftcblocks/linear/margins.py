@@ -10,11 +10,11 @@ Loop-at-a-time: the loop seen at channel i with every other loop closed is
 .. math::  L_i(j\\omega) = 1 / [S(j\\omega)]_{ii} - 1, \\qquad S = (I + L)^{-1}.
 
 Classical margins of a SISO loop: gain margin GM = −1/Re L(jω_pc) at a phase crossover
-(Im L = 0, Re L < 0; the crossover with |log GM| smallest is reported), phase margin
-PM = 180° + ∠L(jω_gc) at a gain crossover (|L| = 1; the smallest is reported), delay margin
+(Im L = 0, Re L < 0; the crossover with abs(log GM) smallest is reported), phase margin
+PM = 180° + ∠L(jω_gc) at a gain crossover (abs(L) = 1; the smallest is reported), delay margin
 DM = min over gain crossovers of PM_k [rad] / ω_gc,k (0 if some PM_k ≤ 0).
 
-Disk margin with skew σ (Seiler, Packard, Gahinet 2020): α = 1 / max_ω |S + (σ−1)/2| for
+Disk margin with skew σ (Seiler, Packard, Gahinet 2020): α = 1 / max_ω abs(S + (σ−1)/2) for
 one loop, α = 1 / max_ω μ(S + (σ−1)/2·I) (diagonal complex uncertainty, upper bound from
 SLICOT AB13MD) for simultaneous perturbations of all loops; σ = 0 balanced, 1 for S, −1 for
 T.  A disk margin α guarantees stability for gains in [γ_min, γ_max] and phase changes up

@@ -72,7 +72,7 @@ class OperatingPoint:
     t : float
         Time at which the system was evaluated [s].
     residual : float
-        max |ẋ| (or |constraint|) left at the solution.
+        max abs(ẋ) (or abs(constraint)) left at the solution.
     output_labels : list of str
         Names of ``y``.
     info : dict
@@ -127,7 +127,7 @@ def find_equilibrium(
     params : dict, optional
         Parameter overrides.
     tol : float, optional
-        Largest accepted residual max |ẋ| (and output/derivative constraint) at the solution.
+        Largest accepted residual max abs(ẋ) (and output/derivative constraint) at the solution.
     **constraints
         Passed on to :func:`control.find_operating_point` (``iu``, ``ix``, ``y0``, ``iy``,
         ``idx``, ``root_method``...).
@@ -313,7 +313,7 @@ def trim_loop(
     x0 : array_like, optional
         Initial guess (``loop.ftc.x0`` if omitted).
     tol : float, optional
-        Accepted residual max |ẋ|.
+        Accepted residual max abs(ẋ).
 
     Returns
     -------
