@@ -27,7 +27,6 @@ from ._validation import as_positive_scalar, diagonal_gain, timebase_dt
 from .errors import BoundViolationError
 from .performance import (
     PerformanceFunction,
-    eta,
     eta_inverse,
     eta_inverse_rate,
     inverse_transform,
@@ -125,8 +124,9 @@ def check_inside_bound(t: float, e, phi, lower, upper) -> None:
         Scale factors.
     """
     lo, hi = -column(lower, e) * phi, column(upper, e) * phi
-    outside = ~((e > lo) & (e < hi))
-    if np.any(outside):
+    inside = (e > lo) & (e < hi)
+    if not inside.all():
+        outside = ~inside
         idx = tuple(np.argwhere(outside)[0])
         axis = int(idx[0])
         run = int(idx[1]) if np.ndim(e) == 2 else None
@@ -147,7 +147,9 @@ def check_inside_bound(t: float, e, phi, lower, upper) -> None:
         )
 
 
-def ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper):
+def ppb_virtual_control(
+    t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper, *, check=False
+):
     """PPB virtual control: returns (z₁, η, α₁, α̇₁).
 
     Parameters
@@ -162,15 +164,20 @@ def ppb_virtual_control(t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, de
         Diagonal of Λ₁.
     phi0, phi_inf, delta, lower, upper : ndarray
         Performance-function parameters (see :class:`PerformanceFunction`).
+    check : bool, optional
+        First raise :class:`BoundViolationError` if ``e`` is outside the bound (γ would be
+        undefined); otherwise such entries come out NaN.
     """
     phi0, phi_inf, delta = (column(p, e) for p in (phi0, phi_inf, delta))
     lambda1 = column(lambda1, e)
     phi, phi_dot, phi_ddot = performance_function(t, phi0, phi_inf, delta)
+    if check:
+        check_inside_bound(t, e, phi, lower, upper)
     beta = e / phi
     z1 = inverse_transform(beta, lower, upper)
-    eta_ = eta(beta, phi, lower, upper)
     h = eta_inverse(e, phi, lower, upper)
-    h_dot = eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper)
+    eta_ = 1.0 / h  # = eta(beta, phi, lower, upper), one formula fewer per call
+    h_dot = eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, h=h)
     z1_dot = eta_ * (e_dot - phi_dot * e / phi)
     alpha1 = -lambda1 * h * z1 + yd_dot + phi_dot / phi * e
     alpha1_dot = (
@@ -328,10 +335,19 @@ def ppb_controller(
     def virtual(t, e, e_dot, yd_dot, yd_ddot, lambda1, params):
         phi0, phi_inf, delta, lower, upper = (params[key] for key in perf_keys)
         if on_violation == "raise":
-            phi = performance_function(t, column(phi0, e), column(phi_inf, e), column(delta, e))[0]
-            check_inside_bound(t, e, phi, lower, upper)
             return ppb_virtual_control(
-                t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper
+                t,
+                e,
+                e_dot,
+                yd_dot,
+                yd_ddot,
+                lambda1,
+                phi0,
+                phi_inf,
+                delta,
+                lower,
+                upper,
+                check=True,
             )
         # Outside the bound γ is undefined: NaN thrust marks the run, without warnings.
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -198,7 +198,7 @@ def eta_inverse(e, phi, lower, upper):
     return 2.0 * (e + lower * phi) * (upper * phi - e) / ((lower + upper) * phi)
 
 
-def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper):
+def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, *, h=None):
     """ḣ, the time derivative of :func:`eta_inverse` (spec §5).
 
     Parameters
@@ -209,9 +209,12 @@ def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper):
         Performance function and its rate.
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
+    h : ndarray, optional
+        :func:`eta_inverse` at the same point, if the caller has it already.
     """
     lower, upper = column(lower, e), column(upper, e)
-    h = eta_inverse(e, phi, lower, upper)
+    if h is None:
+        h = eta_inverse(e, phi, lower, upper)
     return (
         2.0
         / (lower + upper)
