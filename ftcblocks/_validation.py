@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -34,6 +36,24 @@ def as_vector(
     if nonnegative and np.any(arr < 0):
         raise ValueError(f"{name} must be >= 0 in every entry; got {arr}")
     return arr
+
+
+def as_real_scalar(value: float, name: str) -> float:
+    """Return ``value`` as a finite float, else raise a ValueError naming it."""
+    try:
+        val = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number; got {value!r}") from None
+    if not np.isfinite(val):
+        raise ValueError(f"{name} must be finite; got {value!r}")
+    return val
+
+
+def as_integer(value: int, name: str, *, minimum: int = 1) -> int:
+    """Return ``value`` as an int >= ``minimum``; bools and floats (even 2.0) are refused."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r}")
+    return int(value)
 
 
 def as_positive_scalar(value: float, name: str) -> float:
