@@ -32,6 +32,7 @@ __all__ = [
     "fault_fraction",
     "effectiveness_at",
     "bias_at",
+    "fault_state",
     "delivered_thrust",
     "lumped_disturbance",
     "actuator_fault",
@@ -126,19 +127,37 @@ def fault_fraction(t: float, onset: np.ndarray, ramp: np.ndarray) -> np.ndarray:
     return np.where(t >= onset, np.minimum(np.maximum(progress, 0.0), 1.0), 0.0)
 
 
+def _developed(final, healthy: float, frac) -> np.ndarray:
+    """A fault value part-way from its healthy value to ``final`` (``frac`` in [0, 1])."""
+    final = np.asarray(final)
+    # Either may carry the batch axis (a batch of fault magnitudes, or of onset times).
+    return healthy + (column(final, frac) - healthy) * column(frac, final)
+
+
 def effectiveness_at(t: float, effectiveness, onset, ramp) -> np.ndarray:
     """Effectiveness Λ(t) (diagonal) at time ``t``; see :class:`ActuatorFault`."""
-    effectiveness = np.asarray(effectiveness)
-    frac = fault_fraction(t, onset, ramp)
-    # Either may carry the batch axis (a batch of fault magnitudes, or of onset times).
-    return 1.0 + (column(effectiveness, frac) - 1.0) * column(frac, effectiveness)
+    return _developed(effectiveness, 1.0, fault_fraction(t, onset, ramp))
 
 
 def bias_at(t: float, bias, onset, ramp) -> np.ndarray:
     """Additive bias Δu(t) at time ``t``; see :class:`ActuatorFault`."""
-    bias = np.asarray(bias)
+    return _developed(bias, 0.0, fault_fraction(t, onset, ramp))
+
+
+def fault_state(t: float, effectiveness, bias, onset, ramp) -> tuple[np.ndarray, np.ndarray]:
+    """(Λ(t), Δu(t)) at time ``t``, the fault's progress computed once for both.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    effectiveness, bias : ndarray
+        Final effectiveness and bias, shape (m,) or (m, B).
+    onset, ramp : ndarray
+        Onset times and build-up durations [s].
+    """
     frac = fault_fraction(t, onset, ramp)
-    return column(bias, frac) * column(frac, bias)
+    return _developed(effectiveness, 1.0, frac), _developed(bias, 0.0, frac)
 
 
 def delivered_thrust(
@@ -230,8 +249,7 @@ def actuator_fault(
     def out(t, x, inp, params):
         lam_f, bias_f, onset, ramp, lim, J_true = (params[key] for key in keys)
         u, d = inp[:m], inp[m : m + 3]
-        lam = effectiveness_at(t, lam_f, onset, ramp)
-        bias = bias_at(t, bias_f, onset, ramp)
+        lam, bias = fault_state(t, lam_f, bias_f, onset, ramp)
         ua = delivered_thrust(u, lam, bias, lim)
         return np.concatenate([ua, lumped_disturbance(J_true, u, ua, d)])
 

@@ -314,8 +314,12 @@ def learning_observer(
                 x[3 + 3 * n : 3 + 6 * n].reshape((n, 3) + tail),
             )
 
-        def contract(vec, states):
-            return np.tensordot(vec, states, axes=(0, 0))
+        def contract(mat, states):
+            # Padé states are (n, 3) for one run, (n, 3, B) for a batch; matmul on the small
+            # 2-D case costs a fraction of tensordot's overhead.
+            if states.ndim == 2:
+                return mat @ states
+            return np.tensordot(mat, states, axes=(mat.ndim - 1, 0))
 
         def estimate(x, u, params):
             _, chi2, _ = split(u)
@@ -337,8 +341,8 @@ def learning_observer(
             k, omega0, sigma, J = (params[key] for key in model_keys)
             tail = x.shape[1:]
             dchi2hat = observer_rate(chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0, sigma, J)
-            dpd = np.tensordot(A, pd, axes=(1, 0)) + np.multiply.outer(B, dhat)
-            dpx = np.tensordot(A, px, axes=(1, 0)) + np.multiply.outer(B, xtilde)
+            dpd = contract(A, pd) + np.multiply.outer(B, dhat)
+            dpx = contract(A, px) + np.multiply.outer(B, xtilde)
             return np.concatenate(
                 [dchi2hat, dpd.reshape((3 * n,) + tail), dpx.reshape((3 * n,) + tail)]
             )
