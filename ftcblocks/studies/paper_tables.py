@@ -92,6 +92,21 @@ def _reduction(a, b):
     return np.where(np.isfinite(a) & np.isfinite(b), out, np.nan)
 
 
+def _axis_rows(label_key: str, label: str, paper, ours, **extra) -> list[dict]:
+    # One row per axis: the paper's value, ours, their ratio, and extra per-axis columns.
+    return [
+        {
+            label_key: label,
+            "axis": axis,
+            "paper": paper[i],
+            "ours": ours[i],
+            "ratio": _ratio(ours[i], paper[i]),
+            **{key: values[i] for key, values in extra.items()},
+        }
+        for i, axis in enumerate(AXES)
+    ]
+
+
 def _get(summaries, variant, observer, controller):
     return summaries[Case(variant, observer, controller)]
 
@@ -140,30 +155,13 @@ def tracking_convergence_table(summaries: dict, *, variant: str = "paper") -> pd
     for ctrl in ("ppb", "backstepping"):
         ours[ctrl] = _get(summaries, variant, "ilo", ctrl)["tracking"]["convergence"]
         paper = PAPER["tracking_convergence"][ctrl]
-        for i, axis in enumerate(AXES):
-            rows.append(
-                dict(
-                    controller=CTRL_LABEL[ctrl],
-                    axis=axis,
-                    paper=paper[i],
-                    ours=ours[ctrl][i],
-                    ratio=_ratio(ours[ctrl][i], paper[i]),
-                )
-            )
+        rows += _axis_rows("controller", CTRL_LABEL[ctrl], paper, ours[ctrl])
     paper_red = _reduction(
         PAPER["tracking_convergence"]["ppb"], PAPER["tracking_convergence"]["backstepping"]
     )
-    our_red = _reduction(ours["ppb"], ours["backstepping"])
-    for i, axis in enumerate(AXES):
-        rows.append(
-            dict(
-                controller="reduction %",
-                axis=axis,
-                paper=paper_red[i],
-                ours=our_red[i],
-                ratio=_ratio(our_red[i], paper_red[i]),
-            )
-        )
+    rows += _axis_rows(
+        "controller", "reduction %", paper_red, _reduction(ours["ppb"], ours["backstepping"])
+    )
     return pd.DataFrame(rows)
 
 
@@ -188,32 +186,12 @@ def observer_convergence_table(summaries: dict, *, variant: str = "paper") -> pd
         conv = _get(summaries, variant, obs, "ppb")["observer"]["convergence"]
         ours[obs], ours1[obs] = conv[rho0], conv[rho1]
         paper = PAPER["observer_convergence"][obs]
-        for i, axis in enumerate(AXES):
-            rows.append(
-                dict(
-                    observer=obs.upper(),
-                    axis=axis,
-                    paper=paper[i],
-                    ours=ours[obs][i],
-                    ratio=_ratio(ours[obs][i], paper[i]),
-                    ours_rho010=ours1[obs][i],
-                )
-            )
+        rows += _axis_rows("observer", obs.upper(), paper, ours[obs], ours_rho010=ours1[obs])
     paper_red = _reduction(
         PAPER["observer_convergence"]["ilo"], PAPER["observer_convergence"]["tlo"]
     )
     red, red1 = _reduction(ours["ilo"], ours["tlo"]), _reduction(ours1["ilo"], ours1["tlo"])
-    for i, axis in enumerate(AXES):
-        rows.append(
-            dict(
-                observer="reduction %",
-                axis=axis,
-                paper=paper_red[i],
-                ours=red[i],
-                ratio=_ratio(red[i], paper_red[i]),
-                ours_rho010=red1[i],
-            )
-        )
+    rows += _axis_rows("observer", "reduction %", paper_red, red, ours_rho010=red1)
     rows.append(
         dict(
             observer="reduction %",
