@@ -154,11 +154,11 @@ def attitude_f(
         Euler angles (φ, θ, ψ) [rad].
     chi2 : array_like, shape (3,) or (3, B)
         Their rates (φ̇, θ̇, ψ̇) [rad/s].
-    k : array_like, shape (3,)
+    k : array_like, shape (3,) or (3, B)
         Inertia ratios (k₁, k₂, k₃).
-    omega0 : float
+    omega0 : float or array_like, shape (B,)
         Orbit rate ω₀ [rad/s].
-    sigma : float
+    sigma : float or array_like, shape (B,)
         Sign of the last term of f₃.
 
     Returns
@@ -166,18 +166,22 @@ def attitude_f(
     ndarray, shape (3,) or (3, B)
         Angular acceleration f(χ) [rad/s²].
     """
-    if np.ndim(chi1) == 1 and np.ndim(chi2) == 1:
-        # One run: the same expression on Python floats is ~4x faster than on numpy
+    one_run = np.ndim(chi1) == 1 and np.ndim(chi2) == 1
+    if one_run and np.ndim(omega0) == 0 and np.ndim(sigma) == 0 and np.ndim(k) == 1:
+        # One run: the same expression on Python floats is ~3x faster than on numpy
         # scalars, and this function is called six times per step of the loop.
         ph, th, ps = np.asarray(chi1, dtype=float).tolist()
         dph, dth, dps = np.asarray(chi2, dtype=float).tolist()
+        k1, k2, k3 = np.asarray(k, dtype=float).tolist()
+        w, sigma = float(omega0), float(sigma)
         sin, cos, pack = math.sin, math.cos, np.array
     else:
+        # A batch: states (3, B); k (3,) or (3, B), omega0 and sigma scalars or (B,).
         ph, th, ps = chi1[0], chi1[1], chi1[2]
         dph, dth, dps = chi2[0], chi2[1], chi2[2]
+        k1, k2, k3 = k[0], k[1], k[2]
+        w = omega0
         sin, cos, pack = np.sin, np.cos, np.stack
-    k1, k2, k3 = np.asarray(k, dtype=float).tolist()
-    w, sigma = float(omega0), float(sigma)
     w2 = w * w
     sph, cph, sth, cth, sps, cps = sin(ph), cos(ph), sin(th), cos(th), sin(ps), cos(ps)
     s2ph, s2th, s2ps = sin(2 * ph), sin(2 * th), sin(2 * ps)

@@ -113,6 +113,25 @@ def test_batch_equals_single_runs(timebase, sampled_loop, continuous_loop):
         assert_allclose(batch.outputs[:, :, b].T, single.outputs, rtol=rtol, atol=atol)
 
 
+def test_batch_of_model_parameters_equals_single_runs(sampled_loop):
+    """ω₀ and σ per run in every block that uses the model (the study's variants)."""
+    omega0 = np.array([0.10312, 1.0312e-3, 0.05])
+    sigma = np.array([-1.0, 1.0, 1.0])
+    per_run = {
+        f"{block}.{key}": values
+        for block in ("plant", "observer", "controller")
+        for key, values in (("omega0", omega0), ("sigma", sigma))
+    }
+    t_final = 0.1
+    batch = simulate_batch(sampled_loop, t_final, params_batch=per_run, progress=False)
+    assert batch.ok.all()
+    for b in range(3):
+        single = simulate_fast(
+            sampled_loop, t_final, params={key: val[b] for key, val in per_run.items()}
+        )
+        assert_allclose(batch.outputs[:, :, b].T, single.outputs, rtol=1e-12, atol=1e-12)
+
+
 def test_batch_with_bound_violations_reports_failed_runs(sampled_loop):
     t_final = 3.0
     res = simulate_batch(

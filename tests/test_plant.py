@@ -144,3 +144,16 @@ def test_sampled_plant_needs_step():
         attitude_plant(timebase="sampled")
     with pytest.raises(ValueError, match="timebase"):
         attitude_plant(timebase="discrete")
+
+
+def test_f_batch_of_parameters_equals_columns():
+    """ω₀, σ and the inertia ratios may differ per run of a batch (the study's variants)."""
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(6, 3))
+    omega0 = np.array([PAPER_OMEGA0, LEO_OMEGA0, 0.05])
+    sigma = np.array([-1.0, 1.0, -1.0])
+    k = np.stack([PlantModel().k, PlantModel(inertia=(300, 200, 100)).k, PlantModel().k], 1)
+    batch = attitude_f(X[:3], X[3:], k, omega0, sigma)
+    for j in range(3):
+        single = attitude_f(X[:3, j], X[3:, j], k[:, j], omega0[j], sigma[j])
+        assert_allclose(batch[:, j], single, rtol=1e-13, atol=1e-15)
