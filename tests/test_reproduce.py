@@ -116,3 +116,19 @@ def test_bad_variant_is_refused(tmp_path):
         run(tmp_path, variants=("nonsense",))
     with pytest.raises(ValueError, match="sequence of names"):
         run(tmp_path, variants="as-printed")
+
+
+def test_every_variant_runs(tmp_path):
+    """The full study's plumbing on a short horizon: every variant, batched as in the main
+    job (a batch of ω₀/σ per run once broke only here)."""
+    res = run(tmp_path, t_final=0.3, variants=True, progress=False)
+    claims = res["tables"]["claims"]
+    assert set(claims["variant"]) == {
+        "paper",
+        "as-printed",
+        "alt-bias",
+        "leo-omega0",
+        "sigma+1",
+        "h-half",
+    }
+    assert (tmp_path / "report.md").read_text().count("## ") >= 5
