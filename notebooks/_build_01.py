@@ -55,7 +55,10 @@ cells = [
     nbf.v4.new_markdown_cell(
         "## Swap the observer: TLO (l₃ = 0)\nOne argument changes the architecture. The "
         "lumped disturbance d_l = JΔu + J(Λ−I)u + d is output by the fault block, so each "
-        "observer can be judged against the truth."
+        "observer can be judged against the truth. The thick bands are the sgn term's chatter: "
+        "the commanded thrust switches at the sample rate, d_l = JΔu + J(Λ − I)u + d switches "
+        "with it, and no observer follows a signal at the Nyquist frequency; the slow part of "
+        "the error is the observer's bias, about 8 % of d_l for the ILO and 18 % for the TLO."
     ),
     nbf.v4.new_code_cell(
         "tlo = trajectory_frame(simulate(paper_loop(observer='tlo'), 20.0, engine=ENGINE))\n"
