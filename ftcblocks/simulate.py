@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from .errors import BoundViolationError, SimulationDivergedError, SimulationError
+from .errors import SimulationDivergedError, SimulationError
 
 __all__ = ["simulate", "time_grid", "trajectory_frame", "ENGINES"]
 
@@ -169,6 +169,3 @@ def trajectory_frame(resp: ct.TimeResponseData) -> pd.DataFrame:
     for i, label in enumerate(resp.output_labels):
         data[label] = outputs[i]
     return pd.DataFrame(data)
-
-
-__all__ += ["BoundViolationError"]
