@@ -30,7 +30,7 @@ import scipy.integrate as integrate
 
 from .errors import BoundViolationError, SimulationDivergedError, SimulationError
 from .flatten import BatchedParams, FlatDiagram, flatten
-from .simulate import time_grid
+from .simulate import check_initial_state, check_on_violation, time_grid, times_before_failure
 
 __all__ = ["simulate_fast", "simulate_batch", "BatchResult", "get_flat"]
 
@@ -740,12 +740,9 @@ def simulate_fast(
         Times, outputs and states with the loop's labels; ``response.violation`` is None
         or the error that truncated it.
     """
-    if on_violation not in ("raise", "truncate"):
-        raise ValueError(f"on_violation must be 'raise' or 'truncate'; got {on_violation!r}")
+    check_on_violation(on_violation)
     if x0 is not None:
-        x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (loop.nstates,):
-            raise ValueError(f"x0 must have shape ({loop.nstates},); got {x0.shape}")
+        x0 = check_initial_state(loop, x0)
     sampled = loop.dt not in (0, None)
     res = simulate_batch(
         loop,
@@ -766,14 +763,7 @@ def simulate_fast(
     if err is not None:
         if on_violation == "raise":
             raise err
-        # The samples simulate() returns when it truncates (it reruns python-control on
-        # the times strictly before the failure, one fewer when sampled).
-        kept = res.time[res.time < err.time - (0 if sampled else 1e-9)]
-        if sampled:
-            kept = kept[:-1] if len(kept) > 1 else kept
-        if len(kept) < 2:
-            raise err
-        keep = len(kept)
+        keep = len(times_before_failure(res.time, err, sampled))
     resp = ct.TimeResponseData(
         res.time[:keep],
         res.outputs[:keep, :, 0].T,

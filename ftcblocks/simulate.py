@@ -44,6 +44,43 @@ def _first_nonfinite(resp: ct.TimeResponseData) -> None:
         )
 
 
+def check_on_violation(on_violation: str) -> None:
+    """Raise ValueError unless ``on_violation`` is ``'raise'`` or ``'truncate'``."""
+    if on_violation not in ("raise", "truncate"):
+        raise ValueError(f"on_violation must be 'raise' or 'truncate'; got {on_violation!r}")
+
+
+def check_initial_state(loop: ct.InterconnectedSystem, x0) -> np.ndarray:
+    """``x0`` as a float vector of the loop's state length, else a ValueError."""
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (loop.nstates,):
+        raise ValueError(f"x0 must have shape ({loop.nstates},); got {x0.shape}")
+    return x0
+
+
+def times_before_failure(times: np.ndarray, err: SimulationError, sampled: bool) -> np.ndarray:
+    """The sample times a truncated run keeps: those strictly before the failure.
+
+    A sampled run also drops the last of them, so that every kept sample was produced by
+    updates that ran before the failing one.  Both engines keep these same samples.
+
+    Parameters
+    ----------
+    times : ndarray
+        The run's sample times [s].
+    err : SimulationError
+        The failure, with its ``time``.
+    sampled : bool
+        Whether the loop is the sampled-data model.
+    """
+    kept = times[times < err.time - (0 if sampled else 1e-9)]
+    if sampled and len(kept) > 1:
+        kept = kept[:-1]
+    if len(kept) < 2:
+        raise err
+    return kept
+
+
 def simulate(
     loop: ct.InterconnectedSystem,
     t_final: float | None = None,
@@ -95,8 +132,7 @@ def simulate(
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}; got {engine!r}")
-    if on_violation not in ("raise", "truncate"):
-        raise ValueError(f"on_violation must be 'raise' or 'truncate'; got {on_violation!r}")
+    check_on_violation(on_violation)
     info = getattr(loop, "ftc", None)
     if t_final is None:
         if info is None or info.scenario is None:
@@ -106,9 +142,7 @@ def simulate(
         if info is None or info.x0 is None:
             raise ValueError("x0 is required for a loop without a default initial state")
         x0 = info.x0
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (loop.nstates,):
-        raise ValueError(f"x0 must have shape ({loop.nstates},); got {x0.shape}")
+    x0 = check_initial_state(loop, x0)
     if engine == "fast":
         from . import fastsim
 
@@ -146,12 +180,7 @@ def simulate(
     except SimulationError as err:
         if on_violation == "raise":
             raise
-        keep = T[T < err.time - (0 if sampled else 1e-9)]
-        if sampled:
-            keep = keep[:-1] if len(keep) > 1 else keep
-        if len(keep) < 2:
-            raise
-        resp = run(keep)
+        resp = run(times_before_failure(T, err, sampled))
         resp.violation = err
         return resp
 

@@ -8,25 +8,15 @@ import time
 from pathlib import Path
 
 from ..errors import BoundViolationError, SimulationError
-from ..loop import paper_loop
+from ..loop import LOOP_OUTPUTS, paper_loop
 from ..metrics import tracking_metrics
 from ..simulate import ENGINES, simulate, trajectory_frame
 
 __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
 
-#: Signal bases written to trajectory.csv, in order.
-TRAJECTORY_COLUMNS = (
-    "chi1",
-    "chi2",
-    "e",
-    "bound",
-    "bound_lo",
-    "bound_hi",
-    "u",
-    "ua",
-    "dhat",
-    "d_l",
-)
+#: Signal bases written to trajectory.csv, in order: the loop's outputs up to the true
+#: lumped disturbance (the observer's rates and the sources are left out).
+TRAJECTORY_COLUMNS = LOOP_OUTPUTS[: LOOP_OUTPUTS.index("d_l") + 1]
 
 
 def run(
