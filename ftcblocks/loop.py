@@ -26,6 +26,7 @@ from .controllers import ControllerGains, backstepping_controller, ppb_controlle
 from .faults import actuator_fault
 from .observers import DEFAULT_PADE_ORDER, learning_observer, observer_initial_state
 from .performance import PerformanceFunction, performance_function
+from .plant import attitude_plant
 from .scenarios import Scenario, get_scenario
 from .signals import signal_names
 from .sources import disturbance_source, reference_source
@@ -293,7 +294,6 @@ def paper_loop(
     sc.performance.check_initial_error(sc.initial_error)
     hh = h if timebase == "sampled" else None
     kw = dict(timebase=timebase, h=hh)
-    from .plant import attitude_plant
 
     if observer not in ("ilo", "tlo"):
         raise ValueError(f"observer must be 'ilo' or 'tlo'; got {observer!r}")

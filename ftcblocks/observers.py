@@ -27,6 +27,7 @@ from functools import lru_cache
 import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import matrix_balance
 
 from ._batch import column
 from ._validation import as_positive_scalar, as_vector, step_count
@@ -141,15 +142,9 @@ def pade_realization(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, 
     sys = ct.ss(ct.tf(num, den))
     A, B, C, D = (np.asarray(mat, dtype=float) for mat in (sys.A, sys.B, sys.C, sys.D))
     # Diagonal scaling balances the companion form (its entries span many decades).
-    _, T = _balance_scaling(A)
+    _, T = matrix_balance(A, permute=False, separate=False)
     A, B, C = np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T
     return A, B.ravel(), C.ravel(), float(D[0, 0])
-
-
-def _balance_scaling(A: np.ndarray):
-    from scipy.linalg import matrix_balance
-
-    return matrix_balance(A, permute=False, separate=False)
 
 
 def learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
