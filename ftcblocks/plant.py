@@ -20,8 +20,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_positive_scalar, as_vector
-from .errors import SimulationDivergedError
+from ._validation import as_integer, as_positive_scalar, as_vector
+from .kernels import DIVERGED, OK, Kernel, Param, ParamLayout, kernel, kernel_system
 from .signals import signal_names
 
 __all__ = [
@@ -30,6 +30,10 @@ __all__ = [
     "LEO_OMEGA0",
     "PlantModel",
     "attitude_f",
+    "attitude_f_terms",
+    "attitude_f_into",
+    "plant_rates",
+    "check_state",
     "thruster_pseudo_inverse",
     "validate_thruster_matrix",
     "attitude_plant",
@@ -143,6 +147,90 @@ class PlantModel:
         }
 
 
+@kernel
+def attitude_f_terms(ph, th, ps, dph, dth, dps, k1, k2, k3, w, sigma):
+    """f(χ) of spec §1 on scalars: the one place the equation is written (compiled).
+
+    Parameters
+    ----------
+    ph, th, ps : float
+        Euler angles φ, θ, ψ [rad].
+    dph, dth, dps : float
+        Their rates [rad/s].
+    k1, k2, k3 : float
+        Inertia ratios.
+    w : float
+        Orbit rate ω₀ [rad/s].
+    sigma : float
+        Sign of the last term of f₃.
+
+    Returns
+    -------
+    tuple of float
+        (f₁, f₂, f₃) [rad/s²].
+    """
+    w2 = w * w
+    sph, cph = math.sin(ph), math.cos(ph)
+    sth, cth = math.sin(th), math.cos(th)
+    sps, cps = math.sin(ps), math.cos(ps)
+    s2ph, s2th, s2ps = math.sin(2 * ph), math.sin(2 * th), math.sin(2 * ps)
+    # Laid out term by term as in spec §1, for checking against it.
+    # fmt: off
+    f1 = (w * dps * cps * cth - w * dth * sps * sth
+          + k1 * (dth * dps + w * dth * cph * sps * sth + w * dth * cps * sph
+                  + w * dps * cps * cph + 0.5 * w2 * s2ps * cph**2 * sth
+                  + 0.5 * w2 * cps**2 * s2ph - w * dps * sps * sth * sph
+                  - 0.5 * w2 * sth**2 * sps**2 * s2ph - 1.5 * w2 * cth**2 * s2ph
+                  - 0.5 * w2 * s2ps * sth * sph**2))
+    f2 = (w * dps * sps * cph + w * dph * cps * sph + w * dps * cps * sth * sph
+          + w * dth * sps * cth * sph + w * dph * sps * sth * cph
+          + k2 * (dph * dps + w * dph * cph * sps * sth + w * dph * cps * sph
+                  - w * dps * sps * cth - 0.5 * w2 * s2th * sps**2 * cph
+                  - 0.5 * w2 * cth * sph * s2ps + 1.5 * w2 * s2th * cph))
+    f3 = (w * dph * sph * sps * sth - w * dps * cph * cps * sth - w * dth * cph * sps * cth
+          + w * dps * sps * sph - w * dph * cps * cph
+          + k3 * (dph * dth + w * dph * cps * cph - w * dph * sps * sth * sph
+                  - w * dth * sps * cth - 0.5 * w2 * s2ps * cth * cph
+                  + 0.5 * w2 * sps**2 * sph * s2th + sigma * 1.5 * w2 * s2th * sph))
+    # fmt: on
+    return f1, f2, f3
+
+
+@kernel
+def attitude_f_into(chi1, chi2, k, omega0, sigma, out):
+    """``out[:] = f(χ)`` for one run (the form kernels call).
+
+    Parameters
+    ----------
+    chi1, chi2 : ndarray, shape (3,)
+        Angles and rates.
+    k : ndarray, shape (3,)
+        Inertia ratios.
+    omega0, sigma : float
+        Orbit rate and the sign of f₃'s last term.
+    out : ndarray, shape (3,)
+        Written with f(χ).
+    """
+    f1, f2, f3 = attitude_f_terms(
+        chi1[0], chi1[1], chi1[2], chi2[0], chi2[1], chi2[2], k[0], k[1], k[2], omega0, sigma
+    )
+    out[0] = f1
+    out[1] = f2
+    out[2] = f3
+
+
+@kernel
+def _attitude_f_columns(chi1, chi2, k, omega0, sigma, out):
+    for b in range(out.shape[1]):
+        f1, f2, f3 = attitude_f_terms(
+            chi1[0, b], chi1[1, b], chi1[2, b], chi2[0, b], chi2[1, b], chi2[2, b],
+            k[0, b], k[1, b], k[2, b], omega0[b], sigma[b],
+        )  # fmt: skip
+        out[0, b] = f1
+        out[1, b] = f2
+        out[2, b] = f3
+
+
 def attitude_f(
     chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float, sigma: float
 ) -> np.ndarray:
@@ -166,58 +254,29 @@ def attitude_f(
     ndarray, shape (3,) or (3, B)
         Angular acceleration f(χ) [rad/s²].
     """
-    one_run = np.ndim(chi1) == 1 and np.ndim(chi2) == 1
-    if one_run and np.ndim(omega0) == 0 and np.ndim(sigma) == 0 and np.ndim(k) == 1:
-        # One run: the same expression on Python floats is ~3x faster than on numpy
-        # scalars, and this function is called six times per step of the loop.
-        ph, th, ps = np.asarray(chi1, dtype=float).tolist()
-        dph, dth, dps = np.asarray(chi2, dtype=float).tolist()
-        k1, k2, k3 = np.asarray(k, dtype=float).tolist()
-        w, sigma = float(omega0), float(sigma)
-        sin, cos, pack = math.sin, math.cos, np.array
-    else:
-        # A batch: states (3, B); k (3,) or (3, B), omega0 and sigma scalars or (B,).
-        ph, th, ps = chi1[0], chi1[1], chi1[2]
-        dph, dth, dps = chi2[0], chi2[1], chi2[2]
-        k1, k2, k3 = k[0], k[1], k[2]
-        w = omega0
-        sin, cos, pack = np.sin, np.cos, np.stack
-    w2 = w * w
-    sph, cph, sth, cth, sps, cps = sin(ph), cos(ph), sin(th), cos(th), sin(ps), cos(ps)
-    s2ph, s2th, s2ps = sin(2 * ph), sin(2 * th), sin(2 * ps)
+    chi1, chi2, k = (np.asarray(a, dtype=float) for a in (chi1, chi2, k))
+    omega0, sigma = np.asarray(omega0, dtype=float), np.asarray(sigma, dtype=float)
+    if chi1.ndim == chi2.ndim == k.ndim == 1 and omega0.ndim == sigma.ndim == 0:
+        return np.array(attitude_f_terms(*chi1, *chi2, *k, float(omega0), float(sigma)))
+    batch = np.broadcast_shapes(chi1.shape[1:], chi2.shape[1:], k.shape[1:], omega0.shape,
+                                sigma.shape)  # fmt: skip
+    cols = batch[0] if batch else 1
 
-    # Laid out term by term as in spec §1, for checking against it.
-    # fmt: off
-    f1 = (w * dps * cps * cth - w * dth * sps * sth
-          + k1 * (dth * dps + w * dth * cph * sps * sth + w * dth * cps * sph
-                  + w * dps * cps * cph + 0.5 * w2 * s2ps * cph**2 * sth
-                  + 0.5 * w2 * cps**2 * s2ph - w * dps * sps * sth * sph
-                  - 0.5 * w2 * sth**2 * sps**2 * s2ph - 1.5 * w2 * cth**2 * s2ph
-                  - 0.5 * w2 * s2ps * sth * sph**2))
-    f2 = (w * dps * sps * cph + w * dph * cps * sph + w * dps * cps * sth * sph
-          + w * dth * sps * cth * sph + w * dph * sps * sth * cph
-          + k2 * (dph * dps + w * dph * cph * sps * sth + w * dph * cps * sph
-                  - w * dps * sps * cth - 0.5 * w2 * s2th * sps**2 * cph
-                  - 0.5 * w2 * cth * sph * s2ps + 1.5 * w2 * s2th * cph))
-    f3 = (w * dph * sph * sps * sth - w * dps * cph * cps * sth - w * dth * cph * sps * cth
-          + w * dps * sps * sph - w * dph * cps * cph
-          + k3 * (dph * dth + w * dph * cps * cph - w * dph * sps * sth * sph
-                  - w * dth * sps * cth - 0.5 * w2 * s2ps * cth * cph
-                  + 0.5 * w2 * sps**2 * sph * s2th + sigma * 1.5 * w2 * s2th * sph))
-    # fmt: on
-    return pack([f1, f2, f3])
+    def wide(a, rows):
+        a = a.reshape((rows, -1)) if rows else a.reshape(-1)
+        return np.ascontiguousarray(np.broadcast_to(a, ((rows, cols) if rows else (cols,))))
 
-
-def _plant_derivative(
-    x: np.ndarray, ua: np.ndarray, d: np.ndarray, k, omega0, sigma, J
-) -> np.ndarray:
-    chi1, chi2 = x[0:3], x[3:6]
-    chi2_dot = attitude_f(chi1, chi2, k, omega0, sigma) + J @ ua + d
-    return np.concatenate([chi2, chi2_dot])
+    out = np.empty((3, cols))
+    _attitude_f_columns(wide(chi1, 3), wide(chi2, 3), wide(k, 3), wide(omega0, 0),
+                        wide(sigma, 0), out)  # fmt: skip
+    return out if batch else out[:, 0]
 
 
 def rk4_step(fun, x: np.ndarray, h: float, substeps: int = 1) -> np.ndarray:
     """Advance ``x`` by ``h`` with classical Runge–Kutta on ``fun(x)`` (inputs held).
+
+    A Python reference (tests, analysis); the compiled plant steps with the same scheme
+    inside its kernel (:func:`plant_update`).
 
     Parameters
     ----------
@@ -240,20 +299,102 @@ def rk4_step(fun, x: np.ndarray, h: float, substeps: int = 1) -> np.ndarray:
     return x
 
 
-def check_finite_state(t: float, x: np.ndarray, limit: float, block: str) -> None:
-    """Raise :class:`SimulationDivergedError` if ``x`` is non-finite or beyond ``limit``."""
-    bad = ~np.isfinite(x) | (np.abs(x) > limit)
-    if np.any(bad):
-        idx = np.argwhere(bad)[0]
-        run = int(idx[1]) if x.ndim == 2 else None
-        where = f" in run {run}" if run is not None else ""
-        raise SimulationDivergedError(
-            f"{block}: state {int(idx[0])} diverged at t = {t:.6g} s{where} "
-            f"(value {x[tuple(idx)]!r}, limit {limit:g})",
-            time=t,
-            axis=int(idx[0]),
-            run=run,
-        )
+# Parameter vector of the plant kernels: k (3), ω₀, σ, J (3m), then the build-time
+# constants divergence limit, h, substeps.
+_P_K, _P_W, _P_SIGMA, _P_J = 0, 3, 4, 5
+
+
+@kernel
+def check_state(x, limit, info):
+    """DIVERGED (with index, value, limit in ``info``) if x is non-finite or beyond limit.
+
+    Parameters
+    ----------
+    x : ndarray
+        A state vector.
+    limit : float
+        Largest magnitude allowed.
+    info : ndarray, shape (3,)
+        Filled on failure.
+    """
+    for i in range(x.size):
+        if not (abs(x[i]) <= limit and math.isfinite(x[i])):
+            info[0] = i
+            info[1] = x[i]
+            info[2] = limit
+            return DIVERGED
+    return OK
+
+
+@kernel
+def plant_rates(x, u, p, dx):
+    """dx = (χ₂, f(χ) + J u_a + d) with u = (u_a, d) and p the plant's parameter vector.
+
+    Parameters
+    ----------
+    x : ndarray, shape (6,)
+        State (χ₁, χ₂).
+    u : ndarray, shape (m + 3,)
+        Delivered thrust then external disturbance.
+    p : ndarray
+        Parameter vector (k, ω₀, σ, J, ...).
+    dx : ndarray, shape (6,)
+        Written with the derivative.
+    """
+    m = u.size - 3
+    attitude_f_into(x[0:3], x[3:6], p[_P_K : _P_K + 3], p[_P_W], p[_P_SIGMA], dx[3:6])
+    for i in range(3):
+        acc = 0.0
+        for j in range(m):
+            acc += p[_P_J + i * m + j] * u[j]
+        dx[3 + i] += acc + u[m + i]
+        dx[i] = x[3 + i]
+
+
+@kernel
+def plant_derivative(t, x, u, p, dx, info):
+    """Continuous plant kernel: the rates, after the divergence check."""
+    m = u.size - 3
+    code = check_state(x, p[_P_J + 3 * m], info)
+    if code != OK:
+        return code
+    plant_rates(x, u, p, dx)
+    return OK
+
+
+@kernel
+def plant_update(t, x, u, p, xn, info):
+    """Sampled plant kernel: RK4 over one step h with inputs held (ZOH), in substeps."""
+    m = u.size - 3
+    base = _P_J + 3 * m
+    code = check_state(x, p[base], info)
+    if code != OK:
+        return code
+    substeps = int(p[base + 2])
+    dt = p[base + 1] / substeps
+    k1, k2, k3, k4, tmp = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    xn[:] = x
+    for _ in range(substeps):
+        plant_rates(xn, u, p, k1)
+        for i in range(6):
+            tmp[i] = xn[i] + 0.5 * dt * k1[i]
+        plant_rates(tmp, u, p, k2)
+        for i in range(6):
+            tmp[i] = xn[i] + 0.5 * dt * k2[i]
+        plant_rates(tmp, u, p, k3)
+        for i in range(6):
+            tmp[i] = xn[i] + dt * k3[i]
+        plant_rates(tmp, u, p, k4)
+        for i in range(6):
+            xn[i] = xn[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+    return OK
+
+
+@kernel
+def plant_output(t, x, u, p, y, info):
+    """The plant outputs its state (χ₁, χ₂)."""
+    y[:] = x
+    return OK
 
 
 def attitude_plant(
@@ -293,38 +434,62 @@ def attitude_plant(
     """
     model = PlantModel() if model is None else model
     m = model.n_thrusters
-    keys = [f"{name}.{key}" for key in ("k", "omega0", "sigma", "J")]
-
-    def derivative(t, x, u, params):
-        k, omega0, sigma, J = (params[key] for key in keys)
-        return _plant_derivative(x, u[:m], u[m : m + 3], k, omega0, sigma, J)
-
-    states = ["phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot"]
-    common = dict(
-        inputs=signal_names("ua", m) + signal_names("d", 3),
-        outputs=signal_names("chi1", 3) + signal_names("chi2", 3),
-        states=states,
-        name=name,
-        params=model.params(name),
-    )
-
-    if timebase == "continuous":
-
-        def updfcn(t, x, u, params):
-            check_finite_state(t, x, divergence_limit, name)
-            return derivative(t, x, u, params)
-
-        return ct.nlsys(updfcn, lambda t, x, u, params: x, **common)
-    if timebase == "sampled":
-        h = as_positive_scalar(h, "h") if h is not None else None
+    if timebase not in ("continuous", "sampled"):
+        raise ValueError(f"timebase must be 'continuous' or 'sampled'; got {timebase!r}")
+    sampled = timebase == "sampled"
+    if sampled:
         if h is None:
             raise ValueError("a sampled plant needs the sample time h > 0 [s]")
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1; got {substeps!r}")
+        h = as_positive_scalar(h, "h")
+    substeps = as_integer(substeps, "substeps")
+    limit = float(divergence_limit)
+    if not limit > 0:
+        raise ValueError(f"divergence_limit must be > 0 (inf disables it); got {limit!r}")
+    layout = ParamLayout(
+        [
+            Param(f"{name}.k", (3,)),
+            Param(f"{name}.omega0", (), check=_check_omega0),
+            Param(f"{name}.sigma", (), check=_check_sigma),
+            Param(f"{name}.J", (3, m), check=_check_J),
+            Param("divergence_limit", (), constant=limit),
+            Param("h", (), constant=h if sampled else 0.0),
+            Param("substeps", (), constant=float(substeps)),
+        ]
+    )
+    feedthrough = np.zeros((6, m + 3), bool)  # outputs are the state
+    kern = Kernel(
+        name,
+        6,
+        m + 3,
+        6,
+        layout,
+        plant_output,
+        update=plant_update if sampled else None,
+        derivative=None if sampled else plant_derivative,
+        feedthrough=feedthrough,
+    )
+    return kernel_system(
+        kern,
+        inputs=signal_names("ua", m) + signal_names("d", 3),
+        outputs=signal_names("chi1", 3) + signal_names("chi2", 3),
+        states=["phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot"],
+        params=model.params(name),
+        dt=h if sampled else 0,
+    )
 
-        def updfcn(t, x, u, params):
-            check_finite_state(t, x, divergence_limit, name)
-            return rk4_step(lambda xx: derivative(t, xx, u, params), x, h, int(substeps))
 
-        return ct.nlsys(updfcn, lambda t, x, u, params: x, dt=h, **common)
-    raise ValueError(f"timebase must be 'continuous' or 'sampled'; got {timebase!r}")
+def _check_omega0(value, key):
+    val = float(np.asarray(value, dtype=float).reshape(-1)[0]) if np.size(value) == 1 else None
+    if val is None or not np.isfinite(val) or val < 0:
+        raise ValueError(f"{key} must be a finite orbit rate >= 0 rad/s; got {value!r}")
+    return val
+
+
+def _check_sigma(value, key):
+    if np.size(value) != 1 or float(np.asarray(value).reshape(-1)[0]) not in (-1.0, 1.0):
+        raise ValueError(f"{key} must be -1 (as printed) or +1 (derived); got {value!r}")
+    return float(np.asarray(value).reshape(-1)[0])
+
+
+def _check_J(value, key):
+    return validate_thruster_matrix(value, name=key)

@@ -1,0 +1,445 @@
+"""The kernel contract: a block's math written once, as compiled functions on flat arrays.
+
+Every library block declares a :class:`Kernel` (Simulink's S-function split, in numba's
+subset):
+
+- its sizes (states, inputs, outputs);
+- a :class:`ParamLayout`: the python-control parameter keys it reads, each with a shape,
+  packed in that order into one float64 vector ``p``.  An entry may fall back to another
+  key (a controller's nominal ``model.J`` reads ``plant.J`` unless ``model.J`` is given), be
+  derived from other entries at packing time (J⁺ from J), or be a build-time constant (the
+  step h, a delay's length) that is not a parameter at all;
+- up to three kernel functions, compiled by :func:`kernel` at module level::
+
+      output(t, x, u, p, y, info) -> int       # y[:] = outputs at (t, x, u)
+      update(t, x, u, p, xn, info) -> int      # xn[:] = next state (sampled blocks)
+      derivative(t, x, u, p, dx, info) -> int  # dx[:] = dx/dt (continuous blocks)
+
+  writing into preallocated arrays and returning a status code: :data:`OK`, or
+  :data:`BOUND_LOST` / :data:`DIVERGED` with ``info[0]`` = the offending index (axis or
+  state), ``info[1]`` = its value, ``info[2]`` = the edge or limit it crossed;
+- which outputs depend directly on which inputs (``feedthrough``).
+
+:func:`kernel_system` turns a Kernel into a python-control block (:class:`KernelBlock`)
+whose callbacks call the same compiled functions, so the python-control path, the batched
+path and the compiled diagram share one implementation.  Messages are made in Python from
+the status (:meth:`Kernel.error`), never inside compiled code.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import control as ct
+import numba
+import numpy as np
+
+from .errors import BoundViolationError, SimulationDivergedError, SimulationError
+
+__all__ = [
+    "OK",
+    "BOUND_LOST",
+    "DIVERGED",
+    "INFO_SIZE",
+    "kernel",
+    "Param",
+    "ParamLayout",
+    "Kernel",
+    "KernelBlock",
+    "kernel_system",
+    "kernel_of",
+]
+
+#: Status codes a kernel returns.
+OK, BOUND_LOST, DIVERGED = 0, 1, 2
+#: Length of the ``info`` array a kernel may fill when it returns a non-OK status.
+INFO_SIZE = 3
+
+
+def kernel(fn: Callable) -> Callable:
+    """Compile a kernel (or a helper kernels call) with numba, cached on disk.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function in numba's nopython subset.
+    """
+    return numba.njit(cache=True, nogil=True)(fn)
+
+
+@dataclass(frozen=True)
+class Param:
+    """One entry of a block's parameter vector.
+
+    Parameters
+    ----------
+    key : str
+        Key in python-control's parameter dict (``'plant.J'``); for a constant or a derived
+        entry, a label.
+    shape : tuple of int
+        Shape of the value (``()`` scalar, ``(3,)``, ``(3, m)``); packed in C order.
+    fallback : str, optional
+        Key read when ``key`` is absent (``'model.k'`` falls back to ``'plant.k'``).
+    derive : callable, optional
+        ``derive(values) -> array``: computed at packing time from the entries before it
+        (``values`` maps their keys to arrays).  Not read from the parameter dict.
+    constant : array_like, optional
+        A build-time value (a step, a delay length): not a parameter, never overridden.
+    check : callable, optional
+        ``check(value, key) -> array``: validates (and may normalise) a value read from the
+        dict, raising :class:`ValueError` that says what is wrong.
+    """
+
+    key: str
+    shape: tuple = ()
+    fallback: str | None = None
+    derive: Callable | None = None
+    constant: object = None
+    check: Callable | None = None
+
+    @property
+    def size(self) -> int:
+        """Number of floats the entry takes in ``p``."""
+        return int(np.prod(self.shape, dtype=int))
+
+    @property
+    def is_parameter(self) -> bool:
+        """Whether the entry is read from the parameter dict."""
+        return self.derive is None and self.constant is None
+
+
+class ParamLayout:
+    """The packing of a block's parameters into one float64 vector.
+
+    Parameters
+    ----------
+    params : sequence of Param
+        Entries in the order they appear in ``p``.
+    """
+
+    def __init__(self, params: Sequence[Param]):
+        self.params = tuple(params)
+        keys = [p.key for p in self.params]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"duplicate keys in a parameter layout: {keys}")
+        self.offsets = {}
+        offset = 0
+        for p in self.params:
+            self.offsets[p.key] = slice(offset, offset + p.size)
+            offset += p.size
+        self.size = offset
+
+    @property
+    def keys(self) -> list[str]:
+        """Keys read from the parameter dict (with their fallbacks: both may be given)."""
+        out = []
+        for p in self.params:
+            if p.is_parameter:
+                out.append(p.key)
+                if p.fallback:
+                    out.append(p.fallback)
+        return out
+
+    def resolve(self, values: Mapping) -> dict:
+        """Every entry's value as a float array of its shape, validated.
+
+        Parameters
+        ----------
+        values : mapping
+            python-control's parameter dict (one run's values).
+        """
+        out = {}
+        for p in self.params:
+            if p.constant is not None:
+                val = p.constant
+            elif p.derive is not None:
+                val = p.derive(out)
+            elif p.key in values:
+                val = values[p.key]
+            elif p.fallback is not None and p.fallback in values:
+                val = values[p.fallback]
+            else:
+                wanted = p.key + (f" (or {p.fallback})" if p.fallback else "")
+                raise ValueError(f"parameter {wanted} is missing")
+            if p.check is not None and p.is_parameter:
+                val = p.check(val, p.key)
+            arr = np.asarray(val, dtype=float)
+            if arr.shape != p.shape:
+                if arr.size == 1 and p.shape in ((), (1,)):
+                    arr = arr.reshape(p.shape)
+                elif arr.ndim == 0 and len(p.shape) == 1:
+                    # A scalar for a per-axis entry means the same value on every axis.
+                    arr = np.full(p.shape, float(arr))
+                else:
+                    raise ValueError(
+                        f"parameter {p.key} must have shape {p.shape}; got shape {arr.shape}"
+                    )
+            out[p.key] = arr
+        return out
+
+    def pack(self, values: Mapping) -> np.ndarray:
+        """One run's parameter vector ``p``.
+
+        Parameters
+        ----------
+        values : mapping
+            python-control's parameter dict.
+        """
+        resolved = self.resolve(values)
+        p = np.empty(self.size)
+        for entry in self.params:
+            p[self.offsets[entry.key]] = resolved[entry.key].reshape(-1)
+        return p
+
+    def unpack(self, p: np.ndarray) -> dict:
+        """The entries of a packed vector, by key, in their shapes.
+
+        Parameters
+        ----------
+        p : ndarray, shape (size,)
+            A vector made by :meth:`pack`.
+        """
+        return {e.key: np.asarray(p[self.offsets[e.key]]).reshape(e.shape) for e in self.params}
+
+
+def _bound_error(name: str, t: float, info: np.ndarray, run: int | None) -> SimulationError:
+    axis, err, edge = int(info[0]), float(info[1]), float(info[2])
+    where = f" (run {run})" if run is not None else ""
+    return BoundViolationError(
+        f"{name}: the tracking error left the prescribed bound at t = {t:.6g} s on axis "
+        f"{axis}{where}: e = {err:.6g} rad, bound edge {edge:.6g} rad, beyond it by "
+        f"{abs(err) - abs(edge):.3g} rad",
+        time=t,
+        axis=axis,
+        error=err,
+        bound=edge,
+        run=run,
+    )
+
+
+def _diverged_error(name: str, t: float, info: np.ndarray, run: int | None) -> SimulationError:
+    index, value, limit = int(info[0]), float(info[1]), float(info[2])
+    where = f" in run {run}" if run is not None else ""
+    return SimulationDivergedError(
+        f"{name}: state {index} diverged at t = {t:.6g} s{where} (value {value!r}, "
+        f"limit {limit:g})",
+        time=t,
+        axis=index,
+        run=run,
+    )
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """What a block declares to the engines.
+
+    Parameters
+    ----------
+    name : str
+        Block name (used in messages).
+    nstates, ninputs, noutputs : int
+        Sizes.
+    layout : ParamLayout
+        Its parameter vector.
+    output : callable
+        Compiled ``output(t, x, u, p, y, info) -> int``.
+    update : callable, optional
+        Compiled ``update(t, x, u, p, xn, info) -> int`` (sampled blocks).
+    derivative : callable, optional
+        Compiled ``derivative(t, x, u, p, dx, info) -> int`` (continuous blocks).
+    feedthrough : ndarray of bool, shape (noutputs, ninputs)
+        Which outputs depend directly on which inputs.
+    """
+
+    name: str
+    nstates: int
+    ninputs: int
+    noutputs: int
+    layout: ParamLayout
+    output: Callable
+    update: Callable | None = None
+    derivative: Callable | None = None
+    feedthrough: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        if self.update is not None and self.derivative is not None:
+            raise ValueError("a kernel is either sampled (update) or continuous (derivative)")
+        ft = self.feedthrough
+        ft = np.ones((self.noutputs, self.ninputs), bool) if ft is None else np.asarray(ft, bool)
+        if ft.shape != (self.noutputs, self.ninputs):
+            raise ValueError(
+                f"feedthrough must have shape ({self.noutputs}, {self.ninputs}); got {ft.shape}"
+            )
+        object.__setattr__(self, "feedthrough", ft)
+
+    @property
+    def state_function(self) -> Callable | None:
+        """``update`` or ``derivative``, whichever the block has."""
+        return self.update if self.update is not None else self.derivative
+
+    def error(self, code: int, t: float, info: np.ndarray, run: int | None = None):
+        """The exception a non-OK status stands for.
+
+        Parameters
+        ----------
+        code : int
+            :data:`BOUND_LOST` or :data:`DIVERGED`.
+        t : float
+            Time [s].
+        info : ndarray, shape (INFO_SIZE,)
+            Index, value and edge filled by the kernel.
+        run : int, optional
+            Run index in a batch.
+        """
+        if code == BOUND_LOST:
+            return _bound_error(self.name, t, info, run)
+        if code == DIVERGED:
+            return _diverged_error(self.name, t, info, run)
+        return SimulationError(
+            f"{self.name}: kernel status {code} at t = {t:.6g} s", time=t, axis=-1, run=run
+        )
+
+
+class _Packer:
+    """Packs a parameter dict, reusing the last vector while its values are the same objects.
+
+    python-control hands each block a fresh dict at every evaluation, holding the same
+    value objects: comparing identities keeps the python-control path from repacking (and
+    revalidating) every call.
+    """
+
+    def __init__(self, layout: ParamLayout):
+        self.layout = layout
+        self.keys = layout.keys
+        self._values: tuple | None = None
+        self._packed: np.ndarray | None = None
+
+    def __call__(self, params: Mapping) -> np.ndarray:
+        values = tuple(params.get(k) for k in self.keys)
+        if self._values is not None and all(
+            a is b for a, b in zip(values, self._values, strict=True)
+        ):
+            return self._packed
+        packed = self.layout.pack(params)
+        self._values, self._packed = values, packed
+        return packed
+
+
+class KernelBlock(ct.NonlinearIOSystem):
+    """A python-control block whose callbacks call its :class:`Kernel`.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        The block's math.
+    **kwargs
+        Passed to :class:`control.NonlinearIOSystem` (``inputs``, ``outputs``, ``states``,
+        ``params``, ``name``, ``dt``).
+    """
+
+    def __init__(self, kernel: Kernel, **kwargs):
+        self.kernel = kernel
+        packer = _Packer(kernel.layout)
+        ny, nx = kernel.noutputs, kernel.nstates
+
+        def call(fn, n, t, x, u, params):
+            x = np.asarray(x, dtype=float)
+            u = np.asarray(u, dtype=float)
+            info = np.zeros(INFO_SIZE)
+            if x.ndim < 2 and u.ndim < 2:
+                out = np.empty(n)
+                code = fn(float(t), np.ascontiguousarray(x), np.ascontiguousarray(u),
+                          packer(params), out, info)  # fmt: skip
+                if code:
+                    raise kernel.error(code, t, info)
+                return out
+            # A batch on a trailing axis (the batched engine): one call per run.
+            batch = u.shape[1] if u.ndim == 2 else x.shape[1]
+            X = np.broadcast_to(x.reshape(x.shape[0], -1), (x.shape[0], batch))
+            U = np.broadcast_to(u.reshape(u.shape[0], -1), (u.shape[0], batch))
+            per_run = getattr(params, "per_run", None)
+            out = np.empty((n, batch))
+            col = np.empty(n)
+            p_all = packer(params) if per_run is None else None
+            for b in range(batch):
+                p = p_all if per_run is None else kernel.layout.pack(per_run[b])
+                code = fn(float(t), np.ascontiguousarray(X[:, b]),
+                          np.ascontiguousarray(U[:, b]), p, col, info)  # fmt: skip
+                if code:
+                    raise kernel.error(code, t, info, run=b)
+                out[:, b] = col
+            return out
+
+        state_fn = kernel.state_function
+        updfcn = None
+        if state_fn is not None:
+
+            def updfcn(t, x, u, params):
+                return call(state_fn, nx, t, x, u, params)
+
+        def outfcn(t, x, u, params):
+            return call(kernel.output, ny, t, x, u, params)
+
+        # Batched values must reach the kernel one run at a time (a packed vector per
+        # run): the batched engine then hands these callbacks per-run parameter dicts.
+        for fn in (updfcn, outfcn):
+            if fn is not None:
+                fn.columnwise = True
+
+        super().__init__(updfcn, outfcn, **kwargs)
+
+
+def kernel_system(
+    kernel: Kernel,
+    *,
+    inputs: Sequence[str],
+    outputs: Sequence[str],
+    states: Sequence[str] | None = None,
+    params: dict | None = None,
+    dt: float | None = None,
+) -> KernelBlock:
+    """A python-control block (:class:`KernelBlock`) from a kernel.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        The block's math; its name becomes the block's name.
+    inputs, outputs : sequence of str
+        Signal names (lengths must match the kernel's sizes).
+    states : sequence of str, optional
+        State names (``nstates`` of them).
+    params : dict, optional
+        Default parameter values (every key the layout reads without a fallback).
+    dt : float, optional
+        python-control timebase: 0 continuous, h for a sampled block, None for a static
+        block that adopts its neighbours' timebase.
+    """
+    if len(inputs) != kernel.ninputs or len(outputs) != kernel.noutputs:
+        raise ValueError(
+            f"{kernel.name}: {len(inputs)} inputs / {len(outputs)} outputs named, kernel has "
+            f"{kernel.ninputs} / {kernel.noutputs}"
+        )
+    if kernel.update is not None and not dt:
+        raise ValueError(f"{kernel.name}: a sampled kernel (update) needs dt = h > 0")
+    if kernel.derivative is not None and dt not in (0, None):
+        raise ValueError(f"{kernel.name}: a continuous kernel (derivative) needs dt = 0")
+    params = dict(params or {})
+    kernel.layout.pack(params)  # every default present and valid before any run
+    kwargs = dict(inputs=list(inputs), outputs=list(outputs), params=params, name=kernel.name)
+    if kernel.nstates:
+        kwargs["states"] = list(states) if states is not None else kernel.nstates
+    if dt is not None:
+        kwargs["dt"] = dt
+    return KernelBlock(kernel, **kwargs)
+
+
+def kernel_of(sys) -> Kernel | None:
+    """The kernel of a block, or None for a block without one (a user's Python block).
+
+    Parameters
+    ----------
+    sys : InputOutputSystem
+        A block.
+    """
+    return getattr(sys, "kernel", None) if isinstance(sys, KernelBlock) else None
