@@ -25,13 +25,30 @@ class SimulationError(RuntimeError):
         divergence the index into the state vector of the block that detected it).
     run : int or None
         Index of the run in a batch, or None for a single run.
+
+    Notes
+    -----
+    The run index is data, not text: ``message`` never names a run, and ``str(err)``
+    appends ``(run r)`` from :attr:`run`.  An engine that renumbers runs (a block saw a
+    shrunken batch) only sets :attr:`run`.
     """
 
     def __init__(self, message: str, *, time: float, axis: int, run: int | None = None):
         super().__init__(message)
+        self.message = str(message)
         self.time = float(time)
         self.axis = int(axis)
-        self.run = run
+        self.run = None if run is None else int(run)
+
+    def __str__(self) -> str:
+        return self.message if self.run is None else f"{self.message} (run {self.run})"
+
+    def __reduce__(self):
+        # Keyword-only arguments: rebuild from the fields (pickling across processes).
+        return (_rebuild, (type(self), self.message, self._fields()))
+
+    def _fields(self) -> dict:
+        return dict(time=self.time, axis=self.axis, run=self.run)
 
 
 class BoundViolationError(SimulationError):
@@ -67,6 +84,9 @@ class BoundViolationError(SimulationError):
         self.error = float(error)
         self.bound = float(bound)
 
+    def _fields(self) -> dict:
+        return dict(super()._fields(), error=self.error, bound=self.bound)
+
     @property
     def excess(self) -> float:
         """How far beyond the bound edge the error was [rad] (≥ 0)."""
@@ -75,3 +95,7 @@ class BoundViolationError(SimulationError):
 
 class SimulationDivergedError(SimulationError):
     """A state became non-finite or exceeded the divergence limit."""
+
+
+def _rebuild(cls, message, fields):
+    return cls(message, **fields)

@@ -18,7 +18,6 @@ and where, its samples from then on are NaN, and the other runs go on.
 
 from __future__ import annotations
 
-import re
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -30,7 +29,13 @@ import scipy.integrate as integrate
 
 from .errors import BoundViolationError, SimulationDivergedError, SimulationError
 from .flatten import BatchedParams, FlatDiagram, flatten
-from .simulate import check_initial_state, check_on_violation, time_grid, times_before_failure
+from .runrules import (
+    check_initial_state,
+    check_on_violation,
+    nonfinite_output_error,
+    time_grid,
+    times_before_failure,
+)
 
 __all__ = ["simulate_fast", "simulate_batch", "BatchResult", "get_flat"]
 
@@ -58,23 +63,6 @@ def _status_of(err: SimulationError) -> str:
     if isinstance(err, BoundViolationError):
         return "bound_violation"
     return "diverged"
-
-
-def _renumber(err: SimulationError, local: int | None, run: int | None) -> SimulationError:
-    """Give a block's error the run index of the whole batch (or none for a single run).
-
-    The blocks number runs within the batch they were handed, which shrinks as runs
-    stop; the message is rewritten to the caller's numbering.
-    """
-    if local is not None and err.args:
-        msg = str(err.args[0])
-        if run is None:
-            msg = re.sub(rf" \(run {local}\)| in run {local}\b", "", msg)
-        else:
-            msg = re.sub(rf"\brun {local}\b", f"run {run}", msg)
-        err.args = (msg,) + tuple(err.args[1:])
-    err.run = run
-    return err
 
 
 class _Runs:
@@ -116,7 +104,10 @@ class _Runs:
     def stop(self, local: int, err: SimulationError) -> int:
         """Stop the run at position ``local`` of the alive set; return its batch index."""
         run = int(self.alive[local])
-        self.errors[run] = _renumber(err, local, None if self.single else run)
+        # Blocks number runs within the batch they were handed, which shrinks as runs
+        # stop: the run index is data on the error, set here to the caller's numbering.
+        err.run = None if self.single else run
+        self.errors[run] = err
         self.alive = np.delete(self.alive, local)
         self._refresh()
         return local
@@ -133,13 +124,7 @@ class _Runs:
 def _nonfinite_error(t, y, labels, local):
     col = y if y.ndim == 1 else y[:, local]
     i = int(np.argmax(~np.isfinite(col)))
-    # Worded as simulate()'s check of the python-control response.
-    return SimulationDivergedError(
-        f"output {labels[i]} became non-finite at t = {t:.6g} s",
-        time=t,
-        axis=i,
-        run=local if y.ndim == 2 else None,
-    )
+    return nonfinite_output_error(t, labels[i], i, run=local if y.ndim == 2 else None)
 
 
 def _evaluate(
@@ -197,8 +182,18 @@ def _progress(total: int, progress: bool | None, desc: str):
     return tqdm(total=total, desc=desc, unit="step", leave=False)
 
 
-def _record_plan(flat: FlatDiagram, signals, labels):
-    """Indices of the loop outputs to keep (all, or those named / with these base names)."""
+def record_plan(flat: FlatDiagram, signals, labels) -> np.ndarray:
+    """Indices of the loop outputs to keep (all, or those named / with these base names).
+
+    Parameters
+    ----------
+    flat : FlatDiagram
+        The diagram.
+    signals : str or sequence of str or None
+        Output labels or base names (None: all).
+    labels : list of str
+        The loop's output labels.
+    """
     if signals is None:
         return np.arange(len(labels))
     if isinstance(signals, str):
@@ -519,7 +514,30 @@ class BatchResult:
         return resp
 
 
-def _prepare(loop, t_final, x0_batch, params, params_batch, n_runs, output_step, decimate):
+def prepare_batch(loop, t_final, x0_batch, params, params_batch, n_runs, output_step, decimate):
+    """Check a batch's arguments: (flat, T, x0 (nstates, B), batched params, B, every).
+
+    Shared by the engines so that every one refuses the same bad input the same way.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    t_final : float or None
+        Horizon [s] (the scenario's if None).
+    x0_batch : ndarray or None
+        Initial states.
+    params : dict or None
+        Common overrides.
+    params_batch : dict or sequence of dict or None
+        Per-run parameters.
+    n_runs : int or None
+        Batch size.
+    output_step : float or None
+        Recorded sample spacing [s].
+    decimate : int
+        Keep every ``decimate``-th sample.
+    """
     if not isinstance(loop, ct.InterconnectedSystem):
         raise ValueError(f"loop must be an interconnected diagram; got {type(loop).__name__}")
     flat = get_flat(loop)
@@ -652,11 +670,11 @@ def simulate_batch(
     """
     import time as _time
 
-    flat, T, x0, batched, B, every = _prepare(
+    flat, T, x0, batched, B, every = prepare_batch(
         loop, t_final, x0_batch, params, params_batch, n_runs, output_step, decimate
     )
     labels = list(loop.output_labels)
-    keep_out = _record_plan(flat, signals, labels)
+    keep_out = record_plan(flat, signals, labels)
     runs = _Runs(flat, B, params, batched, single=_single)
     start = _time.perf_counter()
     if flat.sampled:
@@ -758,6 +776,31 @@ def simulate_fast(
         progress=progress,
         _single=True,
     )
+    return batch_response(loop, res, on_violation=on_violation, params=params)
+
+
+def batch_response(
+    loop: ct.InterconnectedSystem,
+    res: BatchResult,
+    *,
+    on_violation: str = "raise",
+    params: dict | None = None,
+) -> ct.TimeResponseData:
+    """Run 0 of a one-run batch as :func:`~ftcblocks.simulate.simulate` returns it.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    res : BatchResult
+        A batch of one run, states recorded.
+    on_violation : {'raise', 'truncate'}
+        Raise the run's error, or keep the samples before it (the truncation rule of
+        :func:`~ftcblocks.runrules.times_before_failure`).
+    params : dict, optional
+        Recorded on the response.
+    """
+    sampled = res.timebase == "sampled"
     err = res.errors[0]
     keep = res.time.size
     if err is not None:

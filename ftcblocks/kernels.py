@@ -49,6 +49,9 @@ __all__ = [
     "KernelBlock",
     "kernel_system",
     "kernel_of",
+    "state_space_kernel",
+    "ss_output",
+    "ss_step",
 ]
 
 #: Status codes a kernel returns.
@@ -205,10 +208,10 @@ class ParamLayout:
 
 def _bound_error(name: str, t: float, info: np.ndarray, run: int | None) -> SimulationError:
     axis, err, edge = int(info[0]), float(info[1]), float(info[2])
-    where = f" (run {run})" if run is not None else ""
+    # The run is data on the error (str() appends it), never formatted in here.
     return BoundViolationError(
         f"{name}: the tracking error left the prescribed bound at t = {t:.6g} s on axis "
-        f"{axis}{where}: e = {err:.6g} rad, bound edge {edge:.6g} rad, beyond it by "
+        f"{axis}: e = {err:.6g} rad, bound edge {edge:.6g} rad, beyond it by "
         f"{abs(err) - abs(edge):.3g} rad",
         time=t,
         axis=axis,
@@ -220,9 +223,8 @@ def _bound_error(name: str, t: float, info: np.ndarray, run: int | None) -> Simu
 
 def _diverged_error(name: str, t: float, info: np.ndarray, run: int | None) -> SimulationError:
     index, value, limit = int(info[0]), float(info[1]), float(info[2])
-    where = f" in run {run}" if run is not None else ""
     return SimulationDivergedError(
-        f"{name}: state {index} diverged at t = {t:.6g} s{where} (value {value!r}, "
+        f"{name}: state {index} diverged at t = {t:.6g} s (value {value!r}, "
         f"limit {limit:g})",
         time=t,
         axis=index,
@@ -443,3 +445,77 @@ def kernel_of(sys) -> Kernel | None:
         A block.
     """
     return getattr(sys, "kernel", None) if isinstance(sys, KernelBlock) else None
+
+
+# A generic linear block (a python-control StateSpace subsystem: ``ss``, a summing
+# junction): p = [A, B, C, D] flattened in C order, sizes read from x, u, y.
+
+
+@kernel
+def _ss_affine(M, N, x, u, out):
+    # out = M x + N u, with M (rows, nx) and N (rows, nu) read row-major from flat views.
+    nx, nu = x.size, u.size
+    for i in range(out.size):
+        acc = 0.0
+        for j in range(nx):
+            acc += M[i * nx + j] * x[j]
+        for j in range(nu):
+            acc += N[i * nu + j] * u[j]
+        out[i] = acc
+
+
+@kernel
+def ss_output(t, x, u, p, y, info):
+    """y = C x + D u of a state-space block (p = [A, B, C, D] flattened)."""
+    nx, nu, ny = x.size, u.size, y.size
+    c0 = nx * nx + nx * nu
+    _ss_affine(p[c0 : c0 + ny * nx], p[c0 + ny * nx : c0 + ny * nx + ny * nu], x, u, y)
+    return OK
+
+
+@kernel
+def ss_step(t, x, u, p, xn, info):
+    """A x + B u: the next state (discrete block) or the derivative (continuous)."""
+    nx, nu = x.size, u.size
+    _ss_affine(p[0 : nx * nx], p[nx * nx : nx * nx + nx * nu], x, u, xn)
+    return OK
+
+
+def state_space_kernel(sys, *, sampled: bool | None = None, name: str | None = None) -> Kernel:
+    """A :class:`Kernel` for a python-control state-space block (A, B, C, D as constants).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        The block.
+    sampled : bool, optional
+        Whether A x + B u is the next state (discrete) or the derivative (continuous);
+        from ``sys.dt`` if omitted (the diagram's timebase is the one to give).
+    name : str, optional
+        Name used in messages (the block's if omitted).
+    """
+    A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (sys.A, sys.B, sys.C, sys.D))
+    nx, nu, ny = sys.nstates, sys.ninputs, sys.noutputs
+    A, B, C, D = A.reshape(nx, nx), B.reshape(nx, nu), C.reshape(ny, nx), D.reshape(ny, nu)
+    layout = ParamLayout(
+        [
+            Param("A", (nx, nx), constant=A),
+            Param("B", (nx, nu), constant=B),
+            Param("C", (ny, nx), constant=C),
+            Param("D", (ny, nu), constant=D),
+        ]
+    )
+    if sampled is None:
+        sampled = sys.dt not in (0, None)
+    step = ss_step if nx else None
+    return Kernel(
+        name or sys.name,
+        nx,
+        nu,
+        ny,
+        layout,
+        ss_output,
+        update=step if sampled else None,
+        derivative=None if sampled else step,
+        feedthrough=D != 0,
+    )

@@ -6,79 +6,18 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from .errors import SimulationDivergedError, SimulationError
+from .errors import SimulationError
+from .runrules import (
+    check_initial_state,
+    check_on_violation,
+    first_nonfinite,
+    time_grid,
+    times_before_failure,
+)
 
 __all__ = ["simulate", "time_grid", "trajectory_frame", "ENGINES"]
 
 ENGINES = ("control", "fast")
-
-
-def time_grid(t_final: float, step: float) -> np.ndarray:
-    """Times 0, step, 2·step, …, t_final (t_final must be a whole number of steps).
-
-    Parameters
-    ----------
-    t_final : float
-        Horizon [s].
-    step : float
-        Sample time [s].
-    """
-    n = int(round(t_final / step))
-    if n < 1 or abs(n * step - t_final) > 1e-9 * max(1.0, t_final):
-        raise ValueError(
-            f"t_final = {t_final!r} s must be a whole multiple of the step "
-            f"{step!r} s (got {t_final / step:.6g} steps)"
-        )
-    return np.arange(n + 1) * step
-
-
-def _first_nonfinite(resp: ct.TimeResponseData) -> None:
-    bad = ~np.isfinite(resp.outputs)
-    if np.any(bad):
-        k = int(np.argmax(bad.any(axis=0)))
-        i = int(np.argmax(bad[:, k]))
-        raise SimulationDivergedError(
-            f"output {resp.output_labels[i]} became non-finite at t = {resp.time[k]:.6g} s",
-            time=resp.time[k],
-            axis=i,
-        )
-
-
-def check_on_violation(on_violation: str) -> None:
-    """Raise ValueError unless ``on_violation`` is ``'raise'`` or ``'truncate'``."""
-    if on_violation not in ("raise", "truncate"):
-        raise ValueError(f"on_violation must be 'raise' or 'truncate'; got {on_violation!r}")
-
-
-def check_initial_state(loop: ct.InterconnectedSystem, x0) -> np.ndarray:
-    """``x0`` as a float vector of the loop's state length, else a ValueError."""
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (loop.nstates,):
-        raise ValueError(f"x0 must have shape ({loop.nstates},); got {x0.shape}")
-    return x0
-
-
-def times_before_failure(times: np.ndarray, err: SimulationError, sampled: bool) -> np.ndarray:
-    """The sample times a truncated run keeps: those strictly before the failure.
-
-    A sampled run also drops the last of them, so that every kept sample was produced by
-    updates that ran before the failing one.  Both engines keep these same samples.
-
-    Parameters
-    ----------
-    times : ndarray
-        The run's sample times [s].
-    err : SimulationError
-        The failure, with its ``time``.
-    sampled : bool
-        Whether the loop is the sampled-data model.
-    """
-    kept = times[times < err.time - (0 if sampled else 1e-9)]
-    if sampled and len(kept) > 1:
-        kept = kept[:-1]
-    if len(kept) < 2:
-        raise err
-    return kept
 
 
 def simulate(
@@ -171,7 +110,7 @@ def simulate(
                 solver["max_step"] = max_step
             kwargs = dict(solve_ivp_method=method, solve_ivp_kwargs=solver)
         resp = ct.input_output_response(loop, times, 0, x0, params=params, **kwargs)
-        _first_nonfinite(resp)
+        first_nonfinite(resp.time, resp.outputs, resp.output_labels)
         resp.violation = None
         return resp
 

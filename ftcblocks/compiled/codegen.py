@@ -1,0 +1,453 @@
+"""One fused step of a diagram as Python source text, for numba.
+
+:func:`plan_diagram` reads a flattened diagram (:func:`~ftcblocks.flatten.flatten`: the
+evaluation order and the connection maps) and each block's :class:`~ftcblocks.kernels.Kernel`;
+:func:`generate_source` writes a module that imports the blocks' own module-level kernel
+functions (by module and name) and calls them in that order on one flat signal buffer,
+with every connection a constant index (and gain, where a map entry is not 1).  Nothing
+from user text (block or signal names, parameter values) goes into the source: only
+indices, float literals, and module/function identifiers that are checked to be
+identifiers and to resolve to the very kernel objects.
+
+The signal buffer of one run is ``[subsystem outputs | subsystem inputs]``
+(``connect_map``'s columns, then its rows); a block's inputs are a slice of it, its
+outputs another, its states a slice of the diagram state, its parameters a slice of the
+run's packed parameter vector.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..flatten import FlatDiagram
+from ..kernels import Kernel, kernel_of, state_space_kernel
+
+__all__ = ["BlockPlan", "DiagramPlan", "plan_diagram", "generate_source", "missing_kernels"]
+
+
+@dataclass(frozen=True)
+class BlockPlan:
+    """Where one block lives in the fused step.
+
+    Parameters
+    ----------
+    index : int
+        Position in the diagram's ``syslist``.
+    kernel : Kernel
+        Its math.
+    states : tuple of int
+        (start, stop) in the diagram state.
+    inputs, outputs : tuple of int
+        (start, stop) in the signal buffer.
+    params : tuple of int
+        (start, stop) in the run's parameter vector.
+    gathers : tuple
+        Per input row: a tuple of (buffer index, gain) pairs feeding it (empty: held at 0).
+    """
+
+    index: int
+    kernel: Kernel
+    states: tuple
+    inputs: tuple
+    outputs: tuple
+    params: tuple
+    gathers: tuple
+
+
+@dataclass(frozen=True)
+class DiagramPlan:
+    """Everything the generated step needs, as plain numbers and kernels.
+
+    Parameters
+    ----------
+    blocks : list of BlockPlan
+        In ``syslist`` order.
+    order : list of int
+        Indices into ``blocks`` in evaluation order.
+    late : list of int
+        Blocks whose inputs are gathered again after every output is computed (inputs
+        read, on channels without feedthrough, before their sources were computed).
+    nstates, nbuf, nparams : int
+        Diagram state length, signal-buffer length, packed parameter length.
+    outputs : tuple
+        Per diagram output: (buffer index, gain) pairs (``output_map``).
+    sampled : bool
+        Sampled-data (update kernels) or continuous (derivative kernels).
+    """
+
+    blocks: list
+    order: list
+    late: list
+    nstates: int
+    nbuf: int
+    nparams: int
+    outputs: tuple
+    sampled: bool
+
+
+def block_kernel(blk, sampled: bool) -> Kernel | None:
+    """The kernel of a flattened block: its own, a generic one for state space, or None.
+
+    Parameters
+    ----------
+    blk : FlatBlock
+        The block.
+    sampled : bool
+        The diagram's timebase.
+    """
+    kern = kernel_of(blk.sys)
+    if kern is not None:
+        return kern
+    if blk.kind == "ss":
+        return state_space_kernel(blk.sys, sampled=sampled, name=blk.name)
+    return None
+
+
+def _reference(fn) -> tuple[str, str] | None:
+    """(module, name) importing exactly ``fn``, or None if it cannot be imported so."""
+    module, name = getattr(fn, "__module__", None), getattr(fn, "__name__", None)
+    if not module or not name or not name.isidentifier():
+        return None
+    if not all(part.isidentifier() for part in module.split(".")):
+        return None
+    try:
+        found = getattr(importlib.import_module(module), name, None)
+    except ImportError:
+        return None
+    return (module, name) if found is fn and hasattr(fn, "py_func") else None
+
+
+def missing_kernels(flat: FlatDiagram) -> dict[str, str]:
+    """Blocks the compiled engine cannot run, with the reason (empty: it can run all).
+
+    Parameters
+    ----------
+    flat : FlatDiagram
+        The flattened diagram.
+    """
+    out = {}
+    for blk in flat.blocks:
+        kern = block_kernel(blk, flat.sampled)
+        if kern is None:
+            out[blk.name] = "no kernel (a Python block)"
+            continue
+        want = kern.update if flat.sampled else kern.derivative
+        if kern.nstates and want is None:
+            kind = "update" if flat.sampled else "derivative"
+            out[blk.name] = f"its kernel has no {kind} for this timebase"
+            continue
+        for fn in (kern.output, kern.state_function):
+            if fn is not None and _reference(fn) is None:
+                out[blk.name] = f"kernel function {fn!r} is not a module-level numba function"
+    return out
+
+
+def _rows(matrix: np.ndarray, offset: int = 0) -> tuple:
+    rows = []
+    for row in np.asarray(matrix, dtype=float):
+        cols = np.flatnonzero(row)
+        rows.append(tuple((int(c) + offset, float(row[c])) for c in cols))
+    return tuple(rows)
+
+
+def plan_diagram(flat: FlatDiagram) -> DiagramPlan:
+    """The fused step's layout for a diagram whose every block has a kernel.
+
+    Parameters
+    ----------
+    flat : FlatDiagram
+        From :func:`~ftcblocks.flatten.flatten`.
+    """
+    missing = missing_kernels(flat)
+    if missing:
+        raise ValueError(f"blocks without a usable kernel: {missing}")
+    loop = flat.loop
+    cmap = np.asarray(loop.connect_map, dtype=float)
+    ny = cmap.shape[1]
+    blocks, offset = [], 0
+    owner = np.full(ny, -1)
+    for i, blk in enumerate(flat.blocks):
+        owner[blk.outputs] = i
+    for i, blk in enumerate(flat.blocks):
+        kern = block_kernel(blk, flat.sampled)
+        if (kern.nstates, kern.ninputs, kern.noutputs) != (
+            blk.nstates,
+            blk.ninputs,
+            blk.noutputs,
+        ):
+            raise ValueError(
+                f"block {blk.name!r}: kernel sizes ({kern.nstates}, {kern.ninputs}, "
+                f"{kern.noutputs}) differ from the block's ({blk.nstates}, {blk.ninputs}, "
+                f"{blk.noutputs})"
+            )
+        size = kern.layout.size
+        blocks.append(
+            BlockPlan(
+                i,
+                kern,
+                (blk.states.start, blk.states.stop),
+                (ny + blk.inputs.start, ny + blk.inputs.stop),
+                (blk.outputs.start, blk.outputs.stop),
+                (offset, offset + size),
+                _rows(cmap[blk.inputs]),
+            )
+        )
+        offset += size
+    position = {b: k for k, b in enumerate(flat.order)}
+    late = []
+    for i in flat.order:
+        srcs = {int(owner[c]) for row in blocks[i].gathers for c, _ in row}
+        if any(position[s] >= position[i] for s in srcs):
+            late.append(i)
+    return DiagramPlan(
+        blocks,
+        list(flat.order),
+        late,
+        flat.nstates,
+        ny + cmap.shape[0],
+        offset,
+        _rows(loop.output_map),
+        flat.sampled,
+    )
+
+
+def _float(value: float) -> str:
+    text = repr(float(value))
+    if text in ("inf", "-inf", "nan"):
+        raise ValueError(f"a connection gain must be finite; got {text}")
+    return text
+
+
+def _sum(terms, source: str) -> str:
+    if not terms:
+        return "0.0"
+    parts = []
+    for col, gain in terms:
+        ref = f"{source}[{col}]"
+        parts.append(ref if gain == 1.0 else f"{_float(gain)} * {ref}")
+    return " + ".join(parts)
+
+
+def _gather_lines(bp: BlockPlan, indent: str) -> list[str]:
+    start = bp.inputs[0]
+    return [f"{indent}buf[{start + r}] = {_sum(terms, 'buf')}" for r, terms in enumerate(bp.gathers)]
+
+
+_RUNTIME = '''
+
+@numba.njit(cache=True, nogil=True)
+def check_outputs(y, info):
+    for i in range(y.size):
+        if not math.isfinite(y[i]):
+            info[0] = i
+            info[1] = y[i]
+            info[2] = math.nan
+            return 2
+    return 0
+
+
+@numba.njit(cache=True, nogil=True)
+def run_one_sampled(T, x0, p, every, keep, out, states, r, status, ftime, finfo, fwhere):
+    x = x0.copy()
+    xn = np.empty(NSTATES)
+    buf = np.zeros(NBUF)
+    y = np.empty(NOUT)
+    info = np.zeros(INFO)
+    where = np.zeros(1, np.int64)
+    keep_states = states.shape[0] > 0
+    j = 0
+    for k in range(T.size):
+        t = T[k]
+        code = outputs_pass(t, x, p, buf, info, where)
+        if code == 0:
+            diagram_outputs(buf, y)
+            code = check_outputs(y, info)
+            if code != 0:
+                where[0] = -1
+        if code == 0:
+            code = state_pass(t, x, p, buf, xn, info, where)
+        if code != 0:
+            status[r] = code
+            ftime[r] = t
+            finfo[r, :] = info
+            fwhere[r] = where[0]
+            return
+        if k % every == 0:
+            for i in range(keep.size):
+                out[j, i, r] = y[keep[i]]
+            if keep_states:
+                for i in range(NSTATES):
+                    states[j, i, r] = x[i]
+            j += 1
+        x, xn = xn, x
+
+
+@numba.njit(cache=True, parallel=True)
+def run_sampled(T, X0, P, every, keep, out, states, runs, status, ftime, finfo, fwhere):
+    for q in prange(runs.size):
+        r = runs[q]
+        run_one_sampled(
+            T, X0[r].copy(), P[r], every, keep, out, states, r, status, ftime, finfo, fwhere
+        )
+
+
+@numba.njit(cache=True, nogil=True)
+def rhs_one(t, x, p, dx, buf, info, where):
+    code = outputs_pass(t, x, p, buf, info, where)
+    if code != 0:
+        return code
+    return state_pass(t, x, p, buf, dx, info, where)
+
+
+@numba.njit(cache=True, parallel=True)
+def rhs_batch(t, Y, P, alive, dY, status, ftime, finfo, fwhere):
+    n = NSTATES
+    for r in prange(alive.size):
+        dx = dY[r * n : (r + 1) * n]
+        if alive[r] == 0:
+            dx[:] = 0.0
+            continue
+        buf = np.zeros(NBUF)
+        info = np.zeros(INFO)
+        where = np.zeros(1, np.int64)
+        code = rhs_one(t, Y[r * n : (r + 1) * n].copy(), P[r], dx, buf, info, where)
+        if code != 0:
+            alive[r] = 0
+            status[r] = code
+            ftime[r] = t
+            finfo[r, :] = info
+            fwhere[r] = where[0]
+            dx[:] = 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def rhs_single(t, y, p, dy, alive, status, ftime, finfo, fwhere):
+    if alive[0] == 0:
+        dy[:] = 0.0
+        return
+    buf = np.zeros(NBUF)
+    info = np.zeros(INFO)
+    where = np.zeros(1, np.int64)
+    code = rhs_one(t, y, p, dy, buf, info, where)
+    if code != 0:
+        alive[0] = 0
+        status[0] = code
+        ftime[0] = t
+        finfo[0, :] = info
+        fwhere[0] = where[0]
+        dy[:] = 0.0
+
+
+@numba.njit(cache=True, parallel=True)
+def outputs_at(ts, Ys, P, alive, keep, out, j0, states, status, ftime, finfo, fwhere):
+    n = NSTATES
+    keep_states = states.shape[0] > 0
+    for r in prange(alive.size):
+        if alive[r] == 0:
+            continue
+        buf = np.zeros(NBUF)
+        y = np.empty(NOUT)
+        info = np.zeros(INFO)
+        where = np.zeros(1, np.int64)
+        for c in range(ts.size):
+            x = Ys[c, r * n : (r + 1) * n].copy()
+            code = outputs_pass(ts[c], x, P[r], buf, info, where)
+            if code == 0:
+                diagram_outputs(buf, y)
+                code = check_outputs(y, info)
+                if code != 0:
+                    where[0] = -1
+            if code != 0:
+                alive[r] = 0
+                status[r] = code
+                ftime[r] = ts[c]
+                finfo[r, :] = info
+                fwhere[r] = where[0]
+                break
+            for i in range(keep.size):
+                out[j0 + c, i, r] = y[keep[i]]
+            if keep_states:
+                for i in range(n):
+                    states[j0 + c, i, r] = x[i]
+'''
+
+
+def generate_source(plan: DiagramPlan) -> str:
+    """The generated module's source text.
+
+    Parameters
+    ----------
+    plan : DiagramPlan
+        From :func:`plan_diagram`.
+    """
+    imports: dict[tuple[str, str], str] = {}
+
+    def alias(fn) -> str:
+        ref = _reference(fn)
+        if ref is None:
+            raise ValueError(f"{fn!r} is not an importable module-level numba function")
+        if ref not in imports:
+            imports[ref] = f"_k{len(imports)}"
+        return imports[ref]
+
+    outputs = ["", "", "@numba.njit(cache=True, nogil=True)"]
+    outputs.append("def outputs_pass(t, x, p, buf, info, where):")
+    state = ["", "", "@numba.njit(cache=True, nogil=True)"]
+    state.append("def state_pass(t, x, p, buf, xn, info, where):")
+    for i in plan.order:
+        bp = plan.blocks[i]
+        outputs.append(f"    # block {bp.index}")
+        outputs += _gather_lines(bp, "    ")
+        if bp.kernel.noutputs:
+            args = (
+                f"t, x[{bp.states[0]}:{bp.states[1]}], buf[{bp.inputs[0]}:{bp.inputs[1]}], "
+                f"p[{bp.params[0]}:{bp.params[1]}], buf[{bp.outputs[0]}:{bp.outputs[1]}], info"
+            )
+            outputs.append(f"    code = {alias(bp.kernel.output)}({args})")
+            outputs.append("    if code != 0:")
+            outputs.append(f"        where[0] = {bp.index}")
+            outputs.append("        return code")
+    if plan.late:
+        outputs.append("    # inputs read before their sources were computed (no feedthrough)")
+        for i in plan.late:
+            outputs += _gather_lines(plan.blocks[i], "    ")
+    outputs.append("    return 0")
+    for bp in plan.blocks:
+        if not bp.kernel.nstates:
+            continue
+        fn = bp.kernel.state_function
+        args = (
+            f"t, x[{bp.states[0]}:{bp.states[1]}], buf[{bp.inputs[0]}:{bp.inputs[1]}], "
+            f"p[{bp.params[0]}:{bp.params[1]}], xn[{bp.states[0]}:{bp.states[1]}], info"
+        )
+        state.append(f"    code = {alias(fn)}({args})")
+        state.append("    if code != 0:")
+        state.append(f"        where[0] = {bp.index}")
+        state.append("        return code")
+    state.append("    return 0")
+    diag = ["", "", "@numba.njit(cache=True, nogil=True)", "def diagram_outputs(buf, y):"]
+    diag += [f"    y[{j}] = {_sum(terms, 'buf')}" for j, terms in enumerate(plan.outputs)]
+    diag.append("    return None")
+    head = [
+        '"""A compiled ftcblocks diagram (generated by ftcblocks.compiled; do not edit)."""',
+        "",
+        "import math",
+        "",
+        "import numba",
+        "import numpy as np",
+        "from numba import prange",
+        "",
+    ]
+    head += [f"from {mod} import {name} as {a}" for (mod, name), a in imports.items()]
+    head += [
+        "",
+        f"NSTATES = {plan.nstates}",
+        f"NBUF = {plan.nbuf}",
+        f"NOUT = {len(plan.outputs)}",
+        f"NPARAMS = {plan.nparams}",
+        "INFO = 3",
+    ]
+    return "\n".join(head + outputs + state + diag) + "\n" + _RUNTIME

@@ -1,0 +1,506 @@
+"""Running compiled diagrams: batches in parallel over cores, one status per run."""
+
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+
+import control as ct
+import numpy as np
+import scipy.integrate as integrate
+
+from .. import fastsim
+from ..errors import SimulationDivergedError, SimulationError
+from ..fastsim import BatchResult, batch_response, get_flat, prepare_batch, record_plan
+from ..kernels import DIVERGED, INFO_SIZE
+from ..runrules import check_initial_state, check_on_violation, nonfinite_output_error
+from .cache import load_source
+from .codegen import DiagramPlan, generate_source, missing_kernels, plan_diagram
+
+__all__ = [
+    "CompiledFallbackWarning",
+    "CompiledDiagram",
+    "compile_diagram",
+    "compilable",
+    "simulate_batch",
+    "simulate_compiled",
+]
+
+_SOLVERS = {
+    name: getattr(integrate, name) for name in ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
+}
+# Where a failure was found, besides a block index: the engine's non-finite output check,
+# and the solver giving up on a run.
+_WHERE_OUTPUT, _WHERE_SOLVER = -1, -2
+
+
+class CompiledFallbackWarning(UserWarning):
+    """A diagram has a block without a kernel: it runs with the fast engine instead."""
+
+
+class CompiledDiagram:
+    """A diagram compiled to one fused step (see :mod:`ftcblocks.compiled`).
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    plan : DiagramPlan
+        Its layout.
+    module : module
+        The generated, compiled functions.
+    source : str
+        The generated source text.
+    """
+
+    def __init__(self, loop, plan: DiagramPlan, module, source: str):
+        self.loop = loop
+        self.flat = get_flat(loop)
+        self.plan = plan
+        self.module = module
+        self.source = source
+
+    def pack(self, params: dict | None, batched: dict, n_runs: int) -> np.ndarray:
+        """Every run's parameter vector, (B, nparams): each block's layout packed.
+
+        Parameters
+        ----------
+        params : dict or None
+            Overrides common to all runs.
+        batched : dict
+            Key → array with a trailing batch axis (from
+            :func:`~ftcblocks.fastsim.prepare_batch`).
+        n_runs : int
+            B.
+
+        Raises
+        ------
+        ValueError
+            A bad value (the block's own check, as on the python-control path), naming the
+            run when it is one run's value.
+        """
+        P = np.empty((n_runs, max(self.plan.nparams, 1)))
+        for bp, base in zip(self.plan.blocks, self.flat.block_params(params), strict=True):
+            layout = bp.kernel.layout
+            lo, hi = bp.params
+            if hi == lo:
+                continue
+            mine = [k for k in layout.keys if k in batched]
+            if not mine:
+                P[:, lo:hi] = layout.pack(base)
+                continue
+            for b in range(n_runs):
+                values = {**base, **{k: batched[k][..., b] for k in mine}}
+                try:
+                    P[b, lo:hi] = layout.pack(values)
+                except ValueError as err:
+                    raise ValueError(f"params_batch run {b}: {err}") from None
+        return P
+
+    def error(self, code: int, t: float, info: np.ndarray, where: int, run, labels):
+        """The exception for a run's status (made here, in Python, from the numbers).
+
+        Parameters
+        ----------
+        code : int
+            Status code.
+        t : float
+            Time [s].
+        info : ndarray
+            Index, value, edge.
+        where : int
+            Block index, or -1 for the non-finite output check.
+        run : int or None
+            Run index (None for a single run).
+        labels : list of str
+            Diagram output labels.
+        """
+        if where == _WHERE_OUTPUT:
+            i = int(info[0])
+            return nonfinite_output_error(t, labels[i], i, run=run)
+        return self.plan.blocks[where].kernel.error(code, t, info, run=run)
+
+
+def compilable(loop: ct.InterconnectedSystem) -> dict[str, str]:
+    """Blocks of ``loop`` the compiled engine cannot run, with the reason (empty: none).
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    """
+    return missing_kernels(get_flat(loop))
+
+
+def compile_diagram(loop: ct.InterconnectedSystem) -> CompiledDiagram:
+    """Generate, cache and load the fused step of a diagram (once per loop object).
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        A diagram whose every block has a kernel (:func:`compilable` is empty).
+
+    Raises
+    ------
+    ValueError
+        If a block has no kernel (the message names it).
+    """
+    cd = getattr(loop, "_ftc_compiled", None)
+    if cd is not None and cd.loop is loop:
+        return cd
+    flat = get_flat(loop)
+    plan = plan_diagram(flat)
+    source = generate_source(plan)
+    cd = CompiledDiagram(loop, plan, load_source(source), source)
+    loop._ftc_compiled = cd
+    return cd
+
+
+def _progress(total: int, progress: bool | None, desc: str):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="run", leave=False)
+
+
+class _Status:
+    """Per-run status arrays the compiled code fills."""
+
+    def __init__(self, n_runs: int):
+        self.code = np.zeros(n_runs, np.int64)
+        self.time = np.full(n_runs, np.nan)
+        self.info = np.zeros((n_runs, INFO_SIZE))
+        self.where = np.zeros(n_runs, np.int64)
+        self.alive = np.ones(n_runs, np.uint8)
+        self.python: dict[int, SimulationError] = {}
+
+    @property
+    def arrays(self):
+        return self.code, self.time, self.info, self.where
+
+    def errors(self, cd: CompiledDiagram, labels, single: bool) -> list:
+        out = []
+        for r in range(self.code.size):
+            if r in self.python:
+                err = self.python[r]
+            elif self.code[r] == 0:
+                err = None
+            else:
+                run = None if single else r
+                err = cd.error(
+                    int(self.code[r]),
+                    float(self.time[r]),
+                    self.info[r],
+                    int(self.where[r]),
+                    run,
+                    labels,
+                )
+            out.append(err)
+        return out
+
+
+def _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress):
+    nrec = (T.size + every - 1) // every
+    B = X0.shape[0]
+    out = np.full((nrec, keep.size, B), np.nan)
+    states = np.full((nrec, cd.plan.nstates, B) if keep_states else (0, 0, 0), np.nan)
+    bar = _progress(B, progress, "simulate_batch")
+    # Chunks of runs only to move the progress bar: runs are independent.
+    chunk = B if bar is None else max(1, -(-B // 20))
+    for start in range(0, B, chunk):
+        runs = np.arange(start, min(B, start + chunk), dtype=np.int64)
+        cd.module.run_sampled(
+            T, X0, P, int(every), keep, out, states, runs, *status.arrays
+        )  # fmt: skip
+        if bar is not None:
+            bar.update(runs.size)
+    if bar is not None:
+        bar.close()
+    return T[::every], out, (states if keep_states else None)
+
+
+def _run_continuous(cd, P, T, X0, keep, every, keep_states, status, progress, options, method):
+    if method not in _SOLVERS and not (
+        isinstance(method, type) and issubclass(method, integrate.OdeSolver)
+    ):
+        raise ValueError(
+            f"method must be one of {sorted(_SOLVERS)} or an OdeSolver class; got {method!r}"
+        )
+    solver_cls = _SOLVERS.get(method, method)
+    mod = cd.module
+    B, n = X0.shape
+    code, ftime, finfo, fwhere = status.arrays
+    alive = status.alive
+    if B == 1:
+        p = P[0]
+
+        def rhs(t, y):
+            dy = np.empty(n)
+            mod.rhs_single(float(t), np.ascontiguousarray(y), p, dy, alive, *status.arrays)
+            return dy
+    else:
+
+        def rhs(t, y):
+            dy = np.empty(n * B)
+            mod.rhs_batch(float(t), np.ascontiguousarray(y), P, alive, dy, *status.arrays)
+            return dy
+
+    t_eval = T[::every]
+    out = np.full((t_eval.size, keep.size, B), np.nan)
+    states = np.full((t_eval.size, n, B) if keep_states else (0, 0, 0), np.nan)
+    solver = solver_cls(rhs, float(T[0]), X0.reshape(-1).copy(), float(T[-1]), **options)
+    bar = _progress(t_eval.size, progress, "simulate_batch")
+    i_eval = 0
+    while True:
+        message = solver.step()
+        if solver.status == "failed":
+            if B == 1 or not alive.any():
+                raise RuntimeError(f"solve_ivp failed: {message}")  # as python-control
+            solver = _drop_stiffest(solver, solver_cls, rhs, status, n, message, options)
+            continue
+        # As solve_ivp does with t_eval: the points up to the new time, from dense output.
+        i_new = int(np.searchsorted(t_eval, solver.t, side="right"))
+        if i_new > i_eval:
+            ts = np.ascontiguousarray(t_eval[i_eval:i_new])
+            Ys = np.ascontiguousarray(solver.dense_output()(ts).T)
+            mod.outputs_at(ts, Ys, P, alive, keep, out, i_eval, states, *status.arrays)
+            if bar is not None:
+                bar.update(i_new - i_eval)
+            i_eval = i_new
+        if solver.status == "finished":
+            break
+    if bar is not None:
+        bar.close()
+    return t_eval, out, (states if keep_states else None)
+
+
+def _drop_stiffest(solver, solver_cls, rhs, status, n, message, options):
+    """Stop the run the solver is stuck on and restart the solver for the others.
+
+    A flat batch cannot say which run made the step size collapse; the run whose
+    derivative is largest relative to the tolerance scale is the one forcing the tiny
+    steps, so it is stopped (reported as diverged, with the solver's message).
+    """
+    t, y = float(solver.t), np.asarray(solver.y)
+    X = y.reshape(-1, n)
+    d = np.asarray(rhs(t, y)).reshape(-1, n)
+    scale = np.abs(d) / (options["atol"] + options["rtol"] * np.abs(X))
+    alive = np.flatnonzero(status.alive)
+    r = int(alive[np.argmax(scale[alive].max(axis=1))])
+    axis = int(np.argmax(scale[r]))
+    status.alive[r] = 0
+    status.code[r] = DIVERGED
+    status.time[r] = t
+    status.where[r] = _WHERE_SOLVER
+    status.python[r] = SimulationDivergedError(
+        f"the solver could not continue at t = {t:.6g} s ({message}); this run forced the "
+        f"step size to zero (largest scaled derivative, state {axis}) and was stopped",
+        time=t,
+        axis=axis,
+        run=r,
+    )
+    return solver_cls(rhs, t, y, solver.t_bound, **options)
+
+
+def _fallback(loop, missing: dict[str, str]) -> None:
+    detail = "; ".join(f"{name}: {why}" for name, why in missing.items())
+    warnings.warn(
+        f"engine='compiled': {detail}. Running this diagram with the fast engine "
+        "(same answers, slower); give the block a kernel (ftcblocks.kernels) to compile it.",
+        CompiledFallbackWarning,
+        stacklevel=3,
+    )
+
+
+def simulate_batch(
+    loop: ct.InterconnectedSystem,
+    t_final: float | None = None,
+    *,
+    params_batch: Mapping | Sequence[Mapping] | None = None,
+    x0_batch: np.ndarray | None = None,
+    n_runs: int | None = None,
+    params: dict | None = None,
+    output_step: float | None = None,
+    decimate: int = 1,
+    signals: Sequence[str] | None = None,
+    keep_states: bool = False,
+    method: str = "RK45",
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_step: float | None = None,
+    progress: bool | None = None,
+    _single: bool = False,
+) -> BatchResult:
+    """Simulate B runs of one diagram with the compiled engine (parallel over cores).
+
+    The same arguments and result as :func:`ftcblocks.fastsim.simulate_batch`; in
+    addition every parameter batches, matrices included (``'plant.J'`` of shape
+    (3, m, B)): each run's values are packed into its own parameter vector.  A diagram
+    with a block that has no kernel runs with the fast engine, after one
+    :class:`CompiledFallbackWarning`.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    t_final : float, optional
+        Horizon [s] (the scenario's if omitted).
+    params_batch : dict or sequence of dict, optional
+        Per-run parameters (a trailing batch axis, or one dict per run).
+    x0_batch : ndarray, shape (nstates, B) or (nstates,), optional
+        Initial states.
+    n_runs : int, optional
+        B, when nothing else sets it.
+    params : dict, optional
+        Overrides common to all runs.
+    output_step : float, optional
+        Spacing of the recorded samples [s] (sampled: a whole multiple of h).
+    decimate : int, optional
+        Keep every ``decimate``-th sample of that grid.
+    signals : sequence of str, optional
+        Outputs to record, by label or base name (all if omitted): with a coarse
+        ``output_step`` this keeps only what summary metrics need.
+    keep_states : bool, optional
+        Also record the states.
+    method : str, optional
+        SciPy solver (continuous model).
+    rtol, atol : float, optional
+        Solver tolerances (continuous model).
+    max_step : float, optional
+        Largest solver step [s] (continuous model).
+    progress : bool, optional
+        Show a tqdm progress bar (default: only when stderr is a terminal).
+
+    Returns
+    -------
+    BatchResult
+        Outputs (nt, ny, B), per-run errors and status.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, sizes, keys or parameter values, before anything is compiled or run.
+    """
+    missing = compilable(loop) if isinstance(loop, ct.InterconnectedSystem) else {}
+    if missing:
+        _fallback(loop, missing)
+        return fastsim.simulate_batch(
+            loop,
+            t_final,
+            params_batch=params_batch,
+            x0_batch=x0_batch,
+            n_runs=n_runs,
+            params=params,
+            output_step=output_step,
+            decimate=decimate,
+            signals=signals,
+            keep_states=keep_states,
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            max_step=max_step,
+            progress=progress,
+            _single=_single,
+        )
+    flat, T, x0, batched, B, every = prepare_batch(
+        loop, t_final, x0_batch, params, params_batch, n_runs, output_step, decimate
+    )
+    labels = list(loop.output_labels)
+    keep = np.ascontiguousarray(record_plan(flat, signals, labels), dtype=np.int64)
+    cd = compile_diagram(loop)
+    P = cd.pack(params, batched, B)  # every value checked before any compiled code runs
+    X0 = np.ascontiguousarray(x0.T, dtype=float)
+    status = _Status(B)
+    start = time.perf_counter()
+    if flat.sampled:
+        times, out, states = _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress)
+    else:
+        options = dict(rtol=rtol, atol=atol)
+        if max_step is not None:
+            options["max_step"] = max_step
+        times, out, states = _run_continuous(
+            cd, P, T, X0, keep, every, keep_states, status, progress, options, method
+        )
+    wall = time.perf_counter() - start
+    return BatchResult(
+        times,
+        out,
+        [labels[i] for i in keep],
+        status.errors(cd, labels, _single),
+        states,
+        list(loop.state_labels),
+        "sampled" if flat.sampled else "continuous",
+        wall,
+    )
+
+
+def simulate_compiled(
+    loop: ct.InterconnectedSystem,
+    t_final: float | None = None,
+    *,
+    x0: np.ndarray | None = None,
+    output_step: float | None = None,
+    method: str = "RK45",
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_step: float | None = None,
+    on_violation: str = "raise",
+    params: dict | None = None,
+    progress: bool | None = False,
+) -> ct.TimeResponseData:
+    """One run with the compiled engine; the same response as :func:`~ftcblocks.simulate`.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    t_final : float, optional
+        Horizon [s] (the scenario's if omitted).
+    x0 : ndarray, shape (nstates,), optional
+        Initial state (``loop.ftc.x0`` if omitted).
+    output_step : float, optional
+        Continuous model: spacing of the returned samples [s] (default 1e-3).  Ignored
+        for the sampled model, which returns every step.
+    method : str, optional
+        SciPy solver for the continuous model.
+    rtol, atol : float, optional
+        Solver tolerances (continuous model).
+    max_step : float, optional
+        Largest solver step [s] (continuous model).
+    on_violation : {'raise', 'truncate'}
+        Raise the run's :class:`~ftcblocks.errors.SimulationError`, or return the samples
+        before it with the error as ``response.violation``.
+    params : dict, optional
+        Parameter overrides (keys ``'block.name'``).
+    progress : bool, optional
+        Show a progress bar.
+
+    Returns
+    -------
+    TimeResponseData
+        Times, outputs and states with the loop's labels; ``response.violation``.
+    """
+    check_on_violation(on_violation)
+    if x0 is not None:
+        x0 = check_initial_state(loop, x0)
+    sampled = loop.dt not in (0, None)
+    res = simulate_batch(
+        loop,
+        t_final,
+        x0_batch=x0,
+        params=params,
+        output_step=None if sampled else output_step,
+        keep_states=True,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        max_step=max_step,
+        progress=progress,
+        _single=True,
+    )
+    return batch_response(loop, res, on_violation=on_violation, params=params)
