@@ -1,4 +1,13 @@
-"""Simulation of assembled loops with python-control, with stop-and-report on failure."""
+"""Simulating assembled loops: one front for the engines, with stop-and-report on failure.
+
+Engines (all give the same answers; the tests hold them to 1e-9 sampled, to the solver
+tolerance continuous):
+
+- ``'compiled'`` (default): the whole diagram as one numba-compiled step
+  (:mod:`ftcblocks.compiled`); falls back to ``'fast'`` for a block without a kernel;
+- ``'fast'``: the flattened diagram, block functions on a batch axis (:mod:`ftcblocks.fastsim`);
+- ``'control'``: :func:`control.input_output_response`, the reference.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +15,9 @@ import control as ct
 import numpy as np
 import pandas as pd
 
+from . import compiled, fastsim
 from .errors import SimulationError
+from .fastsim import BatchResult
 from .runrules import (
     check_initial_state,
     check_on_violation,
@@ -15,9 +26,12 @@ from .runrules import (
     times_before_failure,
 )
 
-__all__ = ["simulate", "time_grid", "trajectory_frame", "ENGINES"]
+__all__ = ["simulate", "simulate_batch", "time_grid", "trajectory_frame", "ENGINES", "BATCH_ENGINES"]
 
-ENGINES = ("control", "fast")
+#: Engines of :func:`simulate`, the default first.
+ENGINES = ("compiled", "fast", "control")
+#: Engines of :func:`simulate_batch`, the default first.
+BATCH_ENGINES = ("compiled", "fast")
 
 
 def simulate(
@@ -25,7 +39,7 @@ def simulate(
     t_final: float | None = None,
     *,
     x0: np.ndarray | None = None,
-    engine: str = "control",
+    engine: str = "compiled",
     output_step: float | None = None,
     method: str = "RK45",
     rtol: float = 1e-6,
@@ -44,9 +58,11 @@ def simulate(
         Horizon [s] (the scenario's if omitted).
     x0 : ndarray, optional
         Initial state (``loop.ftc.x0`` if omitted).
-    engine : {'control', 'fast'}
-        ``'control'``: :func:`control.input_output_response`; ``'fast'``: the flattened
-        simulator of :mod:`ftcblocks.fastsim` (same answers, much faster).
+    engine : {'compiled', 'fast', 'control'}
+        ``'compiled'`` (default): the diagram compiled with numba (:mod:`ftcblocks.compiled`;
+        a block without a kernel makes it fall back to ``'fast'``, with a warning);
+        ``'fast'``: the flattened simulator of :mod:`ftcblocks.fastsim`; ``'control'``:
+        :func:`control.input_output_response`.  Same answers, in decreasing speed.
     output_step : float, optional
         Continuous model: spacing of the returned samples [s] (default 1e-3).  Ignored for
         the sampled model, which returns every step.
@@ -82,10 +98,9 @@ def simulate(
             raise ValueError("x0 is required for a loop without a default initial state")
         x0 = info.x0
     x0 = check_initial_state(loop, x0)
-    if engine == "fast":
-        from . import fastsim
-
-        return fastsim.simulate_fast(
+    if engine in ("compiled", "fast"):
+        run_one = compiled.simulate_compiled if engine == "compiled" else fastsim.simulate_fast
+        return run_one(
             loop,
             t_final,
             x0=x0,
@@ -122,6 +137,40 @@ def simulate(
         resp = run(times_before_failure(T, err, sampled))
         resp.violation = err
         return resp
+
+
+def simulate_batch(
+    loop: ct.InterconnectedSystem,
+    t_final: float | None = None,
+    *,
+    engine: str = "compiled",
+    **options,
+) -> BatchResult:
+    """Simulate B runs of one diagram at once (parameter sets, initial states, faults).
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The diagram.
+    t_final : float, optional
+        Horizon [s] (the scenario's if omitted).
+    engine : {'compiled', 'fast'}
+        :func:`ftcblocks.compiled.simulate_batch` (default; every parameter batches,
+        matrices included) or :func:`ftcblocks.fastsim.simulate_batch`.
+    **options
+        The engine's keyword arguments (``params_batch``, ``x0_batch``, ``n_runs``,
+        ``params``, ``output_step``, ``decimate``, ``signals``, ``keep_states``,
+        ``method``, ``rtol``, ``atol``, ``max_step``, ``progress``).
+
+    Returns
+    -------
+    BatchResult
+        Outputs (nt, ny, B), per-run errors and status.
+    """
+    if engine not in BATCH_ENGINES:
+        raise ValueError(f"engine must be one of {BATCH_ENGINES} for a batch; got {engine!r}")
+    run = compiled.simulate_batch if engine == "compiled" else fastsim.simulate_batch
+    return run(loop, t_final, **options)
 
 
 def trajectory_frame(resp: ct.TimeResponseData) -> pd.DataFrame:

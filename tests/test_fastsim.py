@@ -311,7 +311,7 @@ def test_decimation_keeps_every_kth_sample(sampled_loop):
     assert_allclose(dec.outputs, full.outputs[::5], rtol=0, atol=0)
 
 
-def test_cli_default_engine_is_fast():
+def test_cli_default_engine_is_compiled():
     import argparse
     import inspect
 
@@ -319,8 +319,8 @@ def test_cli_default_engine_is_fast():
 
     parser = argparse.ArgumentParser()
     simulate_cmd.add_parser(parser.add_subparsers())
-    assert parser.parse_args(["simulate"]).engine == "fast"
-    assert inspect.signature(simulate_cmd.run).parameters["engine"].default == "fast"
+    assert parser.parse_args(["simulate"]).engine == "compiled"
+    assert inspect.signature(simulate_cmd.run).parameters["engine"].default == "compiled"
 
 
 def test_continuous_batch_stops_only_the_failing_run():

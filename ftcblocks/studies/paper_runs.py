@@ -8,7 +8,6 @@ half the sample time.  Each variant is run with the four loops the paper compare
 
 from __future__ import annotations
 
-import importlib
 import multiprocessing
 import os
 import sys
@@ -22,8 +21,9 @@ from tqdm.auto import tqdm
 
 from ..errors import SimulationError
 from ..loop import paper_loop
+from ..runrules import kept_sample_count
 from ..scenarios import scenario_variants
-from ..simulate import simulate, trajectory_frame
+from ..simulate import simulate, simulate_batch, trajectory_frame
 
 __all__ = [
     "VARIANTS",
@@ -111,13 +111,13 @@ class RunResult:
         return self.violation is not None
 
 
+#: Engines whose runs are simulated in batches (one per diagram).
+BATCHED = ("compiled", "fast")
+
+
 def default_engine() -> str:
-    """``'fast'`` when :mod:`ftcblocks.fastsim` imports, else ``'control'``."""
-    try:
-        importlib.import_module("ftcblocks.fastsim")
-    except ImportError:
-        return "control"
-    return "fast"
+    """The studies' engine: ``'compiled'`` (falls back to ``'fast'`` for a Python block)."""
+    return "compiled"
 
 
 def study_cases(variants: tuple[str, ...] = VARIANTS) -> list[Case]:
@@ -147,9 +147,10 @@ def _loop(case: Case):
     )
 
 
-def _param_diff(base: dict, other: dict) -> dict | None:
+def _param_diff(base: dict, other: dict, *, matrices: bool = False) -> dict | None:
     """Parameters of ``other`` that differ from ``base``, or None if they are not batchable
-    (different keys, or a differing matrix the blocks cannot broadcast)."""
+    (different keys, or a differing matrix when ``matrices`` is False: the fast engine's
+    blocks cannot broadcast one; the compiled engine batches every kind)."""
     if set(base) != set(other):
         return None
     diff = {}
@@ -158,7 +159,7 @@ def _param_diff(base: dict, other: dict) -> dict | None:
         if a.shape != b.shape:
             return None
         if not np.array_equal(a, b):
-            if a.ndim > 1:
+            if a.ndim > 1 and not matrices:
                 return None
             diff[key] = b
     return diff
@@ -172,16 +173,12 @@ def _batch_frame(batch, b: int) -> pd.DataFrame:
     err = batch.errors[b]
     if err is None:
         return frame
-    # The same cut as simulate(on_violation='truncate') makes on a sampled run: the samples
-    # before the failing one, minus the last (whose update produced the failure).
-    keep = frame["time"].to_numpy() < err.time
-    last = np.nonzero(keep)[0]
-    if last.size > 1:
-        keep[last[-1]] = False
-    return frame[keep].reset_index(drop=True)
+    # The truncation rule simulate(on_violation='truncate') applies.
+    kept = kept_sample_count(batch.time, err.time, batch.timebase == "sampled")
+    return frame.iloc[:kept].reset_index(drop=True)
 
 
-def _batches(cases: list[Case]) -> list[list[Case]]:
+def _batches(cases: list[Case], *, matrices: bool = False) -> list[list[Case]]:
     """Group cases that share a diagram (controller, sample time) and differ only in
     batchable parameters; a case that cannot join its group runs alone."""
     groups: dict[tuple[str, float], list[Case]] = {}
@@ -194,7 +191,7 @@ def _batches(cases: list[Case]) -> list[list[Case]]:
         for case in members:
             loop = _loop(case)
             same = (
-                _param_diff(base.params, loop.params) is not None
+                _param_diff(base.params, loop.params, matrices=matrices) is not None
                 and loop.nstates == base.nstates
                 and np.array_equal(loop.ftc.x0, base.ftc.x0)
             )
@@ -205,35 +202,16 @@ def _batches(cases: list[Case]) -> list[list[Case]]:
     return sorted(out, key=lambda b: -(1 + 0.1 * len(b)) / b[0].h)
 
 
-def _error_record(err: SimulationError | None):
-    # SimulationError subclasses take keyword-only arguments, which pickle cannot rebuild.
-    if err is None:
-        return None
-    fields = {
-        k: getattr(err, k) for k in ("time", "axis", "error", "bound", "run") if hasattr(err, k)
-    }
-    return type(err), str(err), fields
-
-
-def _rebuild_error(record) -> SimulationError | None:
-    if record is None:
-        return None
-    cls, message, fields = record
-    return cls(message, **fields)
-
-
-def _run_batch(members: list[Case], t_final: float) -> list[tuple]:
-    """Simulate one batch with the fast engine; picklable records (for worker processes)."""
-    from ..fastsim import simulate_batch
-
+def _run_batch(members: list[Case], t_final: float, engine: str = "fast") -> list[tuple]:
+    """Simulate one batch; picklable records (for worker processes: errors pickle)."""
     base = _loop(members[0])
-    diffs = [_param_diff(base.params, _loop(c).params) for c in members]
+    matrices = engine == "compiled"
+    diffs = [_param_diff(base.params, _loop(c).params, matrices=matrices) for c in members]
     start = time.perf_counter()
-    batch = simulate_batch(base, t_final, params_batch=diffs, progress=False)
+    batch = simulate_batch(base, t_final, engine=engine, params_batch=diffs, progress=False)
     wall = (time.perf_counter() - start) / len(members)
     return [
-        (case, _batch_frame(batch, b), _error_record(batch.errors[b]), wall)
-        for b, case in enumerate(members)
+        (case, _batch_frame(batch, b), batch.errors[b], wall) for b, case in enumerate(members)
     ]
 
 
@@ -257,10 +235,11 @@ def run_cases(
     """Simulate every case to ``t_final``; runs that leave the bound or diverge are kept,
     truncated at the last good sample, with the reason.
 
-    With the fast engine the cases that share a diagram (same controller and sample time)
-    are simulated as one batch (:func:`ftcblocks.fastsim.simulate_batch`), each run with
-    its own parameters, the batches spread over ``workers`` processes; otherwise one at a
-    time with :func:`~ftcblocks.simulate.simulate`.
+    With the compiled or the fast engine the cases that share a diagram (same controller
+    and sample time) are simulated as one batch (:func:`ftcblocks.simulate.simulate_batch`),
+    each run with its own parameters.  Compiled batches run in this process, in parallel
+    over cores; fast batches are spread over ``workers`` processes.  The python-control
+    engine runs one case at a time with :func:`~ftcblocks.simulate.simulate`.
 
     Parameters
     ----------
@@ -268,13 +247,13 @@ def run_cases(
         Runs to do.
     t_final : float
         Horizon [s].
-    engine : {'control', 'fast'}
+    engine : {'compiled', 'fast', 'control'}
         Simulation engine of :func:`~ftcblocks.simulate.simulate`.
     progress : bool, optional
         Show a tqdm bar; None (default) shows it only when stderr is a terminal.
     workers : int, optional
         Processes for the fast engine's batches (default: min(2, CPU count)); 1 runs
-        them in this process.
+        them in this process.  The compiled engine uses threads instead.
 
     Returns
     -------
@@ -290,18 +269,20 @@ def run_cases(
 
     def collect(records):
         for case, frame, err, wall in records:
-            results[case] = RunResult(case, frame, _rebuild_error(err), wall)
+            results[case] = RunResult(case, frame, err, wall)
         bar.update(len(records))
 
     with tqdm(total=len(cases), desc="reproduce", unit="run", disable=not show) as bar:
-        if engine == "fast":
-            batches = _batches(cases)
-            if workers == 1 or len(batches) == 1:
+        if engine in BATCHED:
+            batches = _batches(cases, matrices=engine == "compiled")
+            # Compiled batches are parallel over threads already (and numba's threading
+            # layer must not be forked once started).
+            if engine == "compiled" or workers == 1 or len(batches) == 1:
                 for members in batches:
-                    collect(_run_batch(members, t_final))
+                    collect(_run_batch(members, t_final, engine))
             else:
                 with _pool(min(workers, len(batches))) as pool:
-                    futures = [pool.submit(_run_batch, m, t_final) for m in batches]
+                    futures = [pool.submit(_run_batch, m, t_final, engine) for m in batches]
                     for fut in as_completed(futures):
                         collect(fut.result())
         else:

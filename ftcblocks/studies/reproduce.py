@@ -108,9 +108,8 @@ def run(
         Output folder (created), default ``results/paper``.
     t_final : float, optional
         Horizon [s] of every run (the scenario's 20 s if omitted).
-    engine : {'fast', 'control'}, optional
-        Simulation engine; default ``'fast'`` when :mod:`ftcblocks.fastsim` imports,
-        else ``'control'``.
+    engine : {'compiled', 'fast', 'control'}, optional
+        Simulation engine; default ``'compiled'``.
     variants : bool or sequence of str, optional
         True: every variant of :data:`~ftcblocks.studies.paper_runs.VARIANTS`; False: the
         paper scenario only; or a sequence of variant names.
@@ -241,6 +240,6 @@ def add_parser(subparsers) -> None:
         "--engine",
         default=None,
         choices=list(ENGINES),
-        help="simulation engine (default: fast if available)",
+        help="simulation engine (default: compiled)",
     )
     p.set_defaults(func=_main)

@@ -28,7 +28,7 @@ def run(
     timebase: str = "sampled",
     h: float = 1e-3,
     t_final: float | None = None,
-    engine: str = "fast",
+    engine: str = "compiled",
 ) -> dict:
     """Simulate one loop and write ``trajectory.csv`` and ``metrics.json`` to ``out_dir``.
 
@@ -48,7 +48,7 @@ def run(
         Sample time of the sampled model [s].
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
-    engine : {'control', 'fast'}
+    engine : {'compiled', 'fast', 'control'}
         Simulation engine.
 
     Returns
@@ -139,6 +139,6 @@ def add_parser(subparsers) -> None:
     p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
-    p.add_argument("--engine", default="fast", choices=list(ENGINES))
+    p.add_argument("--engine", default="compiled", choices=list(ENGINES))
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)
