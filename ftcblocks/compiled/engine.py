@@ -43,24 +43,30 @@ class CompiledFallbackWarning(UserWarning):
 class CompiledDiagram:
     """A diagram compiled to one fused step (see :mod:`ftcblocks.compiled`).
 
+    The generated module is loaded (from the disk cache, or compiled) on first use of
+    :attr:`module`, so that parameters are packed and checked before anything compiles.
+
     Parameters
     ----------
     loop : InterconnectedSystem
         The diagram.
     plan : DiagramPlan
         Its layout.
-    module : module
-        The generated, compiled functions.
-    source : str
-        The generated source text.
     """
 
-    def __init__(self, loop, plan: DiagramPlan, module, source: str):
+    def __init__(self, loop, plan: DiagramPlan):
         self.loop = loop
         self.flat = get_flat(loop)
         self.plan = plan
-        self.module = module
-        self.source = source
+        self.source = generate_source(plan)
+        self._module = None
+
+    @property
+    def module(self):
+        """The generated module (loaded on first use)."""
+        if self._module is None:
+            self._module = load_source(self.source)
+        return self._module
 
     def pack(self, params: dict | None, batched: dict, n_runs: int) -> np.ndarray:
         """Every run's parameter vector, (B, nparams): each block's layout packed.
@@ -135,7 +141,7 @@ def compilable(loop: ct.InterconnectedSystem) -> dict[str, str]:
 
 
 def compile_diagram(loop: ct.InterconnectedSystem) -> CompiledDiagram:
-    """Generate, cache and load the fused step of a diagram (once per loop object).
+    """The fused step of a diagram, generated once per loop object (loaded on first use).
 
     Parameters
     ----------
@@ -150,10 +156,7 @@ def compile_diagram(loop: ct.InterconnectedSystem) -> CompiledDiagram:
     cd = getattr(loop, "_ftc_compiled", None)
     if cd is not None and cd.loop is loop:
         return cd
-    flat = get_flat(loop)
-    plan = plan_diagram(flat)
-    source = generate_source(plan)
-    cd = CompiledDiagram(loop, plan, load_source(source), source)
+    cd = CompiledDiagram(loop, plan_diagram(get_flat(loop)))
     loop._ftc_compiled = cd
     return cd
 
