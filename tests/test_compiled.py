@@ -16,7 +16,6 @@ import sys
 import warnings
 
 import control as ct
-import numba
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -249,17 +248,13 @@ def test_continuous_batch_close_to_single_runs(continuous_loop):
         assert np.abs(res.states[:, :, b].T - ref.states).max() < 1e-5
 
 
-def test_results_do_not_depend_on_the_thread_count(sampled_loop):
+@pytest.mark.parametrize("timebase", ["sampled", "continuous"])
+def test_results_do_not_depend_on_the_thread_count(sampled_loop, continuous_loop, timebase):
+    loop = sampled_loop if timebase == "sampled" else continuous_loop
     pb = BATCHES["plant k (inertia ratios)"]
     x0 = np.repeat(X0[:, None], 3, axis=1)
-    before = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = simulate_batch(sampled_loop, 0.2, params_batch=pb, x0_batch=x0)
-        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        two = simulate_batch(sampled_loop, 0.2, params_batch=pb, x0_batch=x0)
-    finally:
-        numba.set_num_threads(before)
+    one = simulate_batch(loop, 0.2, params_batch=pb, x0_batch=x0, threads=1)
+    two = simulate_batch(loop, 0.2, params_batch=pb, x0_batch=x0, threads=2)
     assert np.array_equal(one.outputs, two.outputs)
 
 

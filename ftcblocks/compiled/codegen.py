@@ -285,9 +285,9 @@ def run_one_sampled(T, x0, p, every, keep, out, states, r, status, ftime, finfo,
         x, xn = xn, x
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def run_sampled(T, X0, P, every, keep, out, states, runs, status, ftime, finfo, fwhere):
-    for q in prange(runs.size):
+    for q in range(runs.size):
         r = runs[q]
         run_one_sampled(
             T, X0[r].copy(), P[r], every, keep, out, states, r, status, ftime, finfo, fwhere
@@ -302,18 +302,19 @@ def rhs_one(t, x, p, dx, buf, info, where):
     return state_pass(t, x, p, buf, dx, info, where)
 
 
-@numba.njit(cache=True, parallel=True)
-def rhs_batch(t, Y, P, alive, dY, status, ftime, finfo, fwhere):
+@numba.njit(cache=True, nogil=True)
+def rhs_batch(t, Y, P, alive, dY, runs, status, ftime, finfo, fwhere):
     n = NSTATES
-    for r in prange(alive.size):
+    buf = np.zeros(NBUF)
+    info = np.zeros(INFO)
+    where = np.zeros(1, np.int64)
+    for q in range(runs.size):
+        r = runs[q]
         dx = dY[r * n : (r + 1) * n]
         if alive[r] == 0:
             dx[:] = 0.0
             continue
-        buf = np.zeros(NBUF)
-        info = np.zeros(INFO)
-        where = np.zeros(1, np.int64)
-        code = rhs_one(t, Y[r * n : (r + 1) * n].copy(), P[r], dx, buf, info, where)
+        code = rhs_one(t, Y[r * n : (r + 1) * n], P[r], dx, buf, info, where)
         if code != 0:
             alive[r] = 0
             status[r] = code
@@ -324,28 +325,11 @@ def rhs_batch(t, Y, P, alive, dY, status, ftime, finfo, fwhere):
 
 
 @numba.njit(cache=True, nogil=True)
-def rhs_single(t, y, p, dy, alive, status, ftime, finfo, fwhere):
-    if alive[0] == 0:
-        dy[:] = 0.0
-        return
-    buf = np.zeros(NBUF)
-    info = np.zeros(INFO)
-    where = np.zeros(1, np.int64)
-    code = rhs_one(t, y, p, dy, buf, info, where)
-    if code != 0:
-        alive[0] = 0
-        status[0] = code
-        ftime[0] = t
-        finfo[0, :] = info
-        fwhere[0] = where[0]
-        dy[:] = 0.0
-
-
-@numba.njit(cache=True, parallel=True)
-def outputs_at(ts, Ys, P, alive, keep, out, j0, states, status, ftime, finfo, fwhere):
+def outputs_at(ts, Ys, P, alive, keep, out, j0, states, runs, status, ftime, finfo, fwhere):
     n = NSTATES
     keep_states = states.shape[0] > 0
-    for r in prange(alive.size):
+    for q in range(runs.size):
+        r = runs[q]
         if alive[r] == 0:
             continue
         buf = np.zeros(NBUF)
@@ -438,7 +422,6 @@ def generate_source(plan: DiagramPlan) -> str:
         "",
         "import numba",
         "import numpy as np",
-        "from numba import prange",
         "",
     ]
     head += [f"from {mod} import {name} as {a}" for (mod, name), a in imports.items()]

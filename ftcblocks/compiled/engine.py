@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 import warnings
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import control as ct
 import numpy as np
@@ -31,6 +33,8 @@ __all__ = [
 _SOLVERS = {
     name: getattr(integrate, name) for name in ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
 }
+#: Environment variable setting the default number of threads of a batch.
+THREADS_ENV = "FTCBLOCKS_THREADS"
 # Where a failure was found, besides a block index: the engine's non-finite output check,
 # and the solver giving up on a run.
 _WHERE_OUTPUT, _WHERE_SOLVER = -1, -2
@@ -171,6 +175,54 @@ def _progress(total: int, progress: bool | None, desc: str):
     return tqdm(total=total, desc=desc, unit="run", leave=False)
 
 
+def default_threads() -> int:
+    """Threads a batch uses by default: ``$FTCBLOCKS_THREADS``, else the CPU count."""
+    env = os.environ.get(THREADS_ENV)
+    if env:
+        try:
+            value = int(env)
+        except ValueError:
+            value = 0
+        if value < 1:
+            raise ValueError(f"{THREADS_ENV} must be a whole number >= 1; got {env!r}")
+        return value
+    return os.cpu_count() or 1
+
+
+class _Runner:
+    """Calls a compiled function on chunks of runs, from a pool of threads.
+
+    The compiled functions release the GIL (``nogil``) and each run is stepped alone by
+    one thread, so the results do not depend on how many threads there are.
+    """
+
+    def __init__(self, n_runs: int, threads: int | None):
+        threads = default_threads() if threads is None else threads
+        if isinstance(threads, bool) or int(threads) != threads or threads < 1:
+            raise ValueError(f"threads must be a whole number >= 1; got {threads!r}")
+        self.threads = int(min(threads, n_runs))
+        self.pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+
+    def chunks(self, runs: np.ndarray, per_thread: int = 1) -> list[np.ndarray]:
+        if self.pool is None:
+            return [runs]
+        parts = min(runs.size, self.threads * per_thread)
+        return [c for c in np.array_split(runs, parts) if c.size]
+
+    def map(self, call, runs: np.ndarray, per_thread: int = 1) -> None:
+        chunks = self.chunks(runs, per_thread)
+        if self.pool is None or len(chunks) == 1:
+            for c in chunks:
+                call(c)
+            return
+        for _ in self.pool.map(call, chunks):
+            pass
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
 class _Status:
     """Per-run status arrays the compiled code fills."""
 
@@ -207,19 +259,22 @@ class _Status:
         return out
 
 
-def _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress):
+def _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress, runner):
     nrec = (T.size + every - 1) // every
     B = X0.shape[0]
     out = np.full((nrec, keep.size, B), np.nan)
     states = np.full((nrec, cd.plan.nstates, B) if keep_states else (0, 0, 0), np.nan)
+    run = cd.module.run_sampled
     bar = _progress(B, progress, "simulate_batch")
-    # Chunks of runs only to move the progress bar: runs are independent.
-    chunk = B if bar is None else max(1, -(-B // 20))
-    for start in range(0, B, chunk):
-        runs = np.arange(start, min(B, start + chunk), dtype=np.int64)
-        cd.module.run_sampled(
-            T, X0, P, int(every), keep, out, states, runs, *status.arrays
-        )  # fmt: skip
+    # Blocks of runs only to move the progress bar: runs are independent.
+    block = B if bar is None else max(1, -(-B // 20))
+    for start in range(0, B, block):
+        runs = np.arange(start, min(B, start + block), dtype=np.int64)
+        runner.map(
+            lambda c: run(T, X0, P, int(every), keep, out, states, c, *status.arrays),
+            runs,
+            per_thread=4,  # runs that stop early leave work for the others
+        )
         if bar is not None:
             bar.update(runs.size)
     if bar is not None:
@@ -227,7 +282,9 @@ def _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress):
     return T[::every], out, (states if keep_states else None)
 
 
-def _run_continuous(cd, P, T, X0, keep, every, keep_states, status, progress, options, method):
+def _run_continuous(
+    cd, P, T, X0, keep, every, keep_states, status, progress, runner, options, method
+):
     if method not in _SOLVERS and not (
         isinstance(method, type) and issubclass(method, integrate.OdeSolver)
     ):
@@ -237,21 +294,15 @@ def _run_continuous(cd, P, T, X0, keep, every, keep_states, status, progress, op
     solver_cls = _SOLVERS.get(method, method)
     mod = cd.module
     B, n = X0.shape
-    code, ftime, finfo, fwhere = status.arrays
     alive = status.alive
-    if B == 1:
-        p = P[0]
+    everyone = np.arange(B, dtype=np.int64)
 
-        def rhs(t, y):
-            dy = np.empty(n)
-            mod.rhs_single(float(t), np.ascontiguousarray(y), p, dy, alive, *status.arrays)
-            return dy
-    else:
-
-        def rhs(t, y):
-            dy = np.empty(n * B)
-            mod.rhs_batch(float(t), np.ascontiguousarray(y), P, alive, dy, *status.arrays)
-            return dy
+    def rhs(t, y):
+        y = np.ascontiguousarray(y, dtype=float)
+        dy = np.empty(n * B)
+        t = float(t)
+        runner.map(lambda c: mod.rhs_batch(t, y, P, alive, dy, c, *status.arrays), everyone)
+        return dy
 
     t_eval = T[::every]
     out = np.full((t_eval.size, keep.size, B), np.nan)
@@ -271,7 +322,12 @@ def _run_continuous(cd, P, T, X0, keep, every, keep_states, status, progress, op
         if i_new > i_eval:
             ts = np.ascontiguousarray(t_eval[i_eval:i_new])
             Ys = np.ascontiguousarray(solver.dense_output()(ts).T)
-            mod.outputs_at(ts, Ys, P, alive, keep, out, i_eval, states, *status.arrays)
+            j0 = i_eval
+            runner.map(
+                lambda c: mod.outputs_at(ts, Ys, P, alive, keep, out, j0, states, c,
+                                         *status.arrays),  # fmt: skip
+                everyone,
+            )
             if bar is not None:
                 bar.update(i_new - i_eval)
             i_eval = i_new
@@ -337,6 +393,7 @@ def simulate_batch(
     atol: float = 1e-8,
     max_step: float | None = None,
     progress: bool | None = None,
+    threads: int | None = None,
     _single: bool = False,
 ) -> BatchResult:
     """Simulate B runs of one diagram with the compiled engine (parallel over cores).
@@ -378,6 +435,9 @@ def simulate_batch(
         Largest solver step [s] (continuous model).
     progress : bool, optional
         Show a tqdm progress bar (default: only when stderr is a terminal).
+    threads : int, optional
+        Threads the runs are spread over (default ``$FTCBLOCKS_THREADS``, else the CPU
+        count).  Each run is stepped by one thread, so results do not depend on it.
 
     Returns
     -------
@@ -419,16 +479,23 @@ def simulate_batch(
     P = cd.pack(params, batched, B)  # every value checked before any compiled code runs
     X0 = np.ascontiguousarray(x0.T, dtype=float)
     status = _Status(B)
+    runner = _Runner(B, threads)
+    cd.module  # load (or compile) before the clock starts
     start = time.perf_counter()
-    if flat.sampled:
-        times, out, states = _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress)
-    else:
-        options = dict(rtol=rtol, atol=atol)
-        if max_step is not None:
-            options["max_step"] = max_step
-        times, out, states = _run_continuous(
-            cd, P, T, X0, keep, every, keep_states, status, progress, options, method
-        )
+    try:
+        if flat.sampled:
+            times, out, states = _run_sampled(
+                cd, P, T, X0, keep, every, keep_states, status, progress, runner
+            )
+        else:
+            options = dict(rtol=rtol, atol=atol)
+            if max_step is not None:
+                options["max_step"] = max_step
+            times, out, states = _run_continuous(
+                cd, P, T, X0, keep, every, keep_states, status, progress, runner, options, method
+            )
+    finally:
+        runner.close()
     wall = time.perf_counter() - start
     return BatchResult(
         times,
