@@ -224,8 +224,7 @@ def _bound_error(name: str, t: float, info: np.ndarray, run: int | None) -> Simu
 def _diverged_error(name: str, t: float, info: np.ndarray, run: int | None) -> SimulationError:
     index, value, limit = int(info[0]), float(info[1]), float(info[2])
     return SimulationDivergedError(
-        f"{name}: state {index} diverged at t = {t:.6g} s (value {value!r}, "
-        f"limit {limit:g})",
+        f"{name}: state {index} diverged at t = {t:.6g} s (value {value!r}, limit {limit:g})",
         time=t,
         axis=index,
         run=run,

@@ -26,7 +26,14 @@ from .runrules import (
     times_before_failure,
 )
 
-__all__ = ["simulate", "simulate_batch", "time_grid", "trajectory_frame", "ENGINES", "BATCH_ENGINES"]
+__all__ = [
+    "simulate",
+    "simulate_batch",
+    "time_grid",
+    "trajectory_frame",
+    "ENGINES",
+    "BATCH_ENGINES",
+]
 
 #: Engines of :func:`simulate`, the default first.
 ENGINES = ("compiled", "fast", "control")

@@ -211,7 +211,9 @@ BATCHES = {
             [attitude_plant().params["plant.J"] * s for s in (1.0, 0.9, 1.1)], axis=-1
         )
     },
-    "plant k (inertia ratios)": {"plant.k": np.array([[1.0, 0.5, 0.0], [0, 0, 0.2], [-1, -0.5, 0]])},
+    "plant k (inertia ratios)": {
+        "plant.k": np.array([[1.0, 0.5, 0.0], [0, 0, 0.2], [-1, -0.5, 0]])
+    },
     "plant omega0, sigma (scalars)": {
         "plant.omega0": np.array([0.1, 0.0, 1e-3]),
         "plant.sigma": np.array([-1.0, 1.0, -1.0]),
@@ -355,7 +357,7 @@ def test_summary_recording_keeps_chosen_signals_on_a_coarse_grid(sampled_loop):
 def test_cache_key_follows_the_source(tmp_path, monkeypatch):
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
     assert compiled.cache_dir() == tmp_path
-    src = 'VALUE = 1\n'
+    src = "VALUE = 1\n"
     assert source_key(src) != source_key(src.replace("1", "2"))
     module = load_source(src)
     assert module.VALUE == 1

@@ -110,9 +110,7 @@ def _by_hand(loop, t, x, v):
         y[0:2] = nl.outfcn(t, xs[0], u[0:3], nl.params)
         y[2:4] = lin.C @ xs[1] + lin.D @ u[3:4]
         y[4:5] = junction.D @ u[4:6]
-    dx = np.concatenate(
-        [nl.updfcn(t, xs[0], u[0:3], nl.params), lin.A @ xs[1] + lin.B @ u[3:4]]
-    )
+    dx = np.concatenate([nl.updfcn(t, xs[0], u[0:3], nl.params), lin.A @ xs[1] + lin.B @ u[3:4]])
     return dx, loop.output_map @ np.concatenate([y, u])
 
 

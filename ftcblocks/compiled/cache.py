@@ -1,11 +1,13 @@
 """The on-disk cache of compiled diagrams.
 
 A diagram's generated source is written to a file in the cache directory whose name is a
-hash of the source and of everything the compiled code depends on (the versions of
-Python, numpy and numba, and the source text of the ftcblocks package, whose kernels the
-generated code inlines); numba's own cache (``cache=True`` on every generated function)
-then lives next to it.  A second process that builds the same diagram imports the file
-and loads the machine code instead of compiling it.
+hash of the source and of everything the compiled code depends on: the versions of
+Python, numpy and numba, and the source text of every module the generated code imports
+kernels from and, transitively, of the modules those reach through their globals (numba
+inlines the kernels, and its own cache only checks a function's own file).  numba's cache
+(``cache=True`` on every generated function) then lives next to it.  A second process
+that builds the same diagram imports the file and loads the machine code instead of
+compiling it.
 
 The directory is ``$FTCBLOCKS_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/ftcblocks/compiled``
 (``~/.cache/ftcblocks/compiled``).  Deleting it is always safe.
@@ -18,7 +20,6 @@ import importlib.util
 import os
 import sys
 import tempfile
-from functools import lru_cache
 from pathlib import Path
 
 import numba
@@ -42,52 +43,67 @@ def cache_dir() -> Path:
     return Path(base) / "ftcblocks" / "compiled"
 
 
-@lru_cache(maxsize=1)
-def _package_fingerprint() -> str:
-    # numba's cache only checks a function's own file: a kernel inlined from another
-    # module would go stale unnoticed, so any change to the package's source is a new key.
+def _modules_reached(names) -> list:
+    """The modules ``names`` reach through their globals (modules, functions, classes),
+    within the top-level packages of ``names``; files only (no builtins)."""
+    tops = {n.split(".")[0] for n in names}
+    seen, frontier = {}, [sys.modules[n] for n in names if n in sys.modules]
+    while frontier:
+        mod = frontier.pop()
+        if mod.__name__ in seen or not getattr(mod, "__file__", None):
+            continue
+        seen[mod.__name__] = mod
+        for value in vars(mod).values():
+            name = value.__name__ if isinstance(value, type(sys)) else None
+            if name is None:
+                name = getattr(value, "__module__", None)
+            if isinstance(name, str) and name.split(".")[0] in tops and name not in seen:
+                if name in sys.modules:
+                    frontier.append(sys.modules[name])
+    return sorted(seen.values(), key=lambda m: m.__name__)
+
+
+def _fingerprint(modules) -> str:
     digest = hashlib.sha256()
-    for path in sorted(_PACKAGE.rglob("*.py")):
-        digest.update(str(path.relative_to(_PACKAGE)).encode())
-        digest.update(path.read_bytes())
+    for mod in _modules_reached(modules):
+        digest.update(mod.__name__.encode())
+        digest.update(Path(mod.__file__).read_bytes())
     return digest.hexdigest()
 
 
-def source_key(source: str) -> str:
+def source_key(source: str, modules: tuple = ()) -> str:
     """The cache key of a generated source: a hash of it and of what it depends on.
 
     Parameters
     ----------
     source : str
         Generated module text.
+    modules : tuple of str, optional
+        Modules the source imports kernels from.
     """
     digest = hashlib.sha256()
-    for part in (
-        source,
-        sys.version,
-        np.__version__,
-        numba.__version__,
-        _package_fingerprint(),
-    ):
+    for part in (source, sys.version, np.__version__, numba.__version__, _fingerprint(modules)):
         digest.update(part.encode())
         digest.update(b"\0")
     return digest.hexdigest()[:24]
 
 
-def load_source(source: str):
+def load_source(source: str, modules: tuple = ()):
     """Import a generated module, writing it to the cache directory first if needed.
 
     Parameters
     ----------
     source : str
         Generated module text.
+    modules : tuple of str, optional
+        Modules the source imports kernels from (part of the cache key).
 
     Returns
     -------
     module
         The imported module (one per key and process).
     """
-    key = source_key(source)
+    key = source_key(source, tuple(modules))
     if key in _loaded:
         return _loaded[key]
     directory = cache_dir()

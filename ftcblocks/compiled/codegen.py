@@ -25,7 +25,14 @@ import numpy as np
 from ..flatten import FlatDiagram
 from ..kernels import Kernel, kernel_of, state_space_kernel
 
-__all__ = ["BlockPlan", "DiagramPlan", "plan_diagram", "generate_source", "missing_kernels"]
+__all__ = [
+    "BlockPlan",
+    "DiagramPlan",
+    "plan_diagram",
+    "generate_source",
+    "kernel_modules",
+    "missing_kernels",
+]
 
 
 @dataclass(frozen=True)
@@ -233,10 +240,12 @@ def _sum(terms, source: str) -> str:
 
 def _gather_lines(bp: BlockPlan, indent: str) -> list[str]:
     start = bp.inputs[0]
-    return [f"{indent}buf[{start + r}] = {_sum(terms, 'buf')}" for r, terms in enumerate(bp.gathers)]
+    return [
+        f"{indent}buf[{start + r}] = {_sum(terms, 'buf')}" for r, terms in enumerate(bp.gathers)
+    ]
 
 
-_RUNTIME = '''
+_RUNTIME = """
 
 @numba.njit(cache=True, nogil=True)
 def check_outputs(y, info):
@@ -356,7 +365,23 @@ def outputs_at(ts, Ys, P, alive, keep, out, j0, states, runs, status, ftime, fin
             if keep_states:
                 for i in range(n):
                     states[j0 + c, i, r] = x[i]
-'''
+"""
+
+
+def kernel_modules(plan: DiagramPlan) -> tuple[str, ...]:
+    """The modules the generated source imports kernels from.
+
+    Parameters
+    ----------
+    plan : DiagramPlan
+        From :func:`plan_diagram`.
+    """
+    names = set()
+    for bp in plan.blocks:
+        for fn in (bp.kernel.output, bp.kernel.state_function):
+            if fn is not None:
+                names.add(fn.__module__)
+    return tuple(sorted(names))
 
 
 def generate_source(plan: DiagramPlan) -> str:

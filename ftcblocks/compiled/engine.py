@@ -19,7 +19,7 @@ from ..fastsim import BatchResult, batch_response, get_flat, prepare_batch, reco
 from ..kernels import DIVERGED, INFO_SIZE
 from ..runrules import check_initial_state, check_on_violation, nonfinite_output_error
 from .cache import load_source
-from .codegen import DiagramPlan, generate_source, missing_kernels, plan_diagram
+from .codegen import DiagramPlan, generate_source, kernel_modules, missing_kernels, plan_diagram
 
 __all__ = [
     "CompiledFallbackWarning",
@@ -69,7 +69,7 @@ class CompiledDiagram:
     def module(self):
         """The generated module (loaded on first use)."""
         if self._module is None:
-            self._module = load_source(self.source)
+            self._module = load_source(self.source, kernel_modules(self.plan))
         return self._module
 
     def pack(self, params: dict | None, batched: dict, n_runs: int) -> np.ndarray:
@@ -322,12 +322,8 @@ def _run_continuous(
         if i_new > i_eval:
             ts = np.ascontiguousarray(t_eval[i_eval:i_new])
             Ys = np.ascontiguousarray(solver.dense_output()(ts).T)
-            j0 = i_eval
-            runner.map(
-                lambda c: mod.outputs_at(ts, Ys, P, alive, keep, out, j0, states, c,
-                                         *status.arrays),  # fmt: skip
-                everyone,
-            )
+            args = (ts, Ys, P, alive, keep, out, i_eval, states)
+            runner.map(lambda c, args=args: mod.outputs_at(*args, c, *status.arrays), everyone)
             if bar is not None:
                 bar.update(i_new - i_eval)
             i_eval = i_new
@@ -480,7 +476,7 @@ def simulate_batch(
     X0 = np.ascontiguousarray(x0.T, dtype=float)
     status = _Status(B)
     runner = _Runner(B, threads)
-    cd.module  # load (or compile) before the clock starts
+    _ = cd.module  # load (or compile) before the clock starts
     start = time.perf_counter()
     try:
         if flat.sampled:

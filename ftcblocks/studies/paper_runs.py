@@ -210,9 +210,7 @@ def _run_batch(members: list[Case], t_final: float, engine: str = "fast") -> lis
     start = time.perf_counter()
     batch = simulate_batch(base, t_final, engine=engine, params_batch=diffs, progress=False)
     wall = (time.perf_counter() - start) / len(members)
-    return [
-        (case, _batch_frame(batch, b), batch.errors[b], wall) for b, case in enumerate(members)
-    ]
+    return [(case, _batch_frame(batch, b), batch.errors[b], wall) for b, case in enumerate(members)]
 
 
 def _pool(workers: int):
