@@ -382,3 +382,34 @@ def test_a_second_process_loads_from_the_disk_cache(tmp_path):
         for _ in range(2)
     ]  # fmt: skip
     assert runs == ["0", "1"]
+
+
+def _limit_module():
+    import importlib
+    from pathlib import Path
+
+    # Imported as the benchmark imports it ("limit"): numba's cache records the module name.
+    bench = str(Path(__file__).resolve().parents[1] / "benchmarks")
+    if bench not in sys.path:
+        sys.path.insert(0, bench)
+    return importlib.import_module("limit")
+
+
+def test_engine_equals_the_hand_written_limit():
+    # benchmarks/limit.py writes the paper's sampled loop (ILO + PPB) from the spec as one
+    # numba loop, independently of the library: an oracle for the whole diagram.
+    from ftcblocks.loop import paper_loop
+
+    limit = _limit_module()
+    loop = paper_loop()
+    assert compilable(loop) == {}
+    e_lim, x_lim, status = limit.simulate_limit(0.5)
+    res = simulate(loop, 0.5)
+    labels = list(res.output_labels)
+    assert status == 0 and res.violation is None
+    e = res.outputs[[labels.index(f"e[{i}]") for i in range(3)]].T
+    chi = res.outputs[[labels.index(f"chi{j}[{i}]") for j in (1, 2) for i in range(3)]].T
+    chi2hat = res.outputs[[labels.index(f"chi2hat[{i}]") for i in range(3)]].T
+    assert_allclose(e, e_lim, rtol=0, atol=SAMPLED_TOL)
+    assert_allclose(chi, x_lim[:, :6], rtol=0, atol=SAMPLED_TOL)
+    assert_allclose(chi2hat, x_lim[:, 6:], rtol=0, atol=SAMPLED_TOL)
