@@ -413,3 +413,31 @@ def test_engine_equals_the_hand_written_limit():
     assert_allclose(e, e_lim, rtol=0, atol=SAMPLED_TOL)
     assert_allclose(chi, x_lim[:, :6], rtol=0, atol=SAMPLED_TOL)
     assert_allclose(chi2hat, x_lim[:, 6:], rtol=0, atol=SAMPLED_TOL)
+
+
+def test_the_documented_example_block_compiles_and_agrees():
+    from pathlib import Path
+
+    docs = str(Path(__file__).resolve().parents[1] / "docs" / "_examples")
+    if docs not in sys.path:
+        sys.path.insert(0, docs)
+    from saturation_block import saturation
+
+    sat = saturation(limit=0.05, inputs="u_cmd", outputs="ua")
+    pd = pd_block(H)
+    cmd = kernel_system(pd.kernel, inputs=signal_names("chi1", 3) + signal_names("chi2", 3),
+                        outputs=signal_names("u_cmd", 4), params=pd.params, dt=H)  # fmt: skip
+    passthrough = ct.ss([], [], [], np.eye(3), dt=H, inputs=signal_names("ds", 3),
+                        outputs=signal_names("d", 3), name="pass")  # fmt: skip
+    ctrl = ct.interconnect(
+        [attitude_plant(timebase="sampled", h=H), sat, sine_block(H), passthrough, cmd],
+        inputs=[],
+        outputs=signal_names("chi1", 3) + signal_names("ua", 4),
+        dt=H,
+        check_unused=False,
+    )
+    assert compilable(ctrl) == {}
+    res = simulate(ctrl, 0.2, x0=X0[:6])
+    ref = _control(ctrl, 0.2, x0=X0[:6])
+    assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
+    assert np.abs(res.outputs[3:]).max() == pytest.approx(0.05)  # it did saturate

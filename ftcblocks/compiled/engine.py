@@ -362,13 +362,26 @@ def _drop_stiffest(solver, solver_cls, rhs, status, n, message, options):
     return solver_cls(rhs, t, y, solver.t_bound, **options)
 
 
+_PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _caller_level() -> int:
+    """``stacklevel`` of the first frame outside ftcblocks (the user's call)."""
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(
+        _PACKAGE_DIR
+    ):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def _fallback(loop, missing: dict[str, str]) -> None:
     detail = "; ".join(f"{name}: {why}" for name, why in missing.items())
     warnings.warn(
         f"engine='compiled': {detail}. Running this diagram with the fast engine "
         "(same answers, slower); give the block a kernel (ftcblocks.kernels) to compile it.",
         CompiledFallbackWarning,
-        stacklevel=3,
+        stacklevel=_caller_level(),
     )
 
 
