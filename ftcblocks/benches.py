@@ -56,7 +56,7 @@ def observer_bench(
     model = PlantModel(inertia=(1.0, 1.0, 1.0), omega0=0.0)
     hh = h if timebase == "sampled" else None
     plant = attitude_plant(model, timebase=timebase, h=hh)
-    obs = learning_observer(gains, model=model, timebase=timebase, h=hh, pade_order=pade_order)
+    obs = learning_observer(gains, plant=model, timebase=timebase, h=hh, pade_order=pade_order)
     src = disturbance_source(disturbance, timebase=timebase, h=hh)
     m = model.n_thrusters
     zero_thrust = ct.nlsys(

@@ -5,43 +5,62 @@ PPB law, with e₁ = y − y_d, β = e₁/φ, z₁ = γ = M⁻¹(β), η from :m
     α₁ = −Λ₁ η⁻¹ z₁ + ẏ_d + φ⁻¹ φ̇ e₁,        z₂ = χ₂ − α₁,
     u  = J⁺ [ −η z₁ − f(χ) − d̂ + α̇₁ − Λ₂ z₂ − ν sgn(z₂) ],
 
-with α̇₁ computed analytically from χ and t (no χ̈ needed; spec §5).  The closed loop is
-ż₁ = −Λ₁z₁ + ηz₂, ż₂ = −ηz₁ − Λ₂z₂ − ν sgn z₂ + d̃.
+with α̇₁ computed analytically from χ and t (no χ̈ needed; spec §5):
+
+    α̇₁ = −Λ₁(ḣ z₁ + h ż₁) + ÿ_d + (φ̈/φ − φ̇²/φ²) e₁ + (φ̇/φ) ė₁,   h = η⁻¹,
+    ż₁ = η (ė₁ − e₁ φ̇/φ).
+
+The closed loop is ż₁ = −Λ₁z₁ + ηz₂, ż₂ = −ηz₁ − Λ₂z₂ − ν sgn z₂ + d̃.
 
 Without PPB (the paper's comparison): z₁ = e₁, η → I, α₁ = −Λ₁e₁ + ẏ_d,
 α̇₁ = −Λ₁(χ₂ − ẏ_d) + ÿ_d.
 
 The robust term is ``sgn(z₂)`` (default) or the boundary layer ``tanh(z₂/ε)``.
+
+Parameters: the gains ``controller.lambda1``, ``.lambda2``, ``.nu``, ``.epsilon`` (the block's
+name as prefix); the bound ``performance.*`` (shared with the monitor); the nominal model
+``model.k``, ``model.omega0``, ``model.sigma``, ``model.J``, each falling back to the true
+plant's ``plant.*`` key, so a deliberate model mismatch is ``params={"model.J": J_nominal}``.
+J⁺ = Jᵀ(JJᵀ)⁻¹ is derived from the nominal J when the parameters are packed, so a batch over
+J gives each run its own J⁺.
+
+Outside the bound γ is undefined: the PPB kernel returns ``BOUND_LOST`` with the axis, the
+error and the edge it crossed; the block raises :class:`~ftcblocks.errors.BoundViolationError`
+from it and the engines record it per run.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import column
 from ._validation import as_positive_scalar, diagonal_gain, timebase_dt
-from .errors import BoundViolationError
+from .kernels import BOUND_LOST, OK, Kernel, Param, ParamLayout, kernel, kernel_system
 from .performance import (
+    PERF_DELTA,
+    PERF_LOWER,
+    PERF_PHI0,
+    PERF_PHI_INF,
+    PERF_SIZE,
+    PERF_UPPER,
     PerformanceFunction,
-    eta_inverse,
-    eta_inverse_rate,
-    inverse_transform,
-    performance_function,
+    band_edges,
+    eta_inverse_rate_value,
+    eta_inverse_value,
+    m_inverse,
+    performance_params,
+    phi_terms,
 )
-from .plant import PlantModel, attitude_f, thruster_pseudo_inverse
+from .plant import PlantModel, attitude_f_terms, model_params
 from .signals import signal_names
 
 __all__ = [
     "ControllerGains",
-    "robust_term",
-    "ppb_virtual_control",
-    "backstepping_virtual_control",
-    "control_input",
-    "check_inside_bound",
+    "ROBUST_TERMS",
     "ppb_controller",
     "backstepping_controller",
     "CONTROLLER_INPUTS",
@@ -83,164 +102,19 @@ class ControllerGains:
         object.__setattr__(self, "epsilon", as_positive_scalar(self.epsilon, "epsilon"))
 
     def params(self, prefix: str) -> dict:
-        """Parameter dict for a controller block, keys ``prefix + '.' + name``."""
+        """Parameter dict for a controller block, keys ``prefix + '.' + name``.
+
+        Parameters
+        ----------
+        prefix : str
+            The block's name.
+        """
         return {
             f"{prefix}.lambda1": self.lambda1,
             f"{prefix}.lambda2": self.lambda2,
             f"{prefix}.nu": self.nu,
             f"{prefix}.epsilon": self.epsilon,
         }
-
-
-def robust_term(z2, kind: str, epsilon: float):
-    """``sgn(z₂)`` or ``tanh(z₂/ε)``.
-
-    Parameters
-    ----------
-    z2 : ndarray
-        Second backstepping error.
-    kind : {'sgn', 'tanh'}
-        Which term.
-    epsilon : float
-        Boundary-layer width (``'tanh'`` only).
-    """
-    if kind == "sgn":
-        return np.sign(z2)
-    return np.tanh(z2 / epsilon)
-
-
-def check_inside_bound(t: float, e, phi, lower, upper) -> None:
-    """Raise :class:`BoundViolationError` if any e is outside (−ϕ̲φ, ϕ̄φ).
-
-    Parameters
-    ----------
-    t : float
-        Time [s].
-    e : ndarray
-        Tracking error, shape (3,) or (3, B).
-    phi : ndarray
-        Performance function at ``t``.
-    lower, upper : ndarray
-        Scale factors.
-    """
-    lo, hi = -column(lower, e) * phi, column(upper, e) * phi
-    inside = (e > lo) & (e < hi)
-    if not inside.all():
-        outside = ~inside
-        idx = tuple(np.argwhere(outside)[0])
-        axis = int(idx[0])
-        run = int(idx[1]) if np.ndim(e) == 2 else None
-        err = float(e[idx])
-        lo_i = float(np.broadcast_to(lo, np.shape(e))[idx])
-        hi_i = float(np.broadcast_to(hi, np.shape(e))[idx])
-        edge = hi_i if err >= hi_i or not np.isfinite(err) else lo_i
-        where = f" (run {run})" if run is not None else ""
-        raise BoundViolationError(
-            f"the tracking error left the prescribed bound at t = {t:.6g} s on axis {axis}"
-            f"{where}: e = {err:.6g} rad, bound ({lo_i:.6g}, {hi_i:.6g}) rad, "
-            f"beyond it by {abs(err) - abs(edge):.3g} rad",
-            time=t,
-            axis=axis,
-            error=err,
-            bound=edge,
-            run=run,
-        )
-
-
-def ppb_virtual_control(
-    t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper, *, check=False
-):
-    """PPB virtual control: returns (z₁, η, α₁, α̇₁).
-
-    Parameters
-    ----------
-    t : float
-        Time [s].
-    e, e_dot : ndarray
-        Tracking error e₁ = y − y_d and its rate ė₁ = χ₂ − ẏ_d.
-    yd_dot, yd_ddot : ndarray
-        Reference rate and acceleration.
-    lambda1 : ndarray
-        Diagonal of Λ₁.
-    phi0, phi_inf, delta, lower, upper : ndarray
-        Performance-function parameters (see :class:`PerformanceFunction`).
-    check : bool, optional
-        First raise :class:`BoundViolationError` if ``e`` is outside the bound (γ would be
-        undefined); otherwise such entries come out NaN.
-    """
-    phi0, phi_inf, delta = (column(p, e) for p in (phi0, phi_inf, delta))
-    lambda1 = column(lambda1, e)
-    phi, phi_dot, phi_ddot = performance_function(t, phi0, phi_inf, delta)
-    if check:
-        check_inside_bound(t, e, phi, lower, upper)
-    beta = e / phi
-    z1 = inverse_transform(beta, lower, upper)
-    h = eta_inverse(e, phi, lower, upper)
-    eta_ = 1.0 / h  # = eta(beta, phi, lower, upper), one formula fewer per call
-    h_dot = eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, h=h)
-    z1_dot = eta_ * (e_dot - phi_dot * e / phi)
-    alpha1 = -lambda1 * h * z1 + yd_dot + phi_dot / phi * e
-    alpha1_dot = (
-        -lambda1 * (h_dot * z1 + h * z1_dot)
-        + yd_ddot
-        + (phi_ddot / phi - phi_dot**2 / phi**2) * e
-        + phi_dot / phi * e_dot
-    )
-    return z1, eta_, alpha1, alpha1_dot
-
-
-def backstepping_virtual_control(e, e_dot, yd_dot, yd_ddot, lambda1):
-    """No-PPB virtual control: returns (z₁, η, α₁, α̇₁) with z₁ = e₁ and η = 1.
-
-    Parameters
-    ----------
-    e, e_dot : ndarray
-        Tracking error and its rate.
-    yd_dot, yd_ddot : ndarray
-        Reference rate and acceleration.
-    lambda1 : ndarray
-        Diagonal of Λ₁.
-    """
-    lambda1 = column(lambda1, e)
-    return e, np.ones_like(e), -lambda1 * e + yd_dot, -lambda1 * e_dot + yd_ddot
-
-
-def control_input(
-    z1, eta_, alpha1, alpha1_dot, chi2, f, dhat, lambda2, nu, robust, epsilon, J_pinv
-):
-    """u = J⁺[−η z₁ − f − d̂ + α̇₁ − Λ₂ z₂ − ν ρ(z₂)], z₂ = χ₂ − α₁, ρ = sgn or tanh(·/ε).
-
-    Parameters
-    ----------
-    z1, eta_, alpha1, alpha1_dot : ndarray
-        From :func:`ppb_virtual_control` or :func:`backstepping_virtual_control`.
-    chi2 : ndarray
-        Measured rates.
-    f : ndarray
-        Model drift f(χ).
-    dhat : ndarray
-        Disturbance estimate.
-    lambda2 : ndarray
-        Diagonal of Λ₂.
-    nu : float
-        Robust gain.
-    robust : {'sgn', 'tanh'}
-        Robust term.
-    epsilon : float
-        Boundary-layer width.
-    J_pinv : ndarray, shape (m, 3)
-        Pseudo-inverse of the nominal thruster matrix.
-    """
-    z2 = chi2 - alpha1
-    accel = (
-        -eta_ * z1
-        - f
-        - dhat
-        + alpha1_dot
-        - column(lambda2, z2) * z2
-        - nu * robust_term(z2, robust, epsilon)
-    )
-    return J_pinv @ accel
 
 
 #: Inputs every controller block takes, in order.
@@ -253,37 +127,128 @@ CONTROLLER_INPUTS = (
     + signal_names("yd_ddot", 3)
 )
 
+# Parameter vector: λ₁ (3), λ₂ (3), ν, ε, robust (0 sgn, 1 tanh), [the bound (16), PPB only],
+# then the nominal model k (3), ω₀, σ, J (3m), J⁺ (3m).
+_P_L1, _P_L2, _P_NU, _P_EPS, _P_ROBUST, _P_PERF = 0, 3, 6, 7, 8, 9
+_MODEL_PPB, _MODEL_BS = _P_PERF + PERF_SIZE, _P_PERF
 
-def _controller_block(virtual, gains, model, *, timebase, h, name, extra_params):
+
+@kernel
+def _control_law(x_chi1, chi2, dhat, z1, eta_, alpha1, alpha1_dot, p, model, y):
+    """u = J⁺[−η z₁ − f − d̂ + α̇₁ − Λ₂ z₂ − ν ρ(z₂)], z₂ = χ₂ − α₁, ρ = sgn or tanh(·/ε)."""
+    m = y.size
+    f1, f2, f3 = attitude_f_terms(
+        x_chi1[0], x_chi1[1], x_chi1[2], chi2[0], chi2[1], chi2[2],
+        p[model], p[model + 1], p[model + 2], p[model + 3], p[model + 4],
+    )  # fmt: skip
+    f = (f1, f2, f3)
+    nu, eps, tanh_term = p[_P_NU], p[_P_EPS], p[_P_ROBUST] != 0.0
+    accel = np.empty(3)
+    for i in range(3):
+        z2 = chi2[i] - alpha1[i]
+        if tanh_term:
+            rho = math.tanh(z2 / eps)
+        else:
+            rho = 1.0 if z2 > 0 else (-1.0 if z2 < 0 else 0.0)
+        accel[i] = -eta_[i] * z1[i] - f[i] - dhat[i] + alpha1_dot[i] - p[_P_L2 + i] * z2 - nu * rho
+    pinv = model + 5 + 3 * m  # J⁺ (m × 3, C order) follows J
+    for j in range(m):
+        acc = 0.0
+        for i in range(3):
+            acc += p[pinv + 3 * j + i] * accel[i]
+        y[j] = acc
+
+
+@kernel
+def ppb_output(t, x, u, p, y, info):
+    """PPB controller kernel: the thrust command, or BOUND_LOST outside the bound."""
+    z1, eta_, alpha1, alpha1_dot = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    # γ is undefined outside the band: check every axis before using any.
+    for i in range(3):
+        e = u[i] - u[9 + i]
+        phi = phi_terms(t, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i],
+                        p[_P_PERF + PERF_DELTA + i])[0]  # fmt: skip
+        lo, hi = band_edges(phi, p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i])
+        if not (e > lo and e < hi):
+            info[0] = i
+            info[1] = e
+            info[2] = hi if (e >= hi or not math.isfinite(e)) else lo
+            return BOUND_LOST
+    for i in range(3):
+        e = u[i] - u[9 + i]
+        e_dot = u[3 + i] - u[12 + i]
+        yd_dot, yd_ddot = u[12 + i], u[15 + i]
+        lower, upper = p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i]
+        phi, phi_dot, phi_ddot = phi_terms(
+            t, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i],
+            p[_P_PERF + PERF_DELTA + i],
+        )  # fmt: skip
+        lam1 = p[_P_L1 + i]
+        z1[i] = m_inverse(e / phi, lower, upper)
+        h = eta_inverse_value(e, phi, lower, upper)
+        eta_[i] = 1.0 / h
+        h_dot = eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h)
+        z1_dot = eta_[i] * (e_dot - phi_dot * e / phi)
+        alpha1[i] = -lam1 * h * z1[i] + yd_dot + phi_dot / phi * e
+        alpha1_dot[i] = (
+            -lam1 * (h_dot * z1[i] + h * z1_dot)
+            + yd_ddot
+            + (phi_ddot / phi - phi_dot**2 / phi**2) * e
+            + phi_dot / phi * e_dot
+        )
+    _control_law(u[0:3], u[3:6], u[6:9], z1, eta_, alpha1, alpha1_dot, p, _MODEL_PPB, y)
+    return OK
+
+
+@kernel
+def backstepping_output(t, x, u, p, y, info):
+    """No-PPB controller kernel: z₁ = e₁, η = 1."""
+    z1, eta_, alpha1, alpha1_dot = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        e = u[i] - u[9 + i]
+        e_dot = u[3 + i] - u[12 + i]
+        lam1 = p[_P_L1 + i]
+        z1[i] = e
+        eta_[i] = 1.0
+        alpha1[i] = -lam1 * e + u[12 + i]
+        alpha1_dot[i] = -lam1 * e_dot + u[15 + i]
+    _control_law(u[0:3], u[3:6], u[6:9], z1, eta_, alpha1, alpha1_dot, p, _MODEL_BS, y)
+    return OK
+
+
+def _check_diagonal_gain(value, key):
+    return diagonal_gain(value, 3, key)
+
+
+def _check_positive_scalar(value, key):
+    if np.size(value) != 1:
+        raise ValueError(f"{key} must be a scalar > 0; got {value!r}")
+    return as_positive_scalar(np.asarray(value, dtype=float).reshape(-1)[0], key)
+
+
+def _controller_block(output, gains, performance, plant, *, timebase, h, name):
     gains = ControllerGains() if gains is None else gains
-    model = PlantModel() if model is None else model
-    m = model.n_thrusters
-    J_pinv = thruster_pseudo_inverse(model.J)
-    gain_keys = [f"{name}.{key}" for key in ("lambda1", "lambda2", "nu", "epsilon")]
-    model_keys = [f"{name}.{key}" for key in ("k", "omega0", "sigma")]
-    robust = gains.robust
-
-    def out(t, x, u, params):
-        chi1, chi2, dhat, yd, yd_dot, yd_ddot = (u[3 * i : 3 * i + 3] for i in range(6))
-        lambda1, lambda2, nu, epsilon = (params[key] for key in gain_keys)
-        k, omega0, sigma = (params[key] for key in model_keys)
-        z1, eta_, alpha1, alpha1_dot = virtual(
-            t, chi1 - yd, chi2 - yd_dot, yd_dot, yd_ddot, lambda1, params
-        )
-        f = attitude_f(chi1, chi2, k, omega0, sigma)
-        return control_input(
-            z1, eta_, alpha1, alpha1_dot, chi2, f, dhat, lambda2, nu, robust, epsilon, J_pinv
-        )
-
-    params = {**gains.params(name), **model.params(name), **extra_params}
-    params.pop(f"{name}.J")  # J enters through J⁺, fixed at build time
-    return ct.nlsys(
-        None,
-        out,
+    plant = PlantModel() if plant is None else plant
+    m = plant.n_thrusters
+    entries = [
+        Param(f"{name}.lambda1", (3,), check=_check_diagonal_gain),
+        Param(f"{name}.lambda2", (3,), check=_check_diagonal_gain),
+        Param(f"{name}.nu", (), check=_check_positive_scalar),
+        Param(f"{name}.epsilon", (), check=_check_positive_scalar),
+        Param("robust", (), constant=float(ROBUST_TERMS.index(gains.robust))),
+    ]
+    params = gains.params(name)
+    if performance is not None:
+        entries += performance_params()
+        params.update(performance.params())
+    entries += model_params(m, plant)
+    layout = ParamLayout(entries)
+    kern = Kernel(name, 0, len(CONTROLLER_INPUTS), m, layout, output)
+    return kernel_system(
+        kern,
         inputs=CONTROLLER_INPUTS,
         outputs=signal_names("u", m),
         params=params,
-        name=name,
         dt=timebase_dt(timebase, h),
     )
 
@@ -292,10 +257,9 @@ def ppb_controller(
     performance: PerformanceFunction | None = None,
     gains: ControllerGains | None = None,
     *,
-    model: PlantModel | None = None,
+    plant: PlantModel | None = None,
     timebase: str = "sampled",
     h: float | None = 1e-3,
-    on_violation: str = "raise",
     name: str = "controller",
 ) -> ct.NonlinearIOSystem:
     """The prescribed-performance backstepping fault-tolerant controller.
@@ -303,73 +267,39 @@ def ppb_controller(
     Parameters
     ----------
     performance : PerformanceFunction, optional
-        The prescribed bound (the paper's if omitted).
+        The prescribed bound (the paper's if omitted): defaults of the ``performance.*`` keys.
     gains : ControllerGains, optional
         Λ₁, Λ₂, ν and the robust term (the project's [G] defaults if omitted).
-    model : PlantModel, optional
-        Nominal model for f(χ) and J⁺.
+    plant : PlantModel, optional
+        The plant the nominal model is taken from when the block is used alone (neither
+        ``model.*`` nor ``plant.*`` given; the paper's if omitted).  In a diagram the plant
+        block's ``plant.*`` values are read; ``params={"model.J": ...}`` makes a deliberate
+        mismatch.
     timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
         Sample time [s] for ``'sampled'``.
-    on_violation : {'raise', 'nan'}
-        When the tracking error is outside the bound, γ is undefined: ``'raise'`` stops the
-        run with :class:`~ftcblocks.errors.BoundViolationError` (time, axis, excess);
-        ``'nan'`` returns NaN thrust (for batch engines that mark the run failed).
     name : str, optional
-        Block name; parameter keys ``name + '.lambda1'``, ``'.lambda2'``, ``'.nu'``,
-        ``'.epsilon'``, ``'.phi0'``, ``'.phi_inf'``, ``'.delta'``, ``'.lower'``,
-        ``'.upper'``, ``'.k'``, ``'.omega0'``, ``'.sigma'``.
+        Block name; the gains' keys are ``name + '.lambda1'``, ``'.lambda2'``, ``'.nu'``,
+        ``'.epsilon'``.
 
     Returns
     -------
-    NonlinearIOSystem
+    KernelBlock
         Static block, inputs :data:`CONTROLLER_INPUTS` (``chi1``, ``chi2``, ``dhat``, ``yd``,
-        ``yd_dot``, ``yd_ddot``), outputs ``u[0..m-1]``.
+        ``yd_dot``, ``yd_ddot``), outputs ``u[0..m-1]``.  Outside the bound it raises
+        :class:`~ftcblocks.errors.BoundViolationError` (time, axis, error, edge).
     """
     performance = PerformanceFunction() if performance is None else performance
-    if on_violation not in ("raise", "nan"):
-        raise ValueError(f"on_violation must be 'raise' or 'nan'; got {on_violation!r}")
-    perf_keys = [f"{name}.{key}" for key in ("phi0", "phi_inf", "delta", "lower", "upper")]
-
-    def virtual(t, e, e_dot, yd_dot, yd_ddot, lambda1, params):
-        phi0, phi_inf, delta, lower, upper = (params[key] for key in perf_keys)
-        if on_violation == "raise":
-            return ppb_virtual_control(
-                t,
-                e,
-                e_dot,
-                yd_dot,
-                yd_ddot,
-                lambda1,
-                phi0,
-                phi_inf,
-                delta,
-                lower,
-                upper,
-                check=True,
-            )
-        # Outside the bound γ is undefined: NaN thrust marks the run, without warnings.
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return ppb_virtual_control(
-                t, e, e_dot, yd_dot, yd_ddot, lambda1, phi0, phi_inf, delta, lower, upper
-            )
-
     return _controller_block(
-        virtual,
-        gains,
-        model,
-        timebase=timebase,
-        h=h,
-        name=name,
-        extra_params=performance.params(name),
+        ppb_output, gains, performance, plant, timebase=timebase, h=h, name=name
     )
 
 
 def backstepping_controller(
     gains: ControllerGains | None = None,
     *,
-    model: PlantModel | None = None,
+    plant: PlantModel | None = None,
     timebase: str = "sampled",
     h: float | None = 1e-3,
     name: str = "controller",
@@ -380,8 +310,9 @@ def backstepping_controller(
     ----------
     gains : ControllerGains, optional
         Λ₁, Λ₂, ν and the robust term.
-    model : PlantModel, optional
-        Nominal model for f(χ) and J⁺.
+    plant : PlantModel, optional
+        The plant the nominal model is taken from when the block is used alone (see
+        :func:`ppb_controller`).
     timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
@@ -391,13 +322,9 @@ def backstepping_controller(
 
     Returns
     -------
-    NonlinearIOSystem
+    KernelBlock
         Static block with the same signals as :func:`ppb_controller`.
     """
-
-    def virtual(t, e, e_dot, yd_dot, yd_ddot, lambda1, params):
-        return backstepping_virtual_control(e, e_dot, yd_dot, yd_ddot, lambda1)
-
     return _controller_block(
-        virtual, gains, model, timebase=timebase, h=h, name=name, extra_params={}
+        backstepping_output, gains, None, plant, timebase=timebase, h=h, name=name
     )

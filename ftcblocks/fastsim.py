@@ -531,6 +531,10 @@ def _prepare(loop, t_final, x0_batch, params, params_batch, n_runs, output_step,
     known = set(loop.params)
     for blk in flat.blocks:
         known |= set(blk.params)
+        # Keys a kernel reads without a default (model.J falling back to plant.J).
+        kern = getattr(blk.sys, "kernel", None)
+        if kern is not None:
+            known |= set(kern.layout.keys)
     batched, B_params = _as_params_batch(params_batch, {**loop.params, **(params or {})}, known)
     n = loop.nstates
     if x0_batch is None:

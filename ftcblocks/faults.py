@@ -1,76 +1,210 @@
-"""Actuator faults u → u_a = Λ(t) u + Δu(t) (spec §3) and the lumped disturbance.
+"""Actuator faults u → u_a per thruster (spec §3, issue 12's fault library).
 
-Per thruster i: effectiveness λᵢ ∈ [0, 1] (1 healthy, 0 complete outage) and additive bias
-Δuᵢ, both reached from the healthy values (1, 0) at the onset time t_on,i, abruptly
-(``ramp = 0``) or linearly over ``ramp`` seconds (an incipient fault).  Constant faults
-from t = 0 are ``onset = 0, ramp = 0``.
+Per thruster i, with onset time t_on,i and the fault's progress
 
-With faults the plant sees χ̇₂ = f + J u + d_l with the lumped disturbance
+    ρᵢ(t) = 0 for t < t_on,i;   min(1, (t − t_on,i)/τᵢ) if τᵢ > 0 (incipient);   1 if τᵢ = 0,
 
-    d_l = J Δu + J (Λ − I) u + d(t)    (= J(u_a − u) + d),
+the kinds below combine freely on each thruster:
 
-computed here only (:func:`lumped_disturbance`), and output by the fault block.  The block
-can also saturate each thruster at ``limit`` (u_a = Λ sat(u) + Δu), a variant the paper
-leaves to future work; by default there is no limit.
+- **loss of effectiveness** λᵢ ∈ [0, 1] (1 healthy, 0 outage):  Λᵢ(t) = 1 + (λᵢ − 1) ρᵢ(t) aᵢ(t);
+- **bias** bᵢ and **drift** rᵢ (a bias growing at rᵢ thrust units per second after onset):
+  Δuᵢ(t) = [bᵢ ρᵢ(t) + rᵢ max(t − t_on,i, 0)] aᵢ(t);
+- **intermittent** (window Wᵢ > 0, duty fraction Dᵢ ∈ [0, 1], integer seed sᵢ): after onset,
+  time is cut into windows k = ⌊(t − t_on,i)/Wᵢ⌋ and the fault is present in window k iff
+  H(sᵢ, k) < Dᵢ, with H a fixed integer hash onto [0, 1) (:func:`window_draw`); a pure function
+  of (seed, window), so the pattern is reproducible and needs no state.  aᵢ(t) = 1 in a
+  present window (and always when Wᵢ = 0), 0 otherwise;
+- **saturation** at ``limit``: sat(u) clips to [−limit, limit] (none by default);
+
+    u_a,i(t) = Λᵢ(t) sat(uᵢ(t)) + Δuᵢ(t);
+
+- **stuck / lock-in-place** (flag ``stuck``ᵢ = 1): the delivered thrust freezes at its value
+  at the first sample tₖ* ≥ t_on,i:  u_a,i(tₖ) = u_a,i(tₖ*) for every k ≥ k*.  This needs a
+  state holding that value, so it exists in the sampled timebase only (exact there, with
+  ``lock_in_place=True``, the default when the schedule has a stuck thruster); a block
+  without those states (and any continuous one) refuses ``stuck`` = 1 with a ValueError when
+  its parameters are packed, before any run.
+
+The plant sees χ̇₂ = f + J u + d_l with the lumped disturbance the observers estimate,
+
+    d_l = J (u_a − u) + d        (= J Δu + J (Λ − I) u + d without saturation),
+
+J the true thruster matrix ``plant.J``.  Parameter keys: ``fault.effectiveness``,
+``fault.bias``, ``fault.onset``, ``fault.ramp``, ``fault.drift``, ``fault.stuck``,
+``fault.intermittent_window``, ``fault.intermittent_duty``, ``fault.intermittent_seed``,
+``fault.limit`` (the block's name as prefix, one value per thruster), so a campaign can
+disperse any of them.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import column
 from ._validation import as_vector, timebase_dt
+from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
 from .plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
 from .signals import signal_names
 
 __all__ = [
     "ActuatorFault",
-    "fault_fraction",
-    "effectiveness_at",
-    "bias_at",
-    "fault_state",
-    "delivered_thrust",
-    "lumped_disturbance",
+    "FAULT_FIELDS",
+    "fault_fraction_value",
+    "window_draw",
     "actuator_fault",
 ]
+
+#: Per-thruster fields of :class:`ActuatorFault`, in parameter-vector order.
+FAULT_FIELDS = (
+    "effectiveness",
+    "bias",
+    "onset",
+    "ramp",
+    "drift",
+    "stuck",
+    "intermittent_window",
+    "intermittent_duty",
+    "intermittent_seed",
+)
+
+
+def _check_effectiveness(value, key):
+    lam = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(lam)) or np.any((lam < 0) | (lam > 1)):
+        raise ValueError(f"{key} must lie in [0, 1] (1 healthy, 0 outage); got {value!r}")
+    return lam
+
+
+def _check_finite(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{key} must be finite; got {value!r}")
+    return arr
+
+
+def _check_nonnegative(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"{key} must be finite and >= 0 per thruster; got {value!r}")
+    return arr
+
+
+def _check_flag(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all((arr == 0) | (arr == 1)):
+        raise ValueError(f"{key} must be 0 or 1 (False/True) per thruster; got {value!r}")
+    return arr
+
+
+def _check_no_stuck_continuous(value, key):
+    arr = _check_flag(value, key)
+    if np.any(arr):
+        raise ValueError(
+            f"{key}: lock-in-place holds the thrust sampled at onset, which needs the sampled "
+            "timebase (a state holding that value); build the fault block with "
+            "timebase='sampled', or leave stuck = 0 in continuous time"
+        )
+    return arr
+
+
+def _check_no_stuck_stateless(value, key):
+    arr = _check_flag(value, key)
+    if np.any(arr):
+        raise ValueError(
+            f"{key}: this fault block was built without lock-in-place states; build it with "
+            "actuator_fault(..., lock_in_place=True) (sampled) to give stuck = 1"
+        )
+    return arr
+
+
+def _check_duty(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)) or np.any((arr < 0) | (arr > 1)):
+        raise ValueError(f"{key} is the fraction of windows with the fault: in [0, 1]; got {value!r}")
+    return arr
+
+
+def _check_seed(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.any(arr != np.round(arr)):
+        raise ValueError(f"{key} must be integers >= 0 per thruster; got {value!r}")
+    if np.any(arr >= 2.0**53):
+        raise ValueError(f"{key} must be < 2**53 (exact in float64); got {value!r}")
+    return arr
+
+
+def _check_J(value, key):
+    return validate_thruster_matrix(value, name=key)
+
+
+def _check_limit(value, key):
+    arr = np.asarray(value, dtype=float)
+    if np.any(np.isnan(arr)) or np.any(arr <= 0):
+        raise ValueError(f"{key} must be > 0 per thruster (inf for none); got {value!r}")
+    return arr
+
+
+_CHECKS = dict(
+    effectiveness=_check_effectiveness,
+    bias=_check_finite,
+    onset=_check_nonnegative,
+    ramp=_check_nonnegative,
+    drift=_check_finite,
+    stuck=_check_flag,
+    intermittent_window=_check_nonnegative,
+    intermittent_duty=_check_duty,
+    intermittent_seed=_check_seed,
+)
 
 
 @dataclass(frozen=True)
 class ActuatorFault:
-    """A fault schedule for m thrusters.
+    """A fault schedule for m thrusters (see the module for the equations).
 
     Parameters
     ----------
     effectiveness : array_like, shape (m,)
         Effectiveness λᵢ after the fault, in [0, 1] (1: healthy, 0: outage).
     bias : array_like, shape (m,)
-        Additive bias Δuᵢ after the fault (thrust units).
+        Additive bias bᵢ after the fault (thrust units).
     onset : array_like, shape (m,), optional
         Fault onset time per thruster [s] (default 0: from the start).
     ramp : array_like, shape (m,), optional
-        Duration of the linear build-up per thruster [s] (0: abrupt step).
+        Duration of the linear build-up of λ and b per thruster [s] (0: abrupt step).
+    drift : array_like, shape (m,), optional
+        Rate rᵢ of a bias growing after onset [thrust units/s] (0: none).
+    stuck : array_like of bool, shape (m,), optional
+        Lock-in-place: the delivered thrust frozen at its value at onset (sampled only).
+    intermittent_window : array_like, shape (m,), optional
+        Window length Wᵢ [s] of an intermittent fault (0: the fault is permanent).
+    intermittent_duty : array_like, shape (m,), optional
+        Fraction Dᵢ of windows in which the intermittent fault is present, in [0, 1].
+    intermittent_seed : array_like of int, shape (m,), optional
+        Seed of each thruster's on/off pattern.
     """
 
     effectiveness: ArrayLike
     bias: ArrayLike
     onset: ArrayLike = 0.0
     ramp: ArrayLike = 0.0
+    drift: ArrayLike = 0.0
+    stuck: ArrayLike = False
+    intermittent_window: ArrayLike = 0.0
+    intermittent_duty: ArrayLike = 1.0
+    intermittent_seed: ArrayLike = 0
 
     def __post_init__(self):
         lam = np.asarray(self.effectiveness, dtype=float)
         if lam.ndim != 1 or lam.size < 1:
             raise ValueError(f"effectiveness must be a vector of m values; got shape {lam.shape}")
         m = lam.size
-        if np.any((lam < 0) | (lam > 1)) or not np.all(np.isfinite(lam)):
-            raise ValueError(f"effectiveness must lie in [0, 1] (1 healthy, 0 outage); got {lam}")
-        object.__setattr__(self, "effectiveness", lam)
-        object.__setattr__(self, "bias", as_vector(self.bias, m, "bias"))
-        object.__setattr__(self, "onset", as_vector(self.onset, m, "onset", nonnegative=True))
-        object.__setattr__(self, "ramp", as_vector(self.ramp, m, "ramp", nonnegative=True))
+        for key in FAULT_FIELDS:
+            val = as_vector(np.asarray(getattr(self, key), dtype=float), m, key)
+            object.__setattr__(self, key, _CHECKS[key](val, key).astype(float))
 
     @property
     def n_thrusters(self) -> int:
@@ -79,8 +213,28 @@ class ActuatorFault:
 
     @classmethod
     def healthy(cls, m: int = 4) -> ActuatorFault:
-        """No fault on any of ``m`` thrusters."""
+        """No fault on any of ``m`` thrusters.
+
+        Parameters
+        ----------
+        m : int, optional
+            Number of thrusters.
+        """
         return cls(np.ones(m), np.zeros(m))
+
+    def _thruster(self, thruster: int) -> int:
+        if not 0 <= thruster < self.n_thrusters:
+            raise ValueError(f"thruster must be in 0..{self.n_thrusters - 1}; got {thruster}")
+        return thruster
+
+    def _set(self, thruster: int, **values) -> ActuatorFault:
+        i = self._thruster(thruster)
+        changes = {}
+        for key, val in values.items():
+            arr = getattr(self, key).copy()
+            arr[i] = val
+            changes[key] = arr
+        return replace(self, **changes)
 
     def with_outage(self, thruster: int, *, onset: float = 0.0) -> ActuatorFault:
         """A copy with thruster ``thruster`` completely lost (λ = 0, no bias) from ``onset``.
@@ -92,111 +246,137 @@ class ActuatorFault:
         onset : float, optional
             Time of the outage [s].
         """
-        if not 0 <= thruster < self.n_thrusters:
-            raise ValueError(f"thruster must be in 0..{self.n_thrusters - 1}; got {thruster}")
-        lam, bias = self.effectiveness.copy(), self.bias.copy()
-        on, rp = self.onset.copy(), self.ramp.copy()
-        lam[thruster], bias[thruster], on[thruster], rp[thruster] = 0.0, 0.0, onset, 0.0
-        return replace(self, effectiveness=lam, bias=bias, onset=on, ramp=rp)
+        return self._set(thruster, effectiveness=0.0, bias=0.0, onset=onset, ramp=0.0, drift=0.0)
+
+    def with_stuck(self, thruster: int, *, onset: float = 0.0) -> ActuatorFault:
+        """A copy with thruster ``thruster`` locked in place from ``onset``.
+
+        Parameters
+        ----------
+        thruster : int
+            Index of the thruster (0-based).
+        onset : float, optional
+            Time the thrust freezes [s].
+        """
+        return self._set(thruster, stuck=1.0, onset=onset)
 
     def params(self, prefix: str) -> dict:
-        """Parameter dict for the fault block, keys ``prefix + '.' + name``."""
-        return {
-            f"{prefix}.effectiveness": self.effectiveness,
-            f"{prefix}.bias": self.bias,
-            f"{prefix}.onset": self.onset,
-            f"{prefix}.ramp": self.ramp,
-        }
+        """Parameter dict for the fault block, keys ``prefix + '.' + field``.
+
+        Parameters
+        ----------
+        prefix : str
+            The block's name.
+        """
+        return {f"{prefix}.{key}": getattr(self, key) for key in FAULT_FIELDS}
 
 
-def fault_fraction(t: float, onset: np.ndarray, ramp: np.ndarray) -> np.ndarray:
-    """How far each fault has developed at time ``t``: 0 before onset, 1 once complete.
+# --- the equations, once (compiled) ----------------------------------------------------------
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+
+
+@kernel
+def window_draw(seed, window):
+    """H(seed, k) in [0, 1): the draw deciding whether an intermittent fault is present.
+
+    SplitMix64's finaliser of ``seed·φ64 + (k + 1)·M1`` (mod 2⁶⁴), top 53 bits scaled to
+    [0, 1); φ64 = 0x9E3779B97F4A7C15, M1 = 0xBF58476D1CE4E5B9, M2 = 0x94D049BB133111EB.
+
+    Parameters
+    ----------
+    seed : int
+        Thruster's seed, >= 0.
+    window : int
+        Window index k, >= 0.
+    """
+    z = np.uint64(seed) * _GOLDEN + np.uint64(window + 1) * _MIX1
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    z = z ^ (z >> _S31)
+    return float(z >> _S11) * (1.0 / 9007199254740992.0)
+
+
+@kernel
+def fault_fraction_value(t, onset, ramp):
+    """ρ(t): 0 before onset, the linear build-up over ``ramp`` seconds, then 1.
 
     Parameters
     ----------
     t : float
         Time [s].
-    onset, ramp : ndarray
-        Onset times and build-up durations [s] (shape (m,) or (m, B)).
+    onset, ramp : float
+        Onset time and build-up duration [s].
     """
-    onset, ramp = np.asarray(onset), np.asarray(ramp)
-    onset, ramp = column(onset, ramp), column(ramp, onset)
-    growing = ramp > 0
-    # Dividing by 1 where ramp = 0 keeps the arithmetic finite without an errstate context.
-    progress = np.where(growing, (t - onset) / np.where(growing, ramp, 1.0), 1.0)
-    return np.where(t >= onset, np.minimum(np.maximum(progress, 0.0), 1.0), 0.0)
+    if t < onset:
+        return 0.0
+    if ramp > 0:
+        return min(max((t - onset) / ramp, 0.0), 1.0)
+    return 1.0
 
 
-def _developed(final, healthy: float, frac) -> np.ndarray:
-    """A fault value part-way from its healthy value to ``final`` (``frac`` in [0, 1])."""
-    final = np.asarray(final)
-    # Either may carry the batch axis (a batch of fault magnitudes, or of onset times).
-    return healthy + (column(final, frac) - healthy) * column(frac, final)
+# Parameter vector: the FAULT_FIELDS (m each, in order), limit (m), plant.J (3m).
+_F_LAM, _F_BIAS, _F_ON, _F_RAMP, _F_DRIFT, _F_STUCK, _F_WIN, _F_DUTY, _F_SEED, _F_LIMIT = range(10)
 
 
-def effectiveness_at(t: float, effectiveness, onset, ramp) -> np.ndarray:
-    """Effectiveness Λ(t) (diagonal) at time ``t``; see :class:`ActuatorFault`."""
-    return _developed(effectiveness, 1.0, fault_fraction(t, onset, ramp))
+@kernel
+def _unstuck_thrust(t, i, ui, p, m):
+    """Λᵢ(t) sat(uᵢ) + Δuᵢ(t) for thruster i."""
+    onset = p[_F_ON * m + i]
+    rho = fault_fraction_value(t, onset, p[_F_RAMP * m + i])
+    present = 1.0
+    window = p[_F_WIN * m + i]
+    if window > 0 and t >= onset:
+        k = int(math.floor((t - onset) / window))
+        if window_draw(int(p[_F_SEED * m + i]), k) >= p[_F_DUTY * m + i]:
+            present = 0.0
+    lam = 1.0 + (p[_F_LAM * m + i] - 1.0) * rho * present
+    bias = (p[_F_BIAS * m + i] * rho + p[_F_DRIFT * m + i] * max(t - onset, 0.0)) * present
+    limit = p[_F_LIMIT * m + i]
+    return lam * min(max(ui, -limit), limit) + bias
 
 
-def bias_at(t: float, bias, onset, ramp) -> np.ndarray:
-    """Additive bias Δu(t) at time ``t``; see :class:`ActuatorFault`."""
-    return _developed(bias, 0.0, fault_fraction(t, onset, ramp))
+@kernel
+def _fault_outputs(t, x, u, p, y, stateful):
+    m = u.size - 3
+    jt = 10 * m
+    for i in range(m):
+        if stateful and x[m + i] != 0.0:  # locked: the thrust held since onset
+            y[i] = x[i]
+        else:
+            y[i] = _unstuck_thrust(t, i, u[i], p, m)
+    for r in range(3):
+        acc = 0.0
+        for j in range(m):
+            acc += p[jt + r * m + j] * (y[j] - u[j])
+        y[m + r] = acc + u[m + r]
 
 
-def fault_state(t: float, effectiveness, bias, onset, ramp) -> tuple[np.ndarray, np.ndarray]:
-    """(Λ(t), Δu(t)) at time ``t``, the fault's progress computed once for both.
-
-    Parameters
-    ----------
-    t : float
-        Time [s].
-    effectiveness, bias : ndarray
-        Final effectiveness and bias, shape (m,) or (m, B).
-    onset, ramp : ndarray
-        Onset times and build-up durations [s].
-    """
-    frac = fault_fraction(t, onset, ramp)
-    return _developed(effectiveness, 1.0, frac), _developed(bias, 0.0, frac)
+@kernel
+def fault_output(t, x, u, p, y, info):
+    """Fault kernel: y = (u_a, d_l) from u = (u, d); x = (held u_a, locked flags) if sampled."""
+    _fault_outputs(t, x, u, p, y, x.size > 0)
+    return OK
 
 
-def delivered_thrust(
-    u: np.ndarray, effectiveness: np.ndarray, bias: np.ndarray, limit: np.ndarray | float = np.inf
-) -> np.ndarray:
-    """u_a = Λ sat(u) + Δu for commanded thrust ``u`` (m,) or (m, B).
-
-    Parameters
-    ----------
-    u : ndarray
-        Commanded thrust.
-    effectiveness, bias : ndarray
-        Λ and Δu at the current time, shape (m,) or (m, B).
-    limit : float or ndarray, optional
-        Thrust magnitude limit per thruster (sat clips u to [−limit, limit]); ``inf`` (the
-        paper's assumption) leaves u unchanged.
-    """
-    limit = column(np.asarray(limit, dtype=float), u)
-    return column(effectiveness, u) * np.clip(u, -limit, limit) + column(bias, u)
-
-
-def lumped_disturbance(J: np.ndarray, u: np.ndarray, ua: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """d_l = J (u_a − u) + d, the disturbance the observers must estimate.
-
-    Without saturation u_a − u = Δu + (Λ − I)u, so this is the spec's
-    d_l = J Δu + J (Λ − I) u + d; with it, the clipped thrust joins the lumped disturbance.
-
-    Parameters
-    ----------
-    J : ndarray, shape (3, m)
-        True thruster matrix.
-    u : ndarray, shape (m,) or (m, B)
-        Commanded thrust.
-    ua : ndarray, shape (m,) or (m, B)
-        Delivered thrust.
-    d : ndarray, shape (3,) or (3, B)
-        External disturbance.
-    """
-    return J @ (ua - u) + d
+@kernel
+def fault_update(t, x, u, p, xn, info):
+    """Lock-in-place states: latch each stuck thruster's delivered thrust at its onset sample."""
+    m = u.size - 3
+    for i in range(m):
+        if x[m + i] != 0.0:
+            xn[i] = x[i]
+            xn[m + i] = 1.0
+        elif p[_F_STUCK * m + i] != 0.0 and t >= p[_F_ON * m + i]:
+            xn[i] = _unstuck_thrust(t, i, u[i], p, m)
+            xn[m + i] = 1.0
+        else:
+            xn[i] = 0.0
+            xn[m + i] = 0.0
+    return OK
 
 
 def actuator_fault(
@@ -204,32 +384,38 @@ def actuator_fault(
     *,
     J: ArrayLike | None = None,
     limit: ArrayLike = np.inf,
-    timebase: str = "continuous",
-    h: float | None = None,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
+    lock_in_place: bool | None = None,
     name: str = "fault",
 ) -> ct.NonlinearIOSystem:
-    """The actuator fault as a static block.
+    """The actuator fault as a block.
 
     Parameters
     ----------
     fault : ActuatorFault, optional
         The fault schedule (healthy thrusters if omitted).
     J : array_like, shape (3, m), optional
-        The true thruster matrix, used for the lumped disturbance output (the default J).
+        The true thruster matrix for d_l when the block is used alone (the paper's J); in a
+        diagram the plant block's ``plant.J`` is read.
     limit : float or array_like, shape (m,), optional
         Thrust magnitude limit per thruster, > 0 (``inf``: no saturation, the paper's
         assumption).  The saturated thrust is part of d_l.
-    timebase : {'continuous', 'sampled'}
+    timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
         Sample time [s] for ``'sampled'``.
+    lock_in_place : bool, optional
+        Give the block the 2m states lock-in-place needs (each thruster's held thrust and
+        locked flag; sampled timebase only).  Default: whether ``fault`` has a stuck
+        thruster.  Without them the block is static and ``fault.stuck`` must stay 0 (a
+        campaign dispersing it builds the block with ``lock_in_place=True``).
     name : str, optional
-        Block name; parameter keys ``name + '.effectiveness'``, ``'.bias'``, ``'.onset'``,
-        ``'.ramp'``, ``'.limit'``, ``'.J'``.
+        Block name, the prefix of the keys of :data:`FAULT_FIELDS` and ``'.limit'``.
 
     Returns
     -------
-    NonlinearIOSystem
+    KernelBlock
         Inputs ``u[0..m-1]`` (commanded), ``d[0..2]``; outputs ``ua[0..m-1]`` (delivered),
         ``d_l[0..2]`` (lumped disturbance).
     """
@@ -242,23 +428,35 @@ def actuator_fault(
             "columns; give one effectiveness and bias per thruster"
         )
     limit = np.broadcast_to(np.asarray(limit, dtype=float), (m,)).copy()
-    if np.any(np.isnan(limit)) or np.any(limit <= 0):
-        raise ValueError(f"limit must be > 0 per thruster (inf for none); got {limit}")
-    keys = [f"{name}.{key}" for key in ("effectiveness", "bias", "onset", "ramp", "limit", "J")]
-
-    def out(t, x, inp, params):
-        lam_f, bias_f, onset, ramp, lim, J_true = (params[key] for key in keys)
-        u, d = inp[:m], inp[m : m + 3]
-        lam, bias = fault_state(t, lam_f, bias_f, onset, ramp)
-        ua = delivered_thrust(u, lam, bias, lim)
-        return np.concatenate([ua, lumped_disturbance(J_true, u, ua, d)])
-
-    return ct.nlsys(
-        None,
-        out,
+    _check_limit(limit, "limit")
+    dt = timebase_dt(timebase, h)
+    if lock_in_place is None:
+        lock_in_place = bool(np.any(fault.stuck)) and dt != 0
+    if lock_in_place and dt == 0:
+        _check_no_stuck_continuous(np.ones(1), "lock_in_place")
+    stateful = bool(lock_in_place)
+    checks = dict(_CHECKS)
+    if not stateful:
+        checks["stuck"] = _check_no_stuck_stateless if dt else _check_no_stuck_continuous
+    entries = [Param(f"{name}.{key}", (m,), check=checks[key]) for key in FAULT_FIELDS]
+    entries += [
+        Param(f"{name}.limit", (m,), check=_check_limit),
+        Param("plant.J", (3, m), check=_check_J, default=J),
+    ]
+    params = {**fault.params(name), f"{name}.limit": limit}
+    nx = 2 * m if stateful else 0
+    kern = Kernel(name, nx, m + 3, m + 3, ParamLayout(entries), fault_output,
+                  update=fault_update if stateful else None)  # fmt: skip
+    states = (
+        [f"ua_held[{i}]" for i in range(m)] + [f"locked[{i}]" for i in range(m)]
+        if stateful
+        else None
+    )
+    return kernel_system(
+        kern,
         inputs=signal_names("u", m) + signal_names("d", 3),
         outputs=signal_names("ua", m) + signal_names("d_l", 3),
-        name=name,
-        params={**fault.params(name), f"{name}.limit": limit, f"{name}.J": J},
-        dt=timebase_dt(timebase, h),
+        states=states,
+        params=params,
+        dt=dt,
     )

@@ -89,6 +89,10 @@ class Param:
     check : callable, optional
         ``check(value, key) -> array``: validates (and may normalise) a value read from the
         dict, raising :class:`ValueError` that says what is wrong.
+    default : array_like, optional
+        Used when neither ``key`` nor ``fallback`` is in the dict: a block that reads another
+        block's key (the observer reading ``plant.J``) keeps it out of its own defaults, so
+        that in a diagram the owner's value is the one every block sees.
     """
 
     key: str
@@ -97,6 +101,7 @@ class Param:
     derive: Callable | None = None
     constant: object = None
     check: Callable | None = None
+    default: object = None
 
     @property
     def size(self) -> int:
@@ -151,6 +156,7 @@ class ParamLayout:
         """
         out = {}
         for p in self.params:
+            source = p.key  # the key a bad value is reported under
             if p.constant is not None:
                 val = p.constant
             elif p.derive is not None:
@@ -158,12 +164,14 @@ class ParamLayout:
             elif p.key in values:
                 val = values[p.key]
             elif p.fallback is not None and p.fallback in values:
-                val = values[p.fallback]
+                val, source = values[p.fallback], p.fallback
+            elif p.default is not None:
+                val = p.default
             else:
                 wanted = p.key + (f" (or {p.fallback})" if p.fallback else "")
                 raise ValueError(f"parameter {wanted} is missing")
             if p.check is not None and p.is_parameter:
-                val = p.check(val, p.key)
+                val = p.check(val, source)
             arr = np.asarray(val, dtype=float)
             if arr.shape != p.shape:
                 if arr.size == 1 and p.shape in ((), (1,)):
@@ -356,8 +364,9 @@ class KernelBlock(ct.NonlinearIOSystem):
                 return out
             # A batch on a trailing axis (the batched engine): one call per run.
             batch = u.shape[1] if u.ndim == 2 else x.shape[1]
-            X = np.broadcast_to(x.reshape(x.shape[0], -1), (x.shape[0], batch))
-            U = np.broadcast_to(u.reshape(u.shape[0], -1), (u.shape[0], batch))
+            # (reshape(n, -1) cannot size an empty state: stateless blocks have n = 0)
+            X = x if x.ndim == 2 else np.broadcast_to(x[:, None], (x.shape[0], batch))
+            U = u if u.ndim == 2 else np.broadcast_to(u[:, None], (u.shape[0], batch))
             per_run = getattr(params, "per_run", None)
             out = np.empty((n, batch))
             col = np.empty(n)

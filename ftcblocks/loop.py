@@ -20,19 +20,18 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import column
-from ._validation import TIMEBASES, timebase_dt
+from ._validation import TIMEBASES
 from .controllers import ControllerGains, backstepping_controller, ppb_controller
 from .faults import actuator_fault
+from .monitor import tracking_monitor
 from .observers import DEFAULT_PADE_ORDER, learning_observer, observer_initial_state
-from .performance import PerformanceFunction, performance_function
+from .performance import PerformanceFunction
 from .plant import attitude_plant
 from .scenarios import Scenario, get_scenario
 from .signals import signal_names
 from .sources import disturbance_source, reference_source
 
 __all__ = [
-    "tracking_monitor",
     "closed_loop",
     "paper_loop",
     "loop_initial_state",
@@ -95,54 +94,6 @@ class LoopInfo:
     labels: dict | None = None
 
 
-def tracking_monitor(
-    performance: PerformanceFunction | None = None,
-    *,
-    timebase: str = "sampled",
-    h: float | None = 1e-3,
-    name: str = "monitor",
-) -> ct.NonlinearIOSystem:
-    """Tracking error and prescribed band, for plots and checks.
-
-    Parameters
-    ----------
-    performance : PerformanceFunction, optional
-        The bound (the paper's if omitted).
-    timebase : {'sampled', 'continuous'}
-        Timebase of the block.
-    h : float, optional
-        Sample time [s] for ``'sampled'``.
-    name : str, optional
-        Block name.
-
-    Returns
-    -------
-    NonlinearIOSystem
-        Inputs ``chi1``, ``yd``; outputs ``e`` (= chi1 − yd), ``bound`` (φ(t)),
-        ``bound_lo`` (−ϕ̲φ), ``bound_hi`` (ϕ̄φ), 3 each.
-    """
-    perf = PerformanceFunction() if performance is None else performance
-
-    def out(t, x, u, params):
-        e = u[0:3] - u[3:6]
-        phi = np.broadcast_to(
-            column(performance_function(t, perf.phi0, perf.phi_inf, perf.delta)[0], e), e.shape
-        )
-        return np.concatenate([e, phi, -column(perf.lower, e) * phi, column(perf.upper, e) * phi])
-
-    return ct.nlsys(
-        None,
-        out,
-        inputs=signal_names("chi1", 3) + signal_names("yd", 3),
-        outputs=signal_names("e", 3)
-        + signal_names("bound", 3)
-        + signal_names("bound_lo", 3)
-        + signal_names("bound_hi", 3),
-        name=name,
-        dt=timebase_dt(timebase, h),
-    )
-
-
 def closed_loop(
     *,
     plant: ct.NonlinearIOSystem,
@@ -195,6 +146,7 @@ def closed_loop(
             f"continuous and discrete blocks); got dt by role {dts}"
         )
     dt = distinct.pop() if distinct else 0
+    _check_shared_defaults(blocks)
     m = plant.ninputs - 3
     outputs = []
     for base in LOOP_OUTPUTS:
@@ -211,6 +163,28 @@ def closed_loop(
         **info,
     )
     return loop
+
+
+def _check_shared_defaults(blocks: dict) -> None:
+    """Raise if two blocks give one parameter key different defaults.
+
+    python-control merges the blocks' defaults into one dict, the last block winning: a
+    controller and a monitor built from different bounds (``performance.*``) would silently
+    run with one of them.
+    """
+    seen: dict = {}
+    for role, sys in blocks.items():
+        for key, value in getattr(sys, "params", {}).items():
+            if key not in seen:
+                seen[key] = (role, value)
+                continue
+            first, val0 = seen[key]
+            a, b = np.asarray(val0), np.asarray(value)
+            if a.shape != b.shape or not np.array_equal(a, b):
+                raise ValueError(
+                    f"blocks {first!r} and {role!r} give parameter {key!r} different defaults "
+                    f"({val0!r} vs {value!r}); build them from the same values"
+                )
 
 
 def loop_initial_state(
@@ -249,7 +223,6 @@ def paper_loop(
     robust: str | None = None,
     epsilon: float | None = None,
     substeps: int = 1,
-    on_violation: str = "raise",
     **blocks,
 ) -> ct.InterconnectedSystem:
     """Build the paper's closed loop (or a variant) in one call.
@@ -277,8 +250,6 @@ def paper_loop(
         Boundary-layer width (default: the scenario's controller gains, 0.05).
     substeps : int
         RK4 sub-steps per sample in the sampled plant.
-    on_violation : {'raise', 'nan'}
-        What the PPB controller does when the error leaves the bound.
     **blocks
         Replace any block by role (``plant=``, ``fault=``, ``observer_block=``,
         ``controller_block=``, ``reference=``, ``disturbance=``, ``monitor=``).
@@ -321,12 +292,12 @@ def paper_loop(
         plant=blocks.get("plant") or attitude_plant(sc.plant, substeps=substeps, **kw),
         fault=blocks.get("fault") or actuator_fault(sc.fault, J=sc.plant.J, **kw),
         observer=blocks.get("observer_block")
-        or learning_observer(gains, model=sc.plant, pade_order=pade_order, timebase=timebase, h=hh),
+        or learning_observer(gains, plant=sc.plant, pade_order=pade_order, timebase=timebase, h=hh),
         controller=blocks.get("controller_block")
         or (
-            ppb_controller(sc.performance, cg, model=sc.plant, on_violation=on_violation, **kw)
+            ppb_controller(sc.performance, cg, plant=sc.plant, **kw)
             if controller == "ppb"
-            else backstepping_controller(cg, model=sc.plant, **kw)
+            else backstepping_controller(cg, plant=sc.plant, **kw)
         ),
         reference=blocks.get("reference") or reference_source(sc.reference, **kw),
         disturbance=blocks.get("disturbance") or disturbance_source(sc.disturbance, **kw),

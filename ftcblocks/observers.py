@@ -16,7 +16,15 @@ Two timebases (design.md §4):
 - ``'continuous'``: the delays e^{−sTᵢ} replaced by diagonal Padé approximants of order n,
   as states inside the block.  The Padé approximant is biproper, so d̂ appears on both sides
   of the learning law; it is solved in closed form here (a separate Padé block would make
-  an algebraic loop).
+  an algebraic loop):  d̂ = [l₁ C p_d + l₂ χ̃₂ + l₃ (C p_x + D χ̃₂)] / (1 − l₁ D).
+
+Each timebase has its builder (:func:`sampled_learning_observer`,
+:func:`continuous_learning_observer`; :func:`learning_observer` dispatches), and its math is
+written once as compiled kernels.  Parameters: the gains ``observer.q``, ``.l1``, ``.l2``,
+``.l3`` (the block's name as prefix) and the nominal model ``model.k``, ``model.omega0``,
+``model.sigma``, ``model.J``, each falling back to the true plant's ``plant.*`` key.  The
+delay's length (sampled: N = Tᵢ/h; continuous: the Padé matrices A, B, C, D) is a build-time
+constant of the block.
 """
 
 from __future__ import annotations
@@ -25,13 +33,14 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import control as ct
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import matrix_balance
 
-from ._batch import column
 from ._validation import as_positive_scalar, as_vector, step_count
-from .plant import PlantModel, attitude_f
+from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .plant import PlantModel, attitude_f, attitude_f_terms, model_params
 from .signals import signal_names
 
 __all__ = [
@@ -39,8 +48,11 @@ __all__ = [
     "DEFAULT_PADE_ORDER",
     "pade_realization",
     "learning_law",
+    "learning_law_value",
     "observer_rate",
     "learning_observer",
+    "sampled_learning_observer",
+    "continuous_learning_observer",
     "observer_initial_state",
 ]
 
@@ -53,6 +65,16 @@ __all__ = [
 DEFAULT_PADE_ORDER = 5
 
 
+def _check_l1(value, key):
+    l1 = as_vector(value, 3, key)
+    if np.any(np.abs(l1) >= 1):
+        raise ValueError(
+            f"{key} must satisfy abs(l1) < 1 on every axis: the learning law's neutral chain "
+            f"d(t) = l1 d(t - T_i) + ... is unstable otherwise (in both timebases); got {l1}"
+        )
+    return l1
+
+
 @dataclass(frozen=True)
 class LearningObserverGains:
     """Gains of a learning observer.
@@ -62,7 +84,8 @@ class LearningObserverGains:
     q : array_like, shape (3,)
         Diagonal of Q (> 0) [1/s].
     l1 : array_like, shape (3,)
-        Learning gain on d̂(t − Tᵢ); :math:`|l_1| < 1` is necessary for stability.
+        Learning gain on d̂(t − Tᵢ); :math:`|l_1| < 1` is necessary for stability (the
+        neutral chain d̂(t) = l₁ d̂(t − Tᵢ) + … is unstable otherwise): larger values raise.
     l2 : array_like, shape (3,)
         Gain on χ̃₂(t) [1/s].
     l3 : array_like, shape (3,)
@@ -79,7 +102,7 @@ class LearningObserverGains:
 
     def __post_init__(self):
         object.__setattr__(self, "q", as_vector(self.q, 3, "q (diagonal of Q)", positive=True))
-        object.__setattr__(self, "l1", as_vector(self.l1, 3, "l1"))
+        object.__setattr__(self, "l1", _check_l1(self.l1, "l1"))
         object.__setattr__(self, "l2", as_vector(self.l2, 3, "l2"))
         object.__setattr__(self, "l3", as_vector(self.l3, 3, "l3"))
         object.__setattr__(self, "delay", as_positive_scalar(self.delay, "delay T_i"))
@@ -104,7 +127,13 @@ class LearningObserverGains:
         return 1.0 / (1.0 + self.q * (1.0 - self.l1) / (self.l2 + self.l3))
 
     def params(self, prefix: str) -> dict:
-        """Parameter dict for the observer block, keys ``prefix + '.' + name``."""
+        """Parameter dict for the observer block, keys ``prefix + '.' + name``.
+
+        Parameters
+        ----------
+        prefix : str
+            The block's name.
+        """
         return {
             f"{prefix}.q": self.q,
             f"{prefix}.l1": self.l1,
@@ -147,8 +176,51 @@ def pade_realization(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, 
     return A, B.ravel(), C.ravel(), float(D[0, 0])
 
 
+@kernel
+def learning_law_value(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
+    """d̂ = l₁ d̂(t−Tᵢ) + l₂ χ̃₂(t) + l₃ χ̃₂(t−Tᵢ) on one axis (compiled scalar).
+
+    Parameters
+    ----------
+    dhat_delayed : float
+        d̂(t − Tᵢ).
+    xtilde, xtilde_delayed : float
+        χ̃₂(t) and χ̃₂(t − Tᵢ).
+    l1, l2, l3 : float
+        Gains.
+    """
+    return l1 * dhat_delayed + l2 * xtilde + l3 * xtilde_delayed
+
+
+@kernel
+def _observer_rate_into(chi1, chi2, chi2hat, ucmd, dhat, p, out):
+    """out = f(χ) + J u + Q χ̃₂ + d̂ with the nominal model at p[_P_MODEL:]."""
+    m = ucmd.size
+    f1, f2, f3 = attitude_f_terms(
+        chi1[0], chi1[1], chi1[2], chi2[0], chi2[1], chi2[2],
+        p[_P_MODEL], p[_P_MODEL + 1], p[_P_MODEL + 2], p[_P_MODEL + 3], p[_P_MODEL + 4],
+    )  # fmt: skip
+    out[0], out[1], out[2] = f1, f2, f3
+    for i in range(3):
+        ju = 0.0
+        for j in range(m):
+            ju += p[_P_MODEL + 5 + i * m + j] * ucmd[j]
+        xt = chi2[i] - chi2hat[i]
+        out[i] = out[i] + ju + p[_P_Q + i] * xt + dhat[i]
+
+
+@numba.vectorize(["float64(float64, float64, float64, float64, float64, float64)"], cache=True)
+def _learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
+    return learning_law_value(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3)
+
+
+def _col(param, like):
+    param = np.asarray(param, dtype=float)
+    return param[:, None] if np.ndim(like) == 2 and param.ndim == 1 else param
+
+
 def learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
-    """The learning law d̂ = l₁ d̂(t−Tᵢ) + l₂ χ̃₂(t) + l₃ χ̃₂(t−Tᵢ).
+    """The learning law d̂ = l₁ d̂(t−Tᵢ) + l₂ χ̃₂(t) + l₃ χ̃₂(t−Tᵢ) (numpy form).
 
     Parameters
     ----------
@@ -159,57 +231,291 @@ def learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
     l1, l2, l3 : ndarray
         Gains, shape (3,) or (3, B).
     """
-    return (
-        column(l1, xtilde) * dhat_delayed
-        + column(l2, xtilde) * xtilde
-        + column(l3, xtilde) * xtilde_delayed
-    )
+    return _learning_law(dhat_delayed, xtilde, xtilde_delayed,
+                         _col(l1, xtilde), _col(l2, xtilde), _col(l3, xtilde))  # fmt: skip
 
 
 def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
-    """χ̂̇₂ = f(χ) + J u + Q χ̃₂ + d̂ (the observer's state equation).
+    """χ̂̇₂ = f(χ) + J u + Q χ̃₂ + d̂ (the observer's state equation, one run).
 
     Parameters
     ----------
-    chi1, chi2 : ndarray
-        Measured attitude and rates, shape (3,) or (3, B).
-    chi2hat : ndarray
+    chi1, chi2 : ndarray, shape (3,)
+        Measured attitude and rates.
+    chi2hat : ndarray, shape (3,)
         Estimated rates.
-    u : ndarray, shape (m,) or (m, B)
+    u : ndarray, shape (m,)
         Commanded thrust.
-    dhat : ndarray
+    dhat : ndarray, shape (3,)
         Disturbance estimate.
-    q : ndarray
+    q : ndarray, shape (3,)
         Diagonal of Q.
     model_k, omega0, sigma : ndarray or float
         Nominal model parameters of f (see :func:`~ftcblocks.plant.attitude_f`).
     J : ndarray, shape (3, m)
         Nominal thruster matrix.
     """
-    xtilde = chi2 - chi2hat
-    return (
-        attitude_f(chi1, chi2, model_k, omega0, sigma) + J @ u + column(q, xtilde) * xtilde + dhat
+    p = np.concatenate([np.broadcast_to(np.asarray(q, float), (3,)), np.zeros(9),
+                        np.asarray(model_k, float).reshape(3), [float(omega0), float(sigma)],
+                        np.asarray(J, float).reshape(-1)])  # fmt: skip
+    out = np.empty(3)
+    _observer_rate_into(*(np.ascontiguousarray(a, dtype=float) for a in (chi1, chi2, chi2hat, u, dhat)),
+                        p, out)  # fmt: skip
+    return out
+
+
+# Parameter vector: q, l₁, l₂, l₃ (3 each), the nominal model k (3), ω₀, σ, J (3m), then the
+# build-time constants (sampled: h, N; continuous: n, D, A (n×n), B (n), C (n)).
+_P_Q, _P_L1, _P_L2, _P_L3, _P_MODEL = 0, 3, 6, 9, 12
+
+
+@kernel
+def _sampled_estimate(x, u, p, n_delay, dhat, xtilde):
+    oldest_d = 3 + 3 * (n_delay - 1)
+    oldest_x = 3 + 3 * n_delay + 3 * (n_delay - 1)
+    for i in range(3):
+        xtilde[i] = u[3 + i] - x[i]
+        dhat[i] = learning_law_value(x[oldest_d + i], xtilde[i], x[oldest_x + i],
+                                     p[_P_L1 + i], p[_P_L2 + i], p[_P_L3 + i])  # fmt: skip
+
+
+@kernel
+def sampled_observer_output(t, x, u, p, y, info):
+    """Sampled observer kernel: y = (d̂, χ̂₂), the delayed values read from the registers."""
+    m = u.size - 6
+    base = _P_MODEL + 5 + 3 * m
+    n_delay = int(p[base + 1])
+    dhat, xtilde = np.empty(3), np.empty(3)
+    _sampled_estimate(x, u, p, n_delay, dhat, xtilde)
+    for i in range(3):
+        y[i] = dhat[i]
+        y[3 + i] = x[i]
+    return OK
+
+
+@kernel
+def sampled_observer_update(t, x, u, p, xn, info):
+    """Sampled observer kernel: forward Euler on χ̂₂, shift registers newest first."""
+    m = u.size - 6
+    base = _P_MODEL + 5 + 3 * m
+    h, n_delay = p[base], int(p[base + 1])
+    dhat, xtilde, rate = np.empty(3), np.empty(3), np.empty(3)
+    _sampled_estimate(x, u, p, n_delay, dhat, xtilde)
+    _observer_rate_into(u[0:3], u[3:6], x[0:3], u[6:], dhat, p, rate)
+    for i in range(3):
+        xn[i] = x[i] + h * rate[i]
+    # The oldest entry (t − Tᵢ) falls off the end of each register.
+    dreg, xreg = 3, 3 + 3 * n_delay
+    for j in range(n_delay - 1, 0, -1):
+        for i in range(3):
+            xn[dreg + 3 * j + i] = x[dreg + 3 * (j - 1) + i]
+            xn[xreg + 3 * j + i] = x[xreg + 3 * (j - 1) + i]
+    for i in range(3):
+        xn[dreg + i] = dhat[i]
+        xn[xreg + i] = xtilde[i]
+    return OK
+
+
+@kernel
+def _continuous_estimate(x, u, p, dhat, xtilde):
+    m = u.size - 6
+    base = _P_MODEL + 5 + 3 * m
+    n = int(p[base])
+    D = p[base + 1]
+    c0 = base + 2 + n * n + n
+    pd, px = 3, 3 + 3 * n
+    for i in range(3):
+        xtilde[i] = u[3 + i] - x[i]
+        cpd, cpx = 0.0, 0.0
+        for j in range(n):
+            cpd += p[c0 + j] * x[pd + 3 * j + i]
+            cpx += p[c0 + j] * x[px + 3 * j + i]
+        l1 = p[_P_L1 + i]
+        # The delayed d̂ is C p_d + D d̂: solve the learning law for d̂.
+        partial = learning_law_value(cpd, xtilde[i], cpx + D * xtilde[i], l1, p[_P_L2 + i],
+                                     p[_P_L3 + i])  # fmt: skip
+        dhat[i] = partial / (1.0 - l1 * D)
+
+
+@kernel
+def continuous_observer_output(t, x, u, p, y, info):
+    """Continuous observer kernel: y = (d̂, χ̂₂), d̂ in closed form through the Padé states."""
+    dhat, xtilde = np.empty(3), np.empty(3)
+    _continuous_estimate(x, u, p, dhat, xtilde)
+    for i in range(3):
+        y[i] = dhat[i]
+        y[3 + i] = x[i]
+    return OK
+
+
+@kernel
+def continuous_observer_derivative(t, x, u, p, dx, info):
+    """Continuous observer kernel: χ̂̇₂ and the Padé states ṗ = A p + B (d̂, χ̃₂)."""
+    m = u.size - 6
+    base = _P_MODEL + 5 + 3 * m
+    n = int(p[base])
+    a0 = base + 2
+    b0 = a0 + n * n
+    dhat, xtilde, rate = np.empty(3), np.empty(3), np.empty(3)
+    _continuous_estimate(x, u, p, dhat, xtilde)
+    _observer_rate_into(u[0:3], u[3:6], x[0:3], u[6:], dhat, p, rate)
+    for i in range(3):
+        dx[i] = rate[i]
+    pd, px = 3, 3 + 3 * n
+    for j in range(n):
+        for i in range(3):
+            ad, ax = 0.0, 0.0
+            for k in range(n):
+                ad += p[a0 + j * n + k] * x[pd + 3 * k + i]
+                ax += p[a0 + j * n + k] * x[px + 3 * k + i]
+            dx[pd + 3 * j + i] = ad + p[b0 + j] * dhat[i]
+            dx[px + 3 * j + i] = ax + p[b0 + j] * xtilde[i]
+    return OK
+
+
+def _check_q(value, key):
+    return as_vector(value, 3, key, positive=True)
+
+
+def _check_finite(value, key):
+    return as_vector(value, 3, key)
+
+
+def _observer_setup(gains, plant, name):
+    gains = LearningObserverGains() if gains is None else gains
+    plant = PlantModel() if plant is None else plant
+    m = plant.n_thrusters
+    entries = [
+        Param(f"{name}.q", (3,), check=_check_q),
+        Param(f"{name}.l1", (3,), check=_check_l1),
+        Param(f"{name}.l2", (3,), check=_check_finite),
+        Param(f"{name}.l3", (3,), check=_check_finite),
+        *model_params(m, plant, pseudo_inverse=False),
+    ]
+    params = gains.params(name)
+    inputs = signal_names("chi1", 3) + signal_names("chi2", 3) + signal_names("u", m)
+    outputs = signal_names("dhat", 3) + signal_names("chi2hat", 3)
+    return gains, m, entries, params, inputs, outputs
+
+
+def sampled_learning_observer(
+    gains: LearningObserverGains | None = None,
+    *,
+    plant: PlantModel | None = None,
+    h: float = 1e-3,
+    name: str = "observer",
+) -> ct.NonlinearIOSystem:
+    """The learning observer in the sampled timebase: exact shift-register delays.
+
+    Parameters
+    ----------
+    gains : LearningObserverGains, optional
+        Observer gains (the paper's ILO if omitted).
+    plant : PlantModel, optional
+        The plant the nominal model is taken from when the block is used alone (neither
+        ``model.*`` nor ``plant.*`` given; the paper's if omitted).
+    h : float, optional
+        Sample time [s]; Tᵢ must be a whole multiple of it (N = Tᵢ/h).
+    name : str, optional
+        Block name; the gains' keys are ``name + '.q'``, ``'.l1'``, ``'.l2'``, ``'.l3'``.
+
+    Returns
+    -------
+    KernelBlock
+        Inputs ``chi1[0..2]``, ``chi2[0..2]``, ``u[0..m-1]`` (commanded thrust); outputs
+        ``dhat[0..2]``, ``chi2hat[0..2]``; states ``chi2hat`` (3), then the d̂ and χ̃₂
+        histories, newest first, 3N each.
+    """
+    gains, m, entries, params, inputs, outputs = _observer_setup(gains, plant, name)
+    if h is None:
+        raise ValueError("a sampled observer needs the sample time h > 0 [s]")
+    h = as_positive_scalar(h, "h")
+    N = step_count(gains.delay, h, "the learning interval T_i")
+    entries += [Param("h", (), constant=h), Param("delay_steps", (), constant=float(N))]
+    kern = Kernel(
+        name, 3 + 6 * N, 6 + m, 6, ParamLayout(entries), sampled_observer_output,
+        update=sampled_observer_update,
+        feedthrough=np.repeat([[False] * 3 + [True] * 3 + [False] * m, [False] * (6 + m)], 3, 0),
+    )  # fmt: skip
+    states = (
+        signal_names("chi2hat", 3)
+        + [f"dhat_hist[{j},{i}]" for j in range(N) for i in range(3)]
+        + [f"xtilde_hist[{j},{i}]" for j in range(N) for i in range(3)]
     )
+    return kernel_system(kern, inputs=inputs, outputs=outputs, states=states, params=params, dt=h)
+
+
+def continuous_learning_observer(
+    gains: LearningObserverGains | None = None,
+    *,
+    plant: PlantModel | None = None,
+    pade_order: int = DEFAULT_PADE_ORDER,
+    name: str = "observer",
+) -> ct.NonlinearIOSystem:
+    """The learning observer in continuous time: Padé delays, d̂ solved in closed form.
+
+    Parameters
+    ----------
+    gains : LearningObserverGains, optional
+        Observer gains (the paper's ILO if omitted).
+    plant : PlantModel, optional
+        The plant the nominal model is taken from when the block is used alone (neither
+        ``model.*`` nor ``plant.*`` given; the paper's if omitted).
+    pade_order : int, optional
+        Padé order n of each delay.
+    name : str, optional
+        Block name; the gains' keys are ``name + '.q'``, ``'.l1'``, ``'.l2'``, ``'.l3'``.
+
+    Returns
+    -------
+    KernelBlock
+        The signals of :func:`sampled_learning_observer`; states ``chi2hat`` (3), then the
+        Padé states of the d̂ and χ̃₂ delays, 3n each.
+    """
+    gains, m, entries, params, inputs, outputs = _observer_setup(gains, plant, name)
+    A, B, C, D = pade_realization(gains.delay, pade_order)
+    n = A.shape[0]
+    entries += [
+        Param("pade_order", (), constant=float(n)),
+        Param("pade_D", (), constant=D),
+        Param("pade_A", (n, n), constant=A),
+        Param("pade_B", (n,), constant=B),
+        Param("pade_C", (n,), constant=C),
+    ]
+    kern = Kernel(
+        name, 3 + 6 * n, 6 + m, 6, ParamLayout(entries), continuous_observer_output,
+        derivative=continuous_observer_derivative,
+        feedthrough=np.repeat([[False] * 3 + [True] * 3 + [False] * m, [False] * (6 + m)], 3, 0),
+    )  # fmt: skip
+    states = (
+        signal_names("chi2hat", 3)
+        + [f"pade_dhat[{j},{i}]" for j in range(n) for i in range(3)]
+        + [f"pade_xtilde[{j},{i}]" for j in range(n) for i in range(3)]
+    )
+    return kernel_system(kern, inputs=inputs, outputs=outputs, states=states, params=params, dt=0)
 
 
 def learning_observer(
     gains: LearningObserverGains | None = None,
     *,
-    model: PlantModel | None = None,
+    plant: PlantModel | None = None,
     timebase: str = "sampled",
     h: float | None = 1e-3,
     pade_order: int = DEFAULT_PADE_ORDER,
     name: str = "observer",
 ) -> ct.NonlinearIOSystem:
-    """A learning observer block (ILO, or TLO when ``gains.l3`` is zero).
+    """A learning observer block (ILO, or TLO when ``gains.l3`` is zero) in either timebase.
+
+    Dispatches to :func:`sampled_learning_observer` or :func:`continuous_learning_observer`.
 
     Parameters
     ----------
     gains : LearningObserverGains, optional
         Observer gains (the paper's ILO if omitted; ``LearningObserverGains.paper_tlo()``
         for the TLO).
-    model : PlantModel, optional
-        The nominal model the observer uses for f(χ) and J (the paper's if omitted).
+    plant : PlantModel, optional
+        The plant the nominal model is taken from when the block is used alone (neither
+        ``model.*`` nor ``plant.*`` given; the paper's if omitted).
     timebase : {'sampled', 'continuous'}
         ``'sampled'``: exact shift-register delays at step ``h``; ``'continuous'``: Padé
         delays of order ``pade_order``.
@@ -218,148 +524,19 @@ def learning_observer(
     pade_order : int, optional
         Padé order for ``'continuous'``.
     name : str, optional
-        Block name; parameter keys ``name + '.q'``, ``'.l1'``, ``'.l2'``, ``'.l3'`` and the
-        model's ``'.k'``, ``'.omega0'``, ``'.sigma'``, ``'.J'``.
+        Block name.
 
     Returns
     -------
-    NonlinearIOSystem
-        Inputs ``chi1[0..2]``, ``chi2[0..2]``, ``u[0..m-1]`` (commanded thrust); outputs
-        ``dhat[0..2]``, ``chi2hat[0..2]``.  States: ``chi2hat`` (3) then the delay states
-        (sampled: d̂ and χ̃₂ histories, newest first, 3N each; continuous: the Padé states of
-        the d̂ and χ̃₂ delays, 3n each).  Use :func:`observer_initial_state` for x₀.
+    KernelBlock
+        See the two builders.  Use :func:`observer_initial_state` for x₀.
     """
-    gains = LearningObserverGains() if gains is None else gains
-    model = PlantModel() if model is None else model
-    m = model.n_thrusters
-    gain_keys = [f"{name}.{key}" for key in ("q", "l1", "l2", "l3")]
-    model_keys = [f"{name}.{key}" for key in ("k", "omega0", "sigma", "J")]
-    params = {**gains.params(name), **model.params(name)}
-    inputs = signal_names("chi1", 3) + signal_names("chi2", 3) + signal_names("u", m)
-    outputs = signal_names("dhat", 3) + signal_names("chi2hat", 3)
-
-    def split(u):
-        return u[0:3], u[3:6], u[6 : 6 + m]
-
     if timebase == "sampled":
-        if h is None:
-            raise ValueError("a sampled observer needs the sample time h > 0 [s]")
-        h = as_positive_scalar(h, "h")
-        N = step_count(gains.delay, h, "the learning interval T_i")
-
-        def unpack(x):
-            tail = x.shape[1:]
-            return (
-                x[0:3],
-                x[3 : 3 + 3 * N].reshape((N, 3) + tail),
-                x[3 + 3 * N : 3 + 6 * N].reshape((N, 3) + tail),
-            )
-
-        def estimate(x, u, params):
-            chi1, chi2, _ = split(u)
-            chi2hat, dhist, xhist = unpack(x)
-            xtilde = chi2 - chi2hat
-            _, l1, l2, l3 = (params[key] for key in gain_keys)
-            return learning_law(dhist[N - 1], xtilde, xhist[N - 1], l1, l2, l3), xtilde
-
-        def updfcn(t, x, u, params):
-            chi1, chi2, ucmd = split(u)
-            chi2hat, dhist, xhist = unpack(x)
-            dhat, xtilde = estimate(x, u, params)
-            q = params[gain_keys[0]]
-            k, omega0, sigma, J = (params[key] for key in model_keys)
-            chi2hat_next = chi2hat + h * observer_rate(
-                chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0, sigma, J
-            )
-            tail = x.shape[1:]
-            # Shift registers: newest first, the oldest (t − Tᵢ) falls off the end.
-            dnext = np.concatenate([dhat[None], dhist[:-1]]).reshape((3 * N,) + tail)
-            xnext = np.concatenate([xtilde[None], xhist[:-1]]).reshape((3 * N,) + tail)
-            return np.concatenate([chi2hat_next, dnext, xnext])
-
-        def outfcn(t, x, u, params):
-            dhat, _ = estimate(x, u, params)
-            return np.concatenate([dhat, x[0:3]])
-
-        states = (
-            signal_names("chi2hat", 3)
-            + [f"dhat_hist[{j},{i}]" for j in range(N) for i in range(3)]
-            + [f"xtilde_hist[{j},{i}]" for j in range(N) for i in range(3)]
-        )
-        return ct.nlsys(
-            updfcn,
-            outfcn,
-            inputs=inputs,
-            outputs=outputs,
-            states=states,
-            params=params,
-            name=name,
-            dt=h,
-        )
-
+        return sampled_learning_observer(gains, plant=plant, h=h, name=name)
     if timebase == "continuous":
-        A, B, C, D = pade_realization(gains.delay, pade_order)
-        n = A.shape[0]
-
-        def unpack(x):
-            tail = x.shape[1:]
-            return (
-                x[0:3],
-                x[3 : 3 + 3 * n].reshape((n, 3) + tail),
-                x[3 + 3 * n : 3 + 6 * n].reshape((n, 3) + tail),
-            )
-
-        def contract(mat, states):
-            # Padé states are (n, 3) for one run, (n, 3, B) for a batch; matmul on the small
-            # 2-D case costs a fraction of tensordot's overhead.
-            if states.ndim == 2:
-                return mat @ states
-            return np.tensordot(mat, states, axes=(mat.ndim - 1, 0))
-
-        def estimate(x, u, params):
-            _, chi2, _ = split(u)
-            chi2hat, pd, px = unpack(x)
-            xtilde = chi2 - chi2hat
-            _, l1, l2, l3 = (params[key] for key in gain_keys)
-            # The delayed signals are C p + D·(current input); for d̂ that input is d̂ itself,
-            # so solve d̂ = l₁(C p_d + D d̂) + l₂ χ̃ + l₃(C p_x + D χ̃) for d̂.
-            partial = learning_law(
-                contract(C, pd), xtilde, contract(C, px) + D * xtilde, l1, l2, l3
-            )
-            return partial / (1.0 - column(l1, xtilde) * D), xtilde
-
-        def updfcn(t, x, u, params):
-            chi1, chi2, ucmd = split(u)
-            chi2hat, pd, px = unpack(x)
-            dhat, xtilde = estimate(x, u, params)
-            q = params[gain_keys[0]]
-            k, omega0, sigma, J = (params[key] for key in model_keys)
-            tail = x.shape[1:]
-            dchi2hat = observer_rate(chi1, chi2, chi2hat, ucmd, dhat, q, k, omega0, sigma, J)
-            dpd = contract(A, pd) + np.multiply.outer(B, dhat)
-            dpx = contract(A, px) + np.multiply.outer(B, xtilde)
-            return np.concatenate(
-                [dchi2hat, dpd.reshape((3 * n,) + tail), dpx.reshape((3 * n,) + tail)]
-            )
-
-        def outfcn(t, x, u, params):
-            dhat, _ = estimate(x, u, params)
-            return np.concatenate([dhat, x[0:3]])
-
-        if np.any(np.abs(gains.l1 * D) >= 1):
-            raise ValueError(
-                "|l1| must be < 1: the learning law cannot be solved for d̂ "
-                "(and the observer is unstable)"
-            )
-        states = (
-            signal_names("chi2hat", 3)
-            + [f"pade_dhat[{j},{i}]" for j in range(n) for i in range(3)]
-            + [f"pade_xtilde[{j},{i}]" for j in range(n) for i in range(3)]
+        return continuous_learning_observer(
+            gains, plant=plant, pade_order=pade_order, name=name
         )
-        return ct.nlsys(
-            updfcn, outfcn, inputs=inputs, outputs=outputs, states=states, params=params, name=name
-        )
-
     raise ValueError(f"timebase must be 'sampled' or 'continuous'; got {timebase!r}")
 
 

@@ -9,20 +9,40 @@ to an unconstrained γ through β = e/φ, γ = M⁻¹(β), with
     γ̇ = η (ė − e φ̇/φ),  η = (ϕ̲ + ϕ̄) / (2 φ (β + ϕ̲)(ϕ̄ − β)) > 0.
 
 With ϕ̲ = ϕ̄ = 1: M = tanh, γ = artanh(e/φ), η⁻¹ = φ − e²/φ.
+
+Each formula is written once, as a compiled scalar function (:func:`phi_terms`,
+:func:`band_edges`, :func:`m_transform`, :func:`m_inverse`, :func:`eta_value`,
+:func:`eta_inverse_value`, :func:`eta_inverse_rate_value`) that the controller and monitor
+kernels call; the numpy functions (:func:`performance_function`, :func:`inverse_transform`...)
+are ufuncs over the same scalars.  The bound's parameters have one home, the keys
+``performance.phi0``, ``performance.phi_inf``, ``performance.delta``, ``performance.lower``,
+``performance.upper`` (:func:`performance_params`), read by the PPB controller and the monitor
+alike.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import column
 from ._validation import as_vector
+from .kernels import Param, kernel
 
 __all__ = [
+    "PERFORMANCE_PREFIX",
     "PerformanceFunction",
+    "performance_params",
+    "phi_terms",
+    "band_edges",
+    "m_transform",
+    "m_inverse",
+    "eta_value",
+    "eta_inverse_value",
+    "eta_inverse_rate_value",
     "performance_function",
     "transform",
     "inverse_transform",
@@ -82,7 +102,7 @@ class PerformanceFunction:
         phi = performance_function(
             t[None, :], self.phi0[:, None], self.phi_inf[:, None], self.delta[:, None]
         )[0]
-        return -self.lower[:, None] * phi, self.upper[:, None] * phi
+        return _band_lo(phi, self.lower[:, None]), _band_hi(phi, self.upper[:, None])
 
     def check_initial_error(self, e0: ArrayLike) -> None:
         """Raise ValueError if the initial error is not strictly inside the bound at t = 0.
@@ -93,7 +113,7 @@ class PerformanceFunction:
             Initial tracking error e₁(0) = y(0) − y_d(0) [rad].
         """
         e0 = as_vector(e0, 3, "initial tracking error")
-        lo, hi = -self.lower * self.phi0, self.upper * self.phi0
+        lo, hi = _band_lo(self.phi0, self.lower), _band_hi(self.phi0, self.upper)
         outside = (e0 <= lo) | (e0 >= hi)
         if np.any(outside):
             i = int(np.argmax(outside))
@@ -104,8 +124,14 @@ class PerformanceFunction:
                 "or start closer to the reference"
             )
 
-    def params(self, prefix: str) -> dict:
-        """Parameter dict for a block, keys ``prefix + '.' + name``."""
+    def params(self, prefix: str = "performance") -> dict:
+        """Parameter dict, keys ``prefix + '.' + name`` (``performance.phi0``...).
+
+        Parameters
+        ----------
+        prefix : str, optional
+            Key prefix; the blocks read ``'performance'``.
+        """
         return {
             f"{prefix}.phi0": self.phi0,
             f"{prefix}.phi_inf": self.phi_inf,
@@ -115,8 +141,259 @@ class PerformanceFunction:
         }
 
 
+
+#: Prefix of the bound's parameter keys, shared by the PPB controller and the monitor.
+PERFORMANCE_PREFIX = "performance"
+
+
+def _check_positive(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"{key} must be finite and > 0 on every axis; got {value!r}")
+    return arr
+
+
+def _check_nonnegative(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"{key} must be finite and >= 0 on every axis; got {value!r}")
+    return arr
+
+
+def _check_scale(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0) or np.any(arr > 1):
+        raise ValueError(f"{key} scale factors must lie in (0, 1]; got {value!r}")
+    return arr
+
+
+def _check_shrinking(values):
+    p = PERFORMANCE_PREFIX
+    phi0, phi_inf = values[f"{p}.phi0"], values[f"{p}.phi_inf"]
+    if np.any(phi0 < phi_inf):
+        raise ValueError(
+            f"{p}.phi0 must be >= {p}.phi_inf on every axis (a shrinking bound); "
+            f"got phi0 = {phi0}, phi_inf = {phi_inf}"
+        )
+    return 0.0
+
+
+def performance_params() -> list[Param]:
+    """The bound's entries of a block's parameter layout (16 floats, in this order).
+
+    ``performance.phi0``, ``.phi_inf``, ``.delta``, ``.lower``, ``.upper`` (3 each), then a
+    derived entry that checks φ₀ ≥ φ∞ at packing time.
+    """
+    p = PERFORMANCE_PREFIX
+    return [
+        Param(f"{p}.phi0", (3,), check=_check_positive),
+        Param(f"{p}.phi_inf", (3,), check=_check_positive),
+        Param(f"{p}.delta", (3,), check=_check_nonnegative),
+        Param(f"{p}.lower", (3,), check=_check_scale),
+        Param(f"{p}.upper", (3,), check=_check_scale),
+        Param(f"{p}.shrinking", (), derive=_check_shrinking),
+    ]
+
+
+#: Offsets of the bound's entries inside a block's layout, relative to its first entry.
+PERF_PHI0, PERF_PHI_INF, PERF_DELTA, PERF_LOWER, PERF_UPPER, PERF_SIZE = 0, 3, 6, 9, 12, 16
+
+
+# --- the formulas, each written once (compiled scalars) ----------------------------------
+
+
+@kernel
+def phi_terms(t, phi0, phi_inf, delta):
+    """(φ, φ̇, φ̈) at ``t`` of φ = (φ₀ − φ∞) e^{−δt} + φ∞ (scalars).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    phi0, phi_inf, delta : float
+        Initial bound, steady bound, decay rate.
+    """
+    decay = (phi0 - phi_inf) * math.exp(-delta * t)
+    return decay + phi_inf, -delta * decay, delta * delta * decay
+
+
+@kernel
+def band_edges(phi, lower, upper):
+    """The band (−ϕ̲φ, ϕ̄φ) on the tracking error (scalars).
+
+    Parameters
+    ----------
+    phi : float
+        Performance function φ(t).
+    lower, upper : float
+        Scale factors ϕ̲, ϕ̄.
+    """
+    return -lower * phi, upper * phi
+
+
+@kernel
+def m_transform(gamma, lower, upper):
+    """M(γ), mapping ℝ onto (−ϕ̲, ϕ̄); M(0) = 0 (scalars).
+
+    Parameters
+    ----------
+    gamma : float
+        Transformed error.
+    lower, upper : float
+        Scale factors.
+    """
+    g = gamma + 0.5 * math.log(lower / upper)
+    # Divided through by e^{abs(g)} so that a large γ cannot overflow.
+    e2 = math.exp(-2.0 * abs(g))
+    if g >= 0:
+        return (upper - lower * e2) / (1.0 + e2)
+    return (upper * e2 - lower) / (e2 + 1.0)
+
+
+@kernel
+def m_inverse(beta, lower, upper):
+    """γ = M⁻¹(β) = ½ ln(ϕ̄β + ϕ̄ϕ̲) − ½ ln(ϕ̄ϕ̲ − ϕ̲β), for −ϕ̲ < β < ϕ̄ (NaN outside).
+
+    Parameters
+    ----------
+    beta : float
+        Normalized error e/φ.
+    lower, upper : float
+        Scale factors.
+    """
+    a = upper * beta + upper * lower
+    b = upper * lower - lower * beta
+    if a <= 0.0 or b <= 0.0:
+        return math.nan
+    return 0.5 * math.log(a) - 0.5 * math.log(b)
+
+
+@kernel
+def eta_value(beta, phi, lower, upper):
+    """η = (ϕ̲ + ϕ̄) / (2φ(β + ϕ̲)(ϕ̄ − β)) (scalars).
+
+    Parameters
+    ----------
+    beta : float
+        Normalized error.
+    phi : float
+        φ(t).
+    lower, upper : float
+        Scale factors.
+    """
+    return (lower + upper) / (2.0 * phi * (beta + lower) * (upper - beta))
+
+
+@kernel
+def eta_inverse_value(e, phi, lower, upper):
+    """h = η⁻¹ = 2(e + ϕ̲φ)(ϕ̄φ − e) / ((ϕ̲ + ϕ̄)φ), finite at and beyond the bound.
+
+    Parameters
+    ----------
+    e : float
+        Tracking error.
+    phi : float
+        φ(t).
+    lower, upper : float
+        Scale factors.
+    """
+    return 2.0 * (e + lower * phi) * (upper * phi - e) / ((lower + upper) * phi)
+
+
+@kernel
+def eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h):
+    """ḣ, the time derivative of η⁻¹ (spec §5), given h = η⁻¹ at the same point.
+
+    Parameters
+    ----------
+    e, e_dot : float
+        Tracking error and its rate.
+    phi, phi_dot : float
+        φ and φ̇.
+    lower, upper : float
+        Scale factors.
+    h : float
+        :func:`eta_inverse_value` at the same point.
+    """
+    return (
+        2.0
+        / (lower + upper)
+        * (
+            ((upper - lower) * phi - 2.0 * e) * e_dot
+            + (2.0 * lower * upper * phi + (upper - lower) * e) * phi_dot
+        )
+        / phi
+        - h * phi_dot / phi
+    )
+
+
+# --- numpy forms: ufuncs over the scalars above --------------------------------------------
+
+_F3 = ["float64(float64, float64, float64)"]
+_F4 = ["float64(float64, float64, float64, float64)"]
+
+
+@numba.vectorize(_F4, cache=True)
+def _phi(t, phi0, phi_inf, delta):
+    return phi_terms(t, phi0, phi_inf, delta)[0]
+
+
+@numba.vectorize(_F4, cache=True)
+def _phi_dot(t, phi0, phi_inf, delta):
+    return phi_terms(t, phi0, phi_inf, delta)[1]
+
+
+@numba.vectorize(_F4, cache=True)
+def _phi_ddot(t, phi0, phi_inf, delta):
+    return phi_terms(t, phi0, phi_inf, delta)[2]
+
+
+@numba.vectorize(["float64(float64, float64)"], cache=True)
+def _band_lo(phi, lower):
+    return band_edges(phi, lower, 1.0)[0]
+
+
+@numba.vectorize(["float64(float64, float64)"], cache=True)
+def _band_hi(phi, upper):
+    return band_edges(phi, 1.0, upper)[1]
+
+
+@numba.vectorize(_F3, cache=True)
+def _transform(gamma, lower, upper):
+    return m_transform(gamma, lower, upper)
+
+
+@numba.vectorize(_F3, cache=True)
+def _inverse_transform(beta, lower, upper):
+    return m_inverse(beta, lower, upper)
+
+
+@numba.vectorize(_F4, cache=True)
+def _eta(beta, phi, lower, upper):
+    return eta_value(beta, phi, lower, upper)
+
+
+@numba.vectorize(_F4, cache=True)
+def _eta_inverse(e, phi, lower, upper):
+    return eta_inverse_value(e, phi, lower, upper)
+
+
+@numba.vectorize(["float64(float64, float64, float64, float64, float64, float64, float64)"],
+                 cache=True)  # fmt: skip
+def _eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, h):
+    return eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h)
+
+
+def _col(param, like):
+    # A per-axis (3,) parameter against a (3, B) signal: make it a column.
+    param = np.asarray(param, dtype=float)
+    if np.ndim(like) == 2 and param.ndim == 1:
+        return param[:, None]
+    return param
+
+
 def performance_function(t, phi0, phi_inf, delta):
-    """φ(t), φ̇(t), φ̈(t) of φ = (φ₀ − φ∞) e^{−δt} + φ∞.
+    """φ(t), φ̇(t), φ̈(t) of φ = (φ₀ − φ∞) e^{−δt} + φ∞ (numpy form of :func:`phi_terms`).
 
     Parameters
     ----------
@@ -125,16 +402,12 @@ def performance_function(t, phi0, phi_inf, delta):
     phi0, phi_inf, delta : ndarray
         Parameters (broadcast against ``t``).
     """
-    decay = (phi0 - phi_inf) * np.exp(-delta * t)
-    return decay + phi_inf, -delta * decay, delta * delta * decay
-
-
-def _epsilon(lower, upper):
-    return 0.5 * np.log(lower / upper)
+    args = (t, phi0, phi_inf, delta)
+    return _phi(*args), _phi_dot(*args), _phi_ddot(*args)
 
 
 def transform(gamma, lower, upper):
-    """M(γ), mapping ℝ onto (−ϕ̲, ϕ̄); M(0) = 0.
+    """M(γ), mapping ℝ onto (−ϕ̲, ϕ̄) (numpy form of :func:`m_transform`).
 
     Parameters
     ----------
@@ -143,17 +416,11 @@ def transform(gamma, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    lower, upper = column(lower, gamma), column(upper, gamma)
-    g = gamma + _epsilon(lower, upper)
-    # Divided through by e^{|g|} so that large |γ| cannot overflow.
-    e2 = np.exp(-2.0 * np.abs(g))
-    pos = (upper - lower * e2) / (1.0 + e2)
-    neg = (upper * e2 - lower) / (e2 + 1.0)
-    return np.where(g >= 0, pos, neg)
+    return _transform(gamma, _col(lower, gamma), _col(upper, gamma))
 
 
 def inverse_transform(beta, lower, upper):
-    """γ = M⁻¹(β) = ½ ln(ϕ̄β + ϕ̄ϕ̲) − ½ ln(ϕ̄ϕ̲ − ϕ̲β), defined for −ϕ̲ < β < ϕ̄.
+    """γ = M⁻¹(β), defined for −ϕ̲ < β < ϕ̄ (numpy form of :func:`m_inverse`).
 
     Parameters
     ----------
@@ -162,12 +429,11 @@ def inverse_transform(beta, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    lower, upper = column(lower, beta), column(upper, beta)
-    return 0.5 * np.log(upper * beta + upper * lower) - 0.5 * np.log(upper * lower - lower * beta)
+    return _inverse_transform(beta, _col(lower, beta), _col(upper, beta))
 
 
 def eta(beta, phi, lower, upper):
-    """η = (ϕ̲ + ϕ̄) / (2φ(β + ϕ̲)(ϕ̄ − β)), so that γ̇ = η(ė − e φ̇/φ).
+    """η, so that γ̇ = η(ė − e φ̇/φ) (numpy form of :func:`eta_value`).
 
     Parameters
     ----------
@@ -178,12 +444,11 @@ def eta(beta, phi, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    lower, upper = column(lower, beta), column(upper, beta)
-    return (lower + upper) / (2.0 * phi * (beta + lower) * (upper - beta))
+    return _eta(beta, phi, _col(lower, beta), _col(upper, beta))
 
 
 def eta_inverse(e, phi, lower, upper):
-    """h = η⁻¹ = 2(e + ϕ̲φ)(ϕ̄φ − e) / ((ϕ̲ + ϕ̄)φ), finite at and beyond the bound.
+    """h = η⁻¹ (numpy form of :func:`eta_inverse_value`).
 
     Parameters
     ----------
@@ -194,12 +459,12 @@ def eta_inverse(e, phi, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    lower, upper = column(lower, e), column(upper, e)
-    return 2.0 * (e + lower * phi) * (upper * phi - e) / ((lower + upper) * phi)
+    return _eta_inverse(e, phi, _col(lower, e), _col(upper, e))
 
 
 def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, *, h=None):
-    """ḣ, the time derivative of :func:`eta_inverse` (spec §5).
+    """ḣ, the time derivative of :func:`eta_inverse` (numpy form of
+    :func:`eta_inverse_rate_value`).
 
     Parameters
     ----------
@@ -212,16 +477,7 @@ def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, *, h=None):
     h : ndarray, optional
         :func:`eta_inverse` at the same point, if the caller has it already.
     """
-    lower, upper = column(lower, e), column(upper, e)
+    lower, upper = _col(lower, e), _col(upper, e)
     if h is None:
         h = eta_inverse(e, phi, lower, upper)
-    return (
-        2.0
-        / (lower + upper)
-        * (
-            ((upper - lower) * phi - 2.0 * e) * e_dot
-            + (2.0 * lower * upper * phi + (upper - lower) * e) * phi_dot
-        )
-        / phi
-        - h * phi_dot / phi
-    )
+    return _eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, h)

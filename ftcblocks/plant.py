@@ -37,6 +37,7 @@ __all__ = [
     "thruster_pseudo_inverse",
     "validate_thruster_matrix",
     "attitude_plant",
+    "model_params",
     "rk4_step",
 ]
 
@@ -400,8 +401,8 @@ def plant_output(t, x, u, p, y, info):
 def attitude_plant(
     model: PlantModel | None = None,
     *,
-    timebase: str = "continuous",
-    h: float | None = None,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
     substeps: int = 1,
     divergence_limit: float = 1e6,
     name: str = "plant",
@@ -412,12 +413,13 @@ def attitude_plant(
     ----------
     model : PlantModel, optional
         Inertias, orbit rate, σ and J (the paper's defaults if omitted).
-    timebase : {'continuous', 'sampled'}
-        ``'continuous'``: ẋ = (χ₂, f + J u_a + d).  ``'sampled'``: a discrete block of step
-        ``h`` whose update integrates the continuous plant over one step with its inputs held
-        (zero-order hold), by RK4 with ``substeps`` sub-steps.
+    timebase : {'sampled', 'continuous'}
+        ``'sampled'`` (the default of every block): a discrete block of step ``h`` whose
+        update integrates the continuous plant over one step with its inputs held
+        (zero-order hold), by RK4 with ``substeps`` sub-steps.  ``'continuous'``:
+        ẋ = (χ₂, f + J u_a + d).
     h : float, optional
-        Sample time [s], required for ``'sampled'``.
+        Sample time [s] of ``'sampled'`` (default 1 ms; ignored for ``'continuous'``).
     substeps : int, optional
         RK4 sub-steps per sample (sampled timebase).
     divergence_limit : float, optional
@@ -493,3 +495,38 @@ def _check_sigma(value, key):
 
 def _check_J(value, key):
     return validate_thruster_matrix(value, name=key)
+
+
+def _pseudo_inverse_of_model(values):
+    return thruster_pseudo_inverse(values["model.J"])
+
+
+def model_params(m: int, plant: PlantModel | None = None, *, pseudo_inverse: bool = True
+                 ) -> list[Param]:  # fmt: skip
+    """The nominal-model entries of a block's parameter layout.
+
+    ``model.k`` (3), ``model.omega0``, ``model.sigma``, ``model.J`` (3 × m), each falling
+    back to the true plant's ``plant.*`` key and, when neither is given (a block used
+    alone), to ``plant``'s values; then (if ``pseudo_inverse``) J⁺ (m × 3) derived from the
+    nominal J at packing time.
+
+    Parameters
+    ----------
+    m : int
+        Number of thrusters.
+    plant : PlantModel, optional
+        Values used when neither key is in the parameter dict (the paper's if omitted).
+    pseudo_inverse : bool, optional
+        Append the derived entry ``model.J_pinv``.
+    """
+    plant = PlantModel() if plant is None else plant
+    entries = [
+        Param("model.k", (3,), fallback="plant.k", default=plant.k),
+        Param("model.omega0", (), fallback="plant.omega0", check=_check_omega0,
+              default=plant.omega0),
+        Param("model.sigma", (), fallback="plant.sigma", check=_check_sigma, default=plant.sigma),
+        Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=plant.J),
+    ]  # fmt: skip
+    if pseudo_inverse:
+        entries.append(Param("model.J_pinv", (m, 3), derive=_pseudo_inverse_of_model))
+    return entries

@@ -1,7 +1,21 @@
-"""Signal sources: the attitude reference y_d (with ẏ_d, ÿ_d) and the external disturbance d(t)."""
+"""Signal sources: the attitude reference y_d (with ẏ_d, ÿ_d) and the external disturbance d(t).
+
+A source given in the parametric :class:`Harmonic` form, per axis
+
+    s(t) = offset + a cos(ωt + φ) + b sin(ωt + φ),
+    ṡ(t) = ω [−a sin(ωt + φ) + b cos(ωt + φ)],    s̈(t) = −ω² [a cos(ωt + φ) + b sin(ωt + φ)],
+
+becomes a kernel block whose offsets, amplitudes, frequencies and phases are parameters
+(``reference.offset``, ``.cos``, ``.sin``, ``.frequency``, ``.phase``; the same under
+``disturbance.``), so a batch or a campaign can disperse them.  The paper's
+y_d = [1.8, 0.1, 0.6 cos 1.5t] and d = [1.5 sin t, 2 cos 0.5t, 1] are of this form.  A
+signal given as Python callables becomes a plain Python block (no kernel: the engines fall
+back to calling it).
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -10,9 +24,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector, timebase_dt
+from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
 from .signals import signal_names
 
 __all__ = [
+    "Harmonic",
+    "harmonic_terms",
     "ReferenceSignal",
     "DisturbanceSignal",
     "reference_source",
@@ -47,6 +64,112 @@ def _check_derivative(
             )
 
 
+HARMONIC_FIELDS = ("offset", "cos", "sin", "frequency", "phase")
+
+
+@kernel
+def harmonic_terms(t, offset, a, b, w, phase):
+    """(s, ṡ, s̈) of s = offset + a cos(ωt + φ) + b sin(ωt + φ) on one axis (scalars).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    offset, a, b : float
+        Offset and the cosine and sine amplitudes.
+    w : float
+        Angular frequency ω [rad/s].
+    phase : float
+        Phase φ [rad].
+    """
+    c, s = math.cos(w * t + phase), math.sin(w * t + phase)
+    return offset + a * c + b * s, w * (-a * s + b * c), -w * w * (a * c + b * s)
+
+
+@kernel
+def _harmonic_into(t, p, out, derivatives):
+    # out = (s, ṡ, s̈) per axis for derivatives = 3, (s,) for 1; p = offset, a, b, ω, φ.
+    for i in range(3):
+        v, dv, ddv = harmonic_terms(t, p[i], p[3 + i], p[6 + i], p[9 + i], p[12 + i])
+        out[i] = v
+        if derivatives == 3:
+            out[3 + i] = dv
+            out[6 + i] = ddv
+
+
+@kernel
+def harmonic_reference_output(t, x, u, p, y, info):
+    """Reference kernel: y = (y_d, ẏ_d, ÿ_d) of the harmonic form."""
+    _harmonic_into(t, p, y, 3)
+    return OK
+
+
+@kernel
+def harmonic_disturbance_output(t, x, u, p, y, info):
+    """Disturbance kernel: y = d of the harmonic form."""
+    _harmonic_into(t, p, y, 1)
+    return OK
+
+
+def _check_finite(value, key):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{key} must be finite on every axis; got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class Harmonic:
+    """A per-axis signal offset + a cos(ωt + φ) + b sin(ωt + φ), with its derivatives.
+
+    Parameters
+    ----------
+    offset : array_like, shape (3,)
+        Constant part.
+    cos, sin : array_like, shape (3,)
+        Amplitudes a (of the cosine) and b (of the sine).
+    frequency : array_like, shape (3,)
+        Angular frequency ω [rad/s].
+    phase : array_like, shape (3,)
+        Phase φ [rad].
+    """
+
+    offset: ArrayLike = 0.0
+    cos: ArrayLike = 0.0
+    sin: ArrayLike = 0.0
+    frequency: ArrayLike = 0.0
+    phase: ArrayLike = 0.0
+
+    def __post_init__(self):
+        for key in HARMONIC_FIELDS:
+            object.__setattr__(self, key, as_vector(getattr(self, key), 3, key))
+
+    def _vector(self) -> np.ndarray:
+        return np.concatenate([getattr(self, key) for key in HARMONIC_FIELDS])
+
+    def terms(self, t: float) -> np.ndarray:
+        """(s, ṡ, s̈) at ``t``, shape (3, 3): rows value, rate, acceleration.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        """
+        out = np.empty(9)
+        _harmonic_into(float(t), self._vector(), out, 3)
+        return out.reshape(3, 3)
+
+    def params(self, prefix: str) -> dict:
+        """Parameter dict, keys ``prefix + '.' + field``.
+
+        Parameters
+        ----------
+        prefix : str
+            The source block's name.
+        """
+        return {f"{prefix}.{key}": getattr(self, key) for key in HARMONIC_FIELDS}
+
+
 @dataclass(frozen=True)
 class ReferenceSignal:
     """A desired attitude y_d(t) with its first two derivatives.
@@ -63,6 +186,9 @@ class ReferenceSignal:
         Human-readable formula.
     check_derivatives : bool, optional
         Check ``rate`` and ``acceleration`` against finite differences at a few times.
+    harmonic : Harmonic, optional
+        The parametric form the callables come from (set by :meth:`from_harmonic`): the
+        source block then has a kernel.
     """
 
     value: Vector3Fn
@@ -70,6 +196,7 @@ class ReferenceSignal:
     acceleration: Vector3Fn
     description: str = "user reference"
     check_derivatives: bool = True
+    harmonic: Harmonic | None = None
 
     def __post_init__(self):
         for fn, nm in (
@@ -84,14 +211,31 @@ class ReferenceSignal:
             _check_derivative(self.rate, self.acceleration, "y_d_ddot", times, 1e-4)
 
     @classmethod
+    def from_harmonic(cls, harmonic: Harmonic, description: str) -> ReferenceSignal:
+        """A reference in the parametric form (the source block gets a kernel).
+
+        Parameters
+        ----------
+        harmonic : Harmonic
+            offset + a cos(ωt + φ) + b sin(ωt + φ) per axis.
+        description : str
+            Human-readable formula.
+        """
+        return cls(
+            value=lambda t: harmonic.terms(t)[0],
+            rate=lambda t: harmonic.terms(t)[1],
+            acceleration=lambda t: harmonic.terms(t)[2],
+            description=description,
+            check_derivatives=False,
+            harmonic=harmonic,
+        )
+
+    @classmethod
     def paper(cls) -> ReferenceSignal:
         """The paper's reference y_d = [1.8, 0.1, 0.6 cos 1.5t] rad (spec §6)."""
-        return cls(
-            value=lambda t: np.array([1.8, 0.1, 0.6 * np.cos(1.5 * t)]),
-            rate=lambda t: np.array([0.0, 0.0, -0.9 * np.sin(1.5 * t)]),
-            acceleration=lambda t: np.array([0.0, 0.0, -1.35 * np.cos(1.5 * t)]),
-            description="y_d = [1.8, 0.1, 0.6 cos(1.5 t)] rad",
-            check_derivatives=False,
+        return cls.from_harmonic(
+            Harmonic(offset=[1.8, 0.1, 0.0], cos=[0.0, 0.0, 0.6], frequency=[0.0, 0.0, 1.5]),
+            "y_d = [1.8, 0.1, 0.6 cos(1.5 t)] rad",
         )
 
     @classmethod
@@ -104,14 +248,7 @@ class ReferenceSignal:
             (φ, θ, ψ) [rad].
         """
         att = as_vector(attitude, 3, "attitude")
-        zero = np.zeros(3)
-        return cls(
-            lambda t: att,
-            lambda t: zero,
-            lambda t: zero,
-            description=f"y_d = {att.tolist()} rad (constant)",
-            check_derivatives=False,
-        )
+        return cls.from_harmonic(Harmonic(offset=att), f"y_d = {att.tolist()} rad (constant)")
 
 
 @dataclass(frozen=True)
@@ -124,20 +261,37 @@ class DisturbanceSignal:
         ``value(t) -> (3,)``.
     description : str
         Human-readable formula.
+    harmonic : Harmonic, optional
+        The parametric form ``value`` comes from (set by :meth:`from_harmonic`).
     """
 
     value: Vector3Fn
     description: str = "user disturbance"
+    harmonic: Harmonic | None = None
 
     def __post_init__(self):
         _check_vector_fn(self.value, "d")
 
     @classmethod
+    def from_harmonic(cls, harmonic: Harmonic, description: str) -> DisturbanceSignal:
+        """A disturbance in the parametric form (the source block gets a kernel).
+
+        Parameters
+        ----------
+        harmonic : Harmonic
+            offset + a cos(ωt + φ) + b sin(ωt + φ) per axis.
+        description : str
+            Human-readable formula.
+        """
+        return cls(lambda t: harmonic.terms(t)[0], description=description, harmonic=harmonic)
+
+    @classmethod
     def paper(cls) -> DisturbanceSignal:
         """The paper's d(t) = [1.5 sin t, 2 cos 0.5t, 1] (spec §6)."""
-        return cls(
-            lambda t: np.array([1.5 * np.sin(t), 2.0 * np.cos(0.5 * t), 1.0]),
-            description="d = [1.5 sin t, 2 cos 0.5t, 1]",
+        return cls.from_harmonic(
+            Harmonic(offset=[0.0, 0.0, 1.0], cos=[0.0, 2.0, 0.0], sin=[1.5, 0.0, 0.0],
+                     frequency=[1.0, 0.5, 0.0]),  # fmt: skip
+            "d = [1.5 sin t, 2 cos 0.5t, 1]",
         )
 
     @classmethod
@@ -155,28 +309,35 @@ class DisturbanceSignal:
             The disturbance [rad/s²].
         """
         val = as_vector(value, 3, "disturbance")
-        return cls(lambda t: val, description=f"d = {val.tolist()} (constant)")
+        return cls.from_harmonic(Harmonic(offset=val), f"d = {val.tolist()} (constant)")
 
 
 def _source_block(
     outputs: list[str],
     fn: Callable[[float], np.ndarray],
+    harmonic: Harmonic | None,
+    output_kernel,
     *,
     timebase: str,
     h: float | None,
     name: str,
 ) -> ct.NonlinearIOSystem:
     dt = timebase_dt(timebase, h)
-    return ct.nlsys(
-        None, lambda t, x, u, params: fn(t), inputs=0, outputs=outputs, name=name, dt=dt
-    )
+    if harmonic is None:  # a user's callables: a plain Python block, no kernel
+        return ct.nlsys(
+            None, lambda t, x, u, params: fn(t), inputs=0, outputs=outputs, name=name, dt=dt
+        )
+    layout = ParamLayout([Param(f"{name}.{key}", (3,), check=_check_finite)
+                          for key in HARMONIC_FIELDS])  # fmt: skip
+    kern = Kernel(name, 0, 0, len(outputs), layout, output_kernel)
+    return kernel_system(kern, inputs=[], outputs=outputs, params=harmonic.params(name), dt=dt)
 
 
 def reference_source(
     reference: ReferenceSignal | None = None,
     *,
-    timebase: str = "continuous",
-    h: float | None = None,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
     name: str = "reference",
 ) -> ct.NonlinearIOSystem:
     """The reference as a block with outputs ``yd``, ``yd_dot``, ``yd_ddot`` (3 each).
@@ -184,8 +345,10 @@ def reference_source(
     Parameters
     ----------
     reference : ReferenceSignal, optional
-        The reference (the paper's if omitted).
-    timebase : {'continuous', 'sampled'}
+        The reference (the paper's if omitted).  In the :class:`Harmonic` form the block has
+        a kernel and the parameters ``name + '.offset'``, ``'.cos'``, ``'.sin'``,
+        ``'.frequency'``, ``'.phase'``; given as callables it is a plain Python block.
+    timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
         Sample time [s] for ``'sampled'``.
@@ -200,6 +363,8 @@ def reference_source(
     return _source_block(
         signal_names("yd", 3) + signal_names("yd_dot", 3) + signal_names("yd_ddot", 3),
         out,
+        ref.harmonic,
+        harmonic_reference_output,
         timebase=timebase,
         h=h,
         name=name,
@@ -209,8 +374,8 @@ def reference_source(
 def disturbance_source(
     disturbance: DisturbanceSignal | None = None,
     *,
-    timebase: str = "continuous",
-    h: float | None = None,
+    timebase: str = "sampled",
+    h: float | None = 1e-3,
     name: str = "disturbance",
 ) -> ct.NonlinearIOSystem:
     """The external disturbance as a block with output ``d[0..2]``.
@@ -218,8 +383,9 @@ def disturbance_source(
     Parameters
     ----------
     disturbance : DisturbanceSignal, optional
-        The disturbance (the paper's if omitted).
-    timebase : {'continuous', 'sampled'}
+        The disturbance (the paper's if omitted); in the :class:`Harmonic` form the block
+        has a kernel (parameters as for :func:`reference_source`).
+    timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
         Sample time [s] for ``'sampled'``.
@@ -230,6 +396,8 @@ def disturbance_source(
     return _source_block(
         signal_names("d", 3),
         lambda t: np.asarray(dist.value(t), float),
+        dist.harmonic,
+        harmonic_disturbance_output,
         timebase=timebase,
         h=h,
         name=name,

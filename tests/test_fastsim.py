@@ -114,14 +114,10 @@ def test_batch_equals_single_runs(timebase, sampled_loop, continuous_loop):
 
 
 def test_batch_of_model_parameters_equals_single_runs(sampled_loop):
-    """ω₀ and σ per run in every block that uses the model (the study's variants)."""
+    """ω₀ and σ per run: the plant's keys reach every block that uses the model."""
     omega0 = np.array([0.10312, 1.0312e-3, 0.05])
     sigma = np.array([-1.0, 1.0, 1.0])
-    per_run = {
-        f"{block}.{key}": values
-        for block in ("plant", "observer", "controller")
-        for key, values in (("omega0", omega0), ("sigma", sigma))
-    }
+    per_run = {"plant.omega0": omega0, "plant.sigma": sigma}
     t_final = 0.1
     batch = simulate_batch(sampled_loop, t_final, params_batch=per_run, progress=False)
     assert batch.ok.all()
@@ -165,7 +161,7 @@ def test_batch_with_bound_violations_reports_failed_runs(sampled_loop):
 def test_single_run_violation_like_simulate(on_violation):
     # A fast-shrinking bound makes the as-printed loop leave it early (t ≈ 0.2 s).
     loop = paper_loop("as-printed")
-    params = {"controller.delta": np.full(3, 4.0)}
+    params = {"performance.delta": np.full(3, 4.0)}
     if on_violation == "raise":
         with pytest.raises(BoundViolationError) as fast_err:
             simulate_fast(loop, 0.4, params=params)
@@ -329,18 +325,18 @@ def test_continuous_batch_stops_only_the_failing_run():
     # in a batch only that run is stopped.
     loop = paper_loop("as-printed", timebase="continuous")
     delta = np.array([[0.2, 4.0]] * 3)
-    params = {"controller.delta": delta[:, 1]}
+    params = {"performance.delta": delta[:, 1]}
     with pytest.raises(RuntimeError, match="solve_ivp failed") as fast_err:
         simulate_fast(loop, 0.4, params=params, rtol=RTOL, atol=ATOL)
     with pytest.raises(RuntimeError, match="solve_ivp failed") as ctl_err:
         simulate(loop, 0.4, params=params, rtol=RTOL, atol=ATOL)
     assert str(fast_err.value) == str(ctl_err.value)
-    res = simulate_batch(loop, 0.4, params_batch={"controller.delta": delta}, rtol=RTOL, atol=ATOL)
+    res = simulate_batch(loop, 0.4, params_batch={"performance.delta": delta}, rtol=RTOL, atol=ATOL)
     assert res.ok.tolist() == [True, False]
     assert res.errors[1].run == 1 and 0.1 < res.errors[1].time < 0.4
     assert np.isfinite(res.outputs[:, :, 0]).all()
     assert np.isnan(res.outputs[res.time >= res.errors[1].time][:, :, 1]).all()
-    alone = simulate_fast(loop, 0.4, params={"controller.delta": delta[:, 0]}, rtol=RTOL, atol=ATOL)
+    alone = simulate_fast(loop, 0.4, params={"performance.delta": delta[:, 0]}, rtol=RTOL, atol=ATOL)
     # The survivor took the stiff run's tiny steps and a solver restart: it agrees with its
     # single run to a looser 1e-4 (d̂, a high-gain output, moves most).
     assert_allclose(res.outputs[:, :, 0].T, alone.outputs, rtol=1e-3, atol=1e-4)

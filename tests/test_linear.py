@@ -53,7 +53,7 @@ def test_trim_is_equilibrium(steady):
 
 
 def test_trim_plant_holds_attitude():
-    plant = attitude_plant()
+    plant = attitude_plant(timebase="continuous")
     att, d = np.array([0.3, -0.2, 0.5]), np.array([0.1, -0.4, 0.2])
     op = trim_plant(plant, attitude=att, disturbance=d)
     J = plant.params["plant.J"]

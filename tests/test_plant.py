@@ -114,7 +114,7 @@ def test_sampled_step_matches_scipy(substeps):
     plant = attitude_plant(model, timebase="sampled", h=h, substeps=substeps)
     ua, d = np.array([1.0, -2.0, 0.5, 0.3]), np.array([0.1, 0.2, -0.3])
     x1 = plant._rhs(0.0, X_REF, np.concatenate([ua, d]))
-    cont = attitude_plant(model)
+    cont = attitude_plant(model, timebase="continuous")
     sol = solve_ivp(
         lambda t, x: cont._rhs(t, x, np.concatenate([ua, d])), (0, h), X_REF, rtol=1e-12, atol=1e-14
     )
@@ -141,7 +141,7 @@ def test_divergence_stops_with_time_and_state():
 
 def test_sampled_plant_needs_step():
     with pytest.raises(ValueError, match="sample time"):
-        attitude_plant(timebase="sampled")
+        attitude_plant(timebase="sampled", h=None)
     with pytest.raises(ValueError, match="timebase"):
         attitude_plant(timebase="discrete")
 
@@ -157,3 +157,24 @@ def test_f_batch_of_parameters_equals_columns():
     for j in range(3):
         single = attitude_f(X[:3, j], X[3:, j], k[:, j], omega0[j], sigma[j])
         assert_allclose(batch[:, j], single, rtol=1e-13, atol=1e-15)
+
+
+def test_default_timebase_is_sampled():
+    plant = attitude_plant()
+    assert plant.dt == 1e-3
+
+
+@pytest.mark.parametrize(
+    "key, value, match",
+    [
+        ("plant.J", np.ones((3, 4)), "plant.J has rank 1"),
+        ("plant.omega0", -1.0, "plant.omega0 must be a finite orbit rate"),
+        ("plant.sigma", 0.5, "plant.sigma must be -1"),
+        ("plant.J", np.eye(3, 5), r"plant.J must have shape \(3, 4\)"),
+    ],
+)
+def test_bad_plant_parameters_rejected_before_any_step(key, value, match):
+    """A bad value given at run time raises a ValueError naming its key, at packing time."""
+    plant = attitude_plant()
+    with pytest.raises(ValueError, match=match):
+        plant.dynamics(0.0, X_REF, np.zeros(7), params={key: value})

@@ -22,10 +22,11 @@ def test_divergence_stops_and_reports():
         PlantModel(J=-DEFAULT_THRUSTER_MATRIX), timebase="sampled", h=1e-3, divergence_limit=1e3
     )
     loop = paper_loop(controller="backstepping", plant=plant)
+    nominal = {"model.J": DEFAULT_THRUSTER_MATRIX}  # the controller believes the usual mounting
     with pytest.raises(SimulationDivergedError, match="diverged at t = ") as info:
-        simulate(loop, 1.0)
+        simulate(loop, 1.0, params=nominal)
     assert 0 < info.value.time < 1.0
-    resp = simulate(loop, 1.0, on_violation="truncate")
+    resp = simulate(loop, 1.0, params=nominal, on_violation="truncate")
     assert resp.time[-1] < info.value.time and np.all(np.isfinite(resp.outputs))
 
 

@@ -65,7 +65,8 @@ def open_delay_observer(
     ----------
     params : dict
         The observer block's parameters (keys ``name + '.q'``, ``'.l1'``, ``'.l2'``,
-        ``'.l3'``, ``'.k'``, ``'.omega0'``, ``'.sigma'``, ``'.J'``), e.g.
+        ``'.l3'`` and ``model.k``, ``model.omega0``, ``model.sigma``, ``model.J``, or their
+        ``plant.*`` fallbacks), e.g.
         ``learning_observer(...).params``.
     m : int, optional
         Number of thrusters.
@@ -78,7 +79,13 @@ def open_delay_observer(
         Inputs ``chi1``, ``chi2``, ``u[0..m-1]``, ``dhat_del``, ``xtilde_del``; outputs
         ``dhat``, ``chi2hat``, ``xtilde``; states ``chi2hat`` (3).
     """
-    keys = [f"{name}.{k}" for k in ("q", "l1", "l2", "l3", "k", "omega0", "sigma", "J")]
+    keys = [f"{name}.{k}" for k in ("q", "l1", "l2", "l3")]
+    # The nominal model: model.* keys, falling back to the true plant's plant.*.
+    params = dict(params)
+    for k in ("k", "omega0", "sigma", "J"):
+        if f"model.{k}" not in params and f"plant.{k}" in params:
+            params[f"model.{k}"] = params[f"plant.{k}"]
+    keys += [f"model.{k}" for k in ("k", "omega0", "sigma", "J")]
     missing = [k for k in keys if k not in params]
     if missing:
         raise ValueError(
@@ -321,7 +328,8 @@ def exact_delay_response(
         delay = float(info.scenario.observer_gains.delay)
     obs = info.blocks["observer"]
     m = info.blocks["plant"].ninputs - 3
-    open_obs = open_delay_observer(obs.params, m=m, name=obs.name)
+    # The diagram's parameters: the observer reads the plant's plant.* keys.
+    open_obs = open_delay_observer({**loop.params, **obs.params}, m=m, name=obs.name)
     sl = _state_slices(loop)
     parts = []
     for role, _sys in _roles(loop):
