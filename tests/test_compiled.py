@@ -441,3 +441,119 @@ def test_the_documented_example_block_compiles_and_agrees():
     ref = _control(ctrl, 0.2, x0=X0[:6])
     assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
     assert np.abs(res.outputs[3:]).max() == pytest.approx(0.05)  # it did saturate
+
+
+# --- The library's blocks, alone and in the paper's loops -------------------------------
+
+
+def _driver(labels, dt):
+    """A state-space oscillator whose outputs drive ``labels`` with small sinusoids of
+    different amplitudes and phases (a linear block: compiled by the generic ss kernel)."""
+    w = 3.0
+    A = np.array([[0.0, w], [-w, 0.0]])
+    if dt:
+        A = np.array([[np.cos(w * dt), np.sin(w * dt)], [-np.sin(w * dt), np.cos(w * dt)]])
+    n = len(labels)
+    phases = np.linspace(0.0, np.pi, n, endpoint=False) if n else np.zeros(0)
+    amps = 0.05 + 0.25 * (np.arange(n) % 4) / 4
+    C = np.stack([amps * np.cos(phases), amps * np.sin(phases)], axis=1)
+    return ct.ss(A, np.zeros((2, 0)), C, np.zeros((n, 0)), dt=dt, inputs=[], outputs=labels,
+                 name="driver")  # fmt: skip
+
+
+def _alone(role, timebase):
+    from ftcblocks.loop import paper_loop
+
+    loop = paper_loop(timebase=timebase)
+    block = loop.ftc.blocks[role]
+    dt = loop.dt
+    parts = [block]
+    if block.ninputs:
+        parts.append(_driver(list(block.input_labels), dt))
+    diagram = ct.interconnect(parts, inputs=[], outputs=list(block.output_labels), dt=dt,
+                              check_unused=False)  # fmt: skip
+    offset = loop.state_offset[loop.syslist.index(block)]
+    x0 = np.concatenate([loop.ftc.x0[offset : offset + block.nstates], np.ones(len(parts) - 1)])
+    x0 = np.concatenate([x0[: block.nstates], [1.0, 0.0]]) if block.ninputs else x0
+    return diagram, x0
+
+
+ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
+
+
+@pytest.mark.parametrize("role", ROLES)
+def test_each_library_block_alone_sampled(role):
+    diagram, x0 = _alone(role, "sampled")
+    assert compilable(diagram) == {}
+    ref = _control(diagram, 0.1, x0=x0)
+    res = simulate(diagram, 0.1, x0=x0)
+    if diagram.nstates:  # (python-control has no state array for a stateless diagram)
+        assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL)
+    assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
+    assert np.abs(res.outputs).max() > 0  # the block was driven
+
+
+@pytest.mark.parametrize("role", ["plant", "observer", "controller", "fault"])
+def test_each_library_block_alone_continuous(role):
+    diagram, x0 = _alone(role, "continuous")
+    assert compilable(diagram) == {}
+    ref = _control(diagram, 0.1, x0=x0)
+    res = simulate(diagram, 0.1, x0=x0, rtol=RTOL, atol=ATOL)
+    scale = 1 + np.abs(ref.states).max()
+    assert np.abs(res.states - ref.states).max() <= 10 * RTOL * scale
+    assert np.abs(res.outputs - ref.outputs).max() <= 10 * RTOL * (1 + np.abs(ref.outputs).max())
+
+
+def _variants():
+    from ftcblocks.scenarios import scenario_variants
+
+    return list(scenario_variants())
+
+
+@pytest.mark.parametrize("controller", ["ppb", "backstepping"])
+@pytest.mark.parametrize("observer", ["ilo", "tlo"])
+def test_paper_loops_every_variant_sampled(observer, controller):
+    from ftcblocks.loop import paper_loop
+
+    for variant in _variants():
+        loop = paper_loop(variant, observer=observer, controller=controller)
+        assert compilable(loop) == {}
+        ref = _control(loop, 0.1, x0=loop.ftc.x0)
+        res = simulate(loop, 0.1)
+        assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL, err_msg=variant)
+        assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL, err_msg=variant)
+
+
+@pytest.mark.parametrize("controller", ["ppb", "backstepping"])
+@pytest.mark.parametrize("observer", ["ilo", "tlo"])
+def test_paper_loops_continuous(observer, controller):
+    from ftcblocks.loop import paper_loop
+
+    loop = paper_loop(observer=observer, controller=controller, timebase="continuous")
+    ref = _control(loop, 0.05, x0=loop.ftc.x0)
+    res = simulate(loop, 0.05, rtol=RTOL, atol=ATOL)
+    scale = 1 + np.abs(ref.states).max()
+    assert np.abs(res.states - ref.states).max() <= 10 * RTOL * scale
+
+
+def test_paper_batch_over_J_and_inertia_equals_single_runs():
+    # The dispersions the studies need: true J misaligned per run (the model keeps the
+    # nominal J), inertia ratios and fault magnitudes; each batch run = its single run.
+    from ftcblocks.loop import paper_loop
+
+    loop = paper_loop()
+    J = np.asarray(loop.params["plant.J"], float)
+    rng = np.random.default_rng(3)
+    pb = {
+        "plant.J": J[:, :, None] + 0.02 * rng.standard_normal((3, 4, 3)),
+        "plant.k": np.array([[1.0, 0.9, 1.1], [0.0, 0.1, -0.1], [-1.0, -0.9, -1.1]]),
+        "fault.effectiveness": np.array([[0.5, 0.6, 0.4], [1, 1, 0.9], [1, 0.9, 1], [0.7] * 3]),
+    }
+    nominal = {"model.J": J, "model.k": np.array([1.0, 0.0, -1.0])}
+    res = simulate_batch(loop, 0.1, params_batch=pb, params=nominal, keep_states=True)
+    assert res.ok.all()
+    for b in range(3):
+        one = simulate(loop, 0.1, params={**nominal, **_per_run(pb, b)})
+        assert_allclose(res.states[:, :, b].T, one.states, rtol=0, atol=0)
+    ref = _control(loop, 0.1, x0=loop.ftc.x0, params={**nominal, **_per_run(pb, 1)})
+    assert_allclose(res.states[:, :, 1].T, ref.states, rtol=0, atol=SAMPLED_TOL)
