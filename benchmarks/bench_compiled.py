@@ -43,7 +43,8 @@ import numba
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+# This checkout's ftcblocks (not an installed copy), and the limit next to this file.
+sys.path[:0] = [str(HERE.parent), str(HERE)]
 
 from limit import PAPER, simulate_limit, simulate_limit_batch  # noqa: E402
 

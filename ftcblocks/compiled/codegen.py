@@ -259,42 +259,6 @@ def check_outputs(y, info):
 
 
 @numba.njit(cache=True, nogil=True)
-def run_one_sampled(T, x0, p, every, keep, out, states, r, status, ftime, finfo, fwhere):
-    x = x0.copy()
-    xn = np.empty(NSTATES)
-    buf = np.zeros(NBUF)
-    y = np.empty(NOUT)
-    info = np.zeros(INFO)
-    where = np.zeros(1, np.int64)
-    keep_states = states.shape[0] > 0
-    j = 0
-    for k in range(T.size):
-        t = T[k]
-        code = outputs_pass(t, x, p, buf, info, where)
-        if code == 0:
-            diagram_outputs(buf, y)
-            code = check_outputs(y, info)
-            if code != 0:
-                where[0] = -1
-        if code == 0:
-            code = state_pass(t, x, p, buf, xn, info, where)
-        if code != 0:
-            status[r] = code
-            ftime[r] = t
-            finfo[r, :] = info
-            fwhere[r] = where[0]
-            return
-        if k % every == 0:
-            for i in range(keep.size):
-                out[j, i, r] = y[keep[i]]
-            if keep_states:
-                for i in range(NSTATES):
-                    states[j, i, r] = x[i]
-            j += 1
-        x, xn = xn, x
-
-
-@numba.njit(cache=True, nogil=True)
 def run_sampled(T, X0, P, every, keep, out, states, runs, status, ftime, finfo, fwhere):
     for q in range(runs.size):
         r = runs[q]
@@ -384,6 +348,60 @@ def kernel_modules(plan: DiagramPlan) -> tuple[str, ...]:
     return tuple(sorted(names))
 
 
+def _views(plan: DiagramPlan) -> list[str]:
+    """Named views of one run's buffers, made once per run (slicing at every step costs
+    reference-count updates that dominate small kernels)."""
+    lines = []
+    for bp in plan.blocks:
+        i = bp.index
+        lines.append(f"    x_{i} = x[{bp.states[0]}:{bp.states[1]}]")
+        lines.append(f"    xn_{i} = xn[{bp.states[0]}:{bp.states[1]}]")
+        lines.append(f"    u_{i} = buf[{bp.inputs[0]}:{bp.inputs[1]}]")
+        lines.append(f"    y_{i} = buf[{bp.outputs[0]}:{bp.outputs[1]}]")
+        lines.append(f"    p_{i} = p[{bp.params[0]}:{bp.params[1]}]")
+    return lines
+
+
+def _calls(plan: DiagramPlan, alias, *, views: bool, indent: str, fail: list[str]):
+    """Lines of the outputs pass and of the state pass (``fail``: lines run on a failure,
+    with ``{i}`` the block index)."""
+
+    def ref(bp, kind):
+        if views:
+            return f"{kind}_{bp.index}"
+        lo, hi = {
+            "x": bp.states,
+            "xn": bp.states,
+            "u": bp.inputs,
+            "y": bp.outputs,
+            "p": bp.params,
+        }[kind]
+        return f"{'buf' if kind in ('u', 'y') else kind}[{lo}:{hi}]"
+
+    def call(fn, bp, dst):
+        args = f"t, {ref(bp, 'x')}, {ref(bp, 'u')}, {ref(bp, 'p')}, {ref(bp, dst)}, info"
+        return [f"{indent}code = {alias(fn)}({args})", f"{indent}if code != 0:"] + [
+            indent + "    " + line.format(i=bp.index) for line in fail
+        ]
+
+    out = []
+    for i in plan.order:
+        bp = plan.blocks[i]
+        out.append(f"{indent}# block {bp.index}")
+        out += _gather_lines(bp, indent)
+        if bp.kernel.noutputs:
+            out += call(bp.kernel.output, bp, "y")
+    if plan.late:
+        out.append(f"{indent}# inputs read before their sources were computed (no feedthrough)")
+        for i in plan.late:
+            out += _gather_lines(plan.blocks[i], indent)
+    state = []
+    for bp in plan.blocks:
+        if bp.kernel.nstates:
+            state += call(bp.kernel.state_function, bp, "xn")
+    return out, state
+
+
 def generate_source(plan: DiagramPlan) -> str:
     """The generated module's source text.
 
@@ -402,41 +420,59 @@ def generate_source(plan: DiagramPlan) -> str:
             imports[ref] = f"_k{len(imports)}"
         return imports[ref]
 
+    # The passes as functions (the continuous right-hand side and output times).
+    fail = ["where[0] = {i}", "return code"]
+    out_lines, state_lines = _calls(plan, alias, views=False, indent="    ", fail=fail)
     outputs = ["", "", "@numba.njit(cache=True, nogil=True)"]
     outputs.append("def outputs_pass(t, x, p, buf, info, where):")
+    outputs += out_lines + ["    return 0"]
     state = ["", "", "@numba.njit(cache=True, nogil=True)"]
     state.append("def state_pass(t, x, p, buf, xn, info, where):")
-    for i in plan.order:
-        bp = plan.blocks[i]
-        outputs.append(f"    # block {bp.index}")
-        outputs += _gather_lines(bp, "    ")
-        if bp.kernel.noutputs:
-            args = (
-                f"t, x[{bp.states[0]}:{bp.states[1]}], buf[{bp.inputs[0]}:{bp.inputs[1]}], "
-                f"p[{bp.params[0]}:{bp.params[1]}], buf[{bp.outputs[0]}:{bp.outputs[1]}], info"
-            )
-            outputs.append(f"    code = {alias(bp.kernel.output)}({args})")
-            outputs.append("    if code != 0:")
-            outputs.append(f"        where[0] = {bp.index}")
-            outputs.append("        return code")
-    if plan.late:
-        outputs.append("    # inputs read before their sources were computed (no feedthrough)")
-        for i in plan.late:
-            outputs += _gather_lines(plan.blocks[i], "    ")
-    outputs.append("    return 0")
-    for bp in plan.blocks:
-        if not bp.kernel.nstates:
-            continue
-        fn = bp.kernel.state_function
-        args = (
-            f"t, x[{bp.states[0]}:{bp.states[1]}], buf[{bp.inputs[0]}:{bp.inputs[1]}], "
-            f"p[{bp.params[0]}:{bp.params[1]}], xn[{bp.states[0]}:{bp.states[1]}], info"
-        )
-        state.append(f"    code = {alias(fn)}({args})")
-        state.append("    if code != 0:")
-        state.append(f"        where[0] = {bp.index}")
-        state.append("        return code")
-    state.append("    return 0")
+    state += state_lines + ["    return 0"]
+    # The sampled run: views made once, the passes inlined in the time loop.
+    fail = ["blk = {i}", "break"]
+    out_lines, state_lines = _calls(plan, alias, views=True, indent="            ", fail=fail)
+    run = [
+        "",
+        "",
+        "@numba.njit(cache=True, nogil=True)",
+        "def run_one_sampled(T, x0, p, every, keep, out, states, r, status, ftime, finfo, fwhere):",
+        "    x = x0.copy()",
+        "    xn = np.empty(NSTATES)",
+        "    buf = np.zeros(NBUF)",
+        "    y = np.empty(NOUT)",
+        "    info = np.zeros(INFO)",
+        "    keep_states = states.shape[0] > 0",
+        *_views(plan),
+        "    j = 0",
+        "    for k in range(T.size):",
+        "        t = T[k]",
+        "        code = 0",
+        "        blk = -1",
+        "        while True:  # one pass; break at the first failure",
+        *out_lines,
+        "            diagram_outputs(buf, y)",
+        "            code = check_outputs(y, info)",
+        "            if code != 0:",
+        "                break",
+        *state_lines,
+        "            break",
+        "        if code != 0:",
+        "            status[r] = code",
+        "            ftime[r] = t",
+        "            finfo[r, :] = info",
+        "            fwhere[r] = blk",
+        "            return",
+        "        if k % every == 0:",
+        "            for i in range(keep.size):",
+        "                out[j, i, r] = y[keep[i]]",
+        "            if keep_states:",
+        "                for i in range(NSTATES):",
+        "                    states[j, i, r] = x[i]",
+        "            j += 1",
+        "        for i in range(NSTATES):",
+        "            x[i] = xn[i]",
+    ]
     diag = ["", "", "@numba.njit(cache=True, nogil=True)", "def diagram_outputs(buf, y):"]
     diag += [f"    y[{j}] = {_sum(terms, 'buf')}" for j, terms in enumerate(plan.outputs)]
     diag.append("    return None")
@@ -458,4 +494,4 @@ def generate_source(plan: DiagramPlan) -> str:
         f"NPARAMS = {plan.nparams}",
         "INFO = 3",
     ]
-    return "\n".join(head + outputs + state + diag) + "\n" + _RUNTIME
+    return "\n".join(head + outputs + state + diag) + "\n" + _RUNTIME + "\n".join(run) + "\n"
