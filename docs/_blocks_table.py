@@ -8,7 +8,7 @@ from pathlib import Path
 def _blocks():
     from ftcblocks.controllers import backstepping_controller, ppb_controller
     from ftcblocks.faults import actuator_fault
-    from ftcblocks.loop import tracking_monitor
+    from ftcblocks.monitor import tracking_monitor
     from ftcblocks.observers import learning_observer
     from ftcblocks.plant import attitude_plant
     from ftcblocks.sources import disturbance_source, reference_source
@@ -25,7 +25,7 @@ def _blocks():
          backstepping_controller()),
         ("reference_source", "ftcblocks.sources.reference_source", reference_source()),
         ("disturbance_source", "ftcblocks.sources.disturbance_source", disturbance_source()),
-        ("tracking_monitor", "ftcblocks.loop.tracking_monitor", tracking_monitor()),
+        ("tracking_monitor", "ftcblocks.monitor.tracking_monitor", tracking_monitor()),
     ]
 
 
@@ -48,7 +48,9 @@ def write(path: Path) -> None:
              "   * - Block", "     - Inputs", "     - Outputs", "     - States",
              "     - Parameter keys"]
     for title, target, sys in _blocks():
-        params = ", ".join(f"``{k}``" for k in sys.params) or "(none)"
+        kern = getattr(sys, "kernel", None)
+        keys = list(dict.fromkeys(kern.layout.keys)) if kern is not None else list(sys.params)
+        params = ", ".join(f"``{k}``" for k in keys) or "(none)"
         lines += [f"   * - :func:`{title} <{target}>`", f"     - {_bases(sys.input_labels)}",
                   f"     - {_bases(sys.output_labels)}", f"     - {sys.nstates}",
                   f"     - {params}"]

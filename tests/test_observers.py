@@ -106,3 +106,101 @@ def test_tlo_is_ilo_without_l3():
     tlo = LearningObserverGains.paper_tlo()
     assert_allclose(tlo.l3, 0)
     assert_allclose(tlo.l2, LearningObserverGains.paper_ilo().l2)
+
+
+@pytest.mark.parametrize("l1", [1.2, -1.0, [0.5, 1.0, 0.5]])
+def test_unstable_learning_gain_rejected(l1):
+    """abs(l1) >= 1 makes the neutral chain d(t) = l1 d(t - T) + ... unstable."""
+    with pytest.raises(ValueError, match=r"abs\(l1\) < 1"):
+        LearningObserverGains(l1=l1)
+
+
+def test_one_builder_per_timebase():
+    from ftcblocks.observers import continuous_learning_observer, sampled_learning_observer
+
+    s, c = sampled_learning_observer(h=1e-3), continuous_learning_observer(pade_order=3)
+    assert s.dt == 1e-3 and s.nstates == 3 + 6 * 20
+    assert c.dt == 0 and c.nstates == 3 + 6 * 3
+    assert learning_observer().nstates == s.nstates  # the default: sampled, h = 1 ms
+    with pytest.raises(ValueError, match="timebase"):
+        learning_observer(timebase="discrete")
+
+
+def numpy_observer_rhs(x, u, gains, n, A, B, C, D):
+    """The continuous observer of spec §4 with Padé delays, in numpy (independent reference)."""
+    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
+
+    model = PlantModel()
+    chi1, chi2, ucmd = u[:3], u[3:6], u[6:]
+    chi2hat = x[:3]
+    pd, px = x[3 : 3 + 3 * n].reshape(n, 3), x[3 + 3 * n :].reshape(n, 3)
+    xt = chi2 - chi2hat
+    # d̂ = l1 (C pd + D d̂) + l2 x̃ + l3 (C px + D x̃), solved for d̂
+    dhat = (gains.l1 * (C @ pd) + gains.l2 * xt + gains.l3 * (C @ px + D * xt)) / (
+        1 - gains.l1 * D
+    )
+    f = attitude_f(chi1, chi2, model.k, model.omega0, model.sigma)
+    rate = f + DEFAULT_THRUSTER_MATRIX @ ucmd + gains.q * xt + dhat
+    dpd, dpx = A @ pd + np.outer(B, dhat), A @ px + np.outer(B, xt)
+    return dhat, np.concatenate([rate, dpd.ravel(), dpx.ravel()])
+
+
+@pytest.mark.parametrize("order", [1, 4])
+def test_continuous_kernel_against_numpy_reference(order):
+    gains = LearningObserverGains.paper_ilo()
+    block = learning_observer(gains, timebase="continuous", pade_order=order)
+    A, B, C, D = pade_realization(gains.delay, order)
+    rng = np.random.default_rng(order)
+    x, u = rng.normal(size=block.nstates), rng.normal(size=10)
+    dhat, rhs = numpy_observer_rhs(x, u, gains, order, A, B, C, D)
+    assert_allclose(block.output(0.0, x, u)[:3], dhat, rtol=1e-12, atol=1e-12)
+    assert_allclose(block.output(0.0, x, u)[3:], x[:3], rtol=0)
+    assert_allclose(block.dynamics(0.0, x, u), rhs, rtol=1e-11, atol=1e-11)
+
+
+def test_sampled_update_against_numpy_reference():
+    """One sampled update: forward Euler on χ̂₂, registers shifted by one, newest first."""
+    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
+
+    gains = LearningObserverGains.paper_ilo()
+    block = learning_observer(gains, h=1e-3)
+    N, model = 20, PlantModel()
+    rng = np.random.default_rng(9)
+    x, u = rng.normal(size=block.nstates), rng.normal(size=10)
+    dh, xh = x[3 : 3 + 3 * N].reshape(N, 3), x[3 + 3 * N :].reshape(N, 3)
+    xt = u[3:6] - x[:3]
+    dhat = gains.l1 * dh[-1] + gains.l2 * xt + gains.l3 * xh[-1]
+    f = attitude_f(u[:3], u[3:6], model.k, model.omega0, model.sigma)
+    chi2hat = x[:3] + 1e-3 * (f + DEFAULT_THRUSTER_MATRIX @ u[6:] + gains.q * xt + dhat)
+    expected = np.concatenate(
+        [chi2hat, np.vstack([dhat, dh[:-1]]).ravel(), np.vstack([xt, xh[:-1]]).ravel()]
+    )
+    assert_allclose(block.dynamics(0.0, x, u), expected, rtol=1e-13, atol=1e-13)
+    assert_allclose(block.output(0.0, x, u)[:3], dhat, rtol=1e-14)
+
+
+def test_nominal_model_keys():
+    """The observer reads model.J, falling back to plant.J, falling back to its own plant."""
+    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX
+
+    block = learning_observer()
+    rng = np.random.default_rng(2)
+    x, u = rng.normal(size=block.nstates), rng.normal(size=10)
+    J2 = 1.1 * DEFAULT_THRUSTER_MATRIX
+    base = block.dynamics(0.0, x, u)
+    via_plant = block.dynamics(0.0, x, u, params={"plant.J": J2})
+    via_model = block.dynamics(0.0, x, u, params={"model.J": J2, "plant.J": DEFAULT_THRUSTER_MATRIX})
+    assert_allclose(via_plant, via_model, rtol=1e-15)
+    assert_allclose(via_plant[:3] - base[:3], 1e-3 * 0.1 * DEFAULT_THRUSTER_MATRIX @ u[6:],
+                    rtol=1e-9)  # fmt: skip
+    assert "observer.J" not in block.params and "plant.J" not in block.params
+
+
+def test_numpy_helpers_call_the_same_law():
+    from ftcblocks.observers import learning_law
+
+    rng = np.random.default_rng(0)
+    a, b, c = rng.normal(size=(3, 3, 5))
+    l1, l2, l3 = np.array([0.88, 0.5, 0.1]), np.full(3, 9.0), np.full(3, 13.0)
+    assert_allclose(learning_law(a, b, c, l1, l2, l3),
+                    l1[:, None] * a + l2[:, None] * b + l3[:, None] * c, rtol=1e-15)  # fmt: skip

@@ -119,3 +119,28 @@ def test_initial_error_outside_bound_rejected():
     pf.check_initial_error([0.5, -0.9, 0.0])
     with pytest.raises(ValueError, match="axis 0 is -1.3 rad, outside"):
         pf.check_initial_error([-1.3, 0.05, 0.6])
+
+
+@pytest.mark.parametrize("t", [0.0, 0.4, 10.0])
+def test_performance_function_closed_form(t):
+    phi0, phi_inf, delta = np.array([2.9, 2.0, 1.5]), np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.5, 1.0])
+    phi, phi_dot, phi_ddot = performance_function(t, phi0, phi_inf, delta)
+    decay = (phi0 - phi_inf) * np.exp(-delta * t)
+    assert_allclose(phi, decay + phi_inf, rtol=1e-15)
+    assert_allclose(phi_dot, -delta * decay, rtol=1e-15)
+    assert_allclose(phi_ddot, delta**2 * decay, rtol=1e-15)
+
+
+def test_band_edges_are_the_scaled_bound():
+    pf = PerformanceFunction(lower=[1.0, 0.5, 0.2], upper=[0.3, 1.0, 0.9])
+    t = np.array([0.0, 1.0, 5.0])
+    lo, hi = pf.band(t)
+    phi = (pf.phi0[:, None] - pf.phi_inf[:, None]) * np.exp(-pf.delta[:, None] * t) + 0.1
+    assert_allclose(lo, -pf.lower[:, None] * phi, rtol=1e-15)
+    assert_allclose(hi, pf.upper[:, None] * phi, rtol=1e-15)
+
+
+def test_params_use_the_one_bound_namespace():
+    assert set(PerformanceFunction().params()) == {
+        f"performance.{k}" for k in ("phi0", "phi_inf", "delta", "lower", "upper")
+    }
