@@ -124,7 +124,9 @@ def _check_no_stuck_stateless(value, key):
 def _check_duty(value, key):
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)) or np.any((arr < 0) | (arr > 1)):
-        raise ValueError(f"{key} is the fraction of windows with the fault: in [0, 1]; got {value!r}")
+        raise ValueError(
+            f"{key} is the fraction of windows with the fault: in [0, 1]; got {value!r}"
+        )
     return arr
 
 

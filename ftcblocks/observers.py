@@ -40,7 +40,7 @@ from scipy.linalg import matrix_balance
 
 from ._validation import as_positive_scalar, as_vector, step_count
 from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
-from .plant import PlantModel, attitude_f, attitude_f_terms, model_params
+from .plant import PlantModel, attitude_f_terms, model_params
 from .signals import signal_names
 
 __all__ = [
@@ -259,8 +259,8 @@ def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
                         np.asarray(model_k, float).reshape(3), [float(omega0), float(sigma)],
                         np.asarray(J, float).reshape(-1)])  # fmt: skip
     out = np.empty(3)
-    _observer_rate_into(*(np.ascontiguousarray(a, dtype=float) for a in (chi1, chi2, chi2hat, u, dhat)),
-                        p, out)  # fmt: skip
+    signals = [np.ascontiguousarray(a, dtype=float) for a in (chi1, chi2, chi2hat, u, dhat)]
+    _observer_rate_into(*signals, p, out)
     return out
 
 
@@ -534,9 +534,7 @@ def learning_observer(
     if timebase == "sampled":
         return sampled_learning_observer(gains, plant=plant, h=h, name=name)
     if timebase == "continuous":
-        return continuous_learning_observer(
-            gains, plant=plant, pade_order=pade_order, name=name
-        )
+        return continuous_learning_observer(gains, plant=plant, pade_order=pade_order, name=name)
     raise ValueError(f"timebase must be 'sampled' or 'continuous'; got {timebase!r}")
 
 

@@ -141,7 +141,6 @@ class PerformanceFunction:
         }
 
 
-
 #: Prefix of the bound's parameter keys, shared by the PPB controller and the monitor.
 PERFORMANCE_PREFIX = "performance"
 

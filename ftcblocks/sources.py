@@ -289,8 +289,12 @@ class DisturbanceSignal:
     def paper(cls) -> DisturbanceSignal:
         """The paper's d(t) = [1.5 sin t, 2 cos 0.5t, 1] (spec §6)."""
         return cls.from_harmonic(
-            Harmonic(offset=[0.0, 0.0, 1.0], cos=[0.0, 2.0, 0.0], sin=[1.5, 0.0, 0.0],
-                     frequency=[1.0, 0.5, 0.0]),  # fmt: skip
+            Harmonic(
+                offset=[0.0, 0.0, 1.0],
+                cos=[0.0, 2.0, 0.0],
+                sin=[1.5, 0.0, 0.0],
+                frequency=[1.0, 0.5, 0.0],
+            ),  # fmt: skip
             "d = [1.5 sin t, 2 cos 0.5t, 1]",
         )
 

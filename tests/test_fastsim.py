@@ -336,7 +336,9 @@ def test_continuous_batch_stops_only_the_failing_run():
     assert res.errors[1].run == 1 and 0.1 < res.errors[1].time < 0.4
     assert np.isfinite(res.outputs[:, :, 0]).all()
     assert np.isnan(res.outputs[res.time >= res.errors[1].time][:, :, 1]).all()
-    alone = simulate_fast(loop, 0.4, params={"performance.delta": delta[:, 0]}, rtol=RTOL, atol=ATOL)
+    alone = simulate_fast(
+        loop, 0.4, params={"performance.delta": delta[:, 0]}, rtol=RTOL, atol=ATOL
+    )
     # The survivor took the stiff run's tiny steps and a solver restart: it agrees with its
     # single run to a looser 1e-4 (d̂, a high-gain output, moves most).
     assert_allclose(res.outputs[:, :, 0].T, alone.outputs, rtol=1e-3, atol=1e-4)

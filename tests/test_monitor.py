@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks.controllers import ppb_controller
-from ftcblocks.faults import actuator_fault
 from ftcblocks.fastsim import simulate_batch, simulate_fast
+from ftcblocks.faults import actuator_fault
 from ftcblocks.loop import closed_loop, loop_initial_state, paper_loop
 from ftcblocks.monitor import tracking_monitor
 from ftcblocks.observers import learning_observer

@@ -136,9 +136,7 @@ def numpy_observer_rhs(x, u, gains, n, A, B, C, D):
     pd, px = x[3 : 3 + 3 * n].reshape(n, 3), x[3 + 3 * n :].reshape(n, 3)
     xt = chi2 - chi2hat
     # d̂ = l1 (C pd + D d̂) + l2 x̃ + l3 (C px + D x̃), solved for d̂
-    dhat = (gains.l1 * (C @ pd) + gains.l2 * xt + gains.l3 * (C @ px + D * xt)) / (
-        1 - gains.l1 * D
-    )
+    dhat = (gains.l1 * (C @ pd) + gains.l2 * xt + gains.l3 * (C @ px + D * xt)) / (1 - gains.l1 * D)
     f = attitude_f(chi1, chi2, model.k, model.omega0, model.sigma)
     rate = f + DEFAULT_THRUSTER_MATRIX @ ucmd + gains.q * xt + dhat
     dpd, dpx = A @ pd + np.outer(B, dhat), A @ px + np.outer(B, xt)
@@ -189,7 +187,9 @@ def test_nominal_model_keys():
     J2 = 1.1 * DEFAULT_THRUSTER_MATRIX
     base = block.dynamics(0.0, x, u)
     via_plant = block.dynamics(0.0, x, u, params={"plant.J": J2})
-    via_model = block.dynamics(0.0, x, u, params={"model.J": J2, "plant.J": DEFAULT_THRUSTER_MATRIX})
+    via_model = block.dynamics(
+        0.0, x, u, params={"model.J": J2, "plant.J": DEFAULT_THRUSTER_MATRIX}
+    )
     assert_allclose(via_plant, via_model, rtol=1e-15)
     assert_allclose(via_plant[:3] - base[:3], 1e-3 * 0.1 * DEFAULT_THRUSTER_MATRIX @ u[6:],
                     rtol=1e-9)  # fmt: skip

@@ -123,7 +123,11 @@ def test_initial_error_outside_bound_rejected():
 
 @pytest.mark.parametrize("t", [0.0, 0.4, 10.0])
 def test_performance_function_closed_form(t):
-    phi0, phi_inf, delta = np.array([2.9, 2.0, 1.5]), np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.5, 1.0])
+    phi0, phi_inf, delta = (
+        np.array([2.9, 2.0, 1.5]),
+        np.array([0.1, 0.2, 0.3]),
+        np.array([0.2, 0.5, 1.0]),
+    )
     phi, phi_dot, phi_ddot = performance_function(t, phi0, phi_inf, delta)
     decay = (phi0 - phi_inf) * np.exp(-delta * t)
     assert_allclose(phi, decay + phi_inf, rtol=1e-15)

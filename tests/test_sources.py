@@ -55,7 +55,9 @@ def test_user_reference_accepted():
 def test_constant_sources():
     assert_allclose(ReferenceSignal.constant([0.1, 0.2, 0.3]).rate(5.0), 0)
     assert_allclose(disturbance_source(DisturbanceSignal.zero()).output(1.0, [], []), 0)
-    assert_allclose(disturbance_source().output(np.pi / 2, [], []), [1.5, 2 * np.cos(np.pi / 4), 1.0])
+    assert_allclose(
+        disturbance_source().output(np.pi / 2, [], []), [1.5, 2 * np.cos(np.pi / 4), 1.0]
+    )
 
 
 @pytest.mark.parametrize("bad", [lambda t: np.zeros(2), lambda t: 1.0])
