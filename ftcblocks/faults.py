@@ -447,8 +447,12 @@ def actuator_fault(
     ]
     params = {**fault.params(name), f"{name}.limit": limit}
     nx = 2 * m if stateful else 0
+    # u_a,i reads u_i only; d_l reads every command and d.
+    feedthrough = np.zeros((m + 3, m + 3), bool)
+    feedthrough[:m, :m] = np.eye(m, dtype=bool)
+    feedthrough[m:, :] = True
     kern = Kernel(name, nx, m + 3, m + 3, ParamLayout(entries), fault_output,
-                  update=fault_update if stateful else None)  # fmt: skip
+                  update=fault_update if stateful else None, feedthrough=feedthrough)  # fmt: skip
     states = (
         [f"ua_held[{i}]" for i in range(m)] + [f"locked[{i}]" for i in range(m)]
         if stateful

@@ -144,3 +144,20 @@ def test_bad_parameter_raises_before_any_step(key, value, match, engine):
             simulate_fast(loop, 0.01, params={key: value})
         else:
             simulate(loop, 0.01, params={key: value})
+
+
+@pytest.mark.parametrize("role", ["fault", "observer", "controller", "monitor", "plant"])
+def test_declared_feedthrough_covers_the_probed_one(role):
+    """A kernel's declared feedthrough never misses a direct input → output dependence."""
+    from ftcblocks.flatten import probe_feedthrough
+    from ftcblocks.kernels import kernel_of
+
+    loop = paper_loop()
+    sys = loop.ftc.blocks[role]
+    x0 = loop.ftc.x0[: sys.nstates] if role == "plant" else None
+    if role == "observer":
+        x0 = np.full(sys.nstates, 0.1)
+    probed = probe_feedthrough(sys, sys.outfcn, x0=x0, params=dict(loop.params))
+    declared = kernel_of(sys).feedthrough
+    assert not np.any(probed & ~declared)
+    assert probed.any() or role == "plant"  # the probe saw something to cover
