@@ -161,3 +161,17 @@ def test_declared_feedthrough_covers_the_probed_one(role):
     declared = kernel_of(sys).feedthrough
     assert not np.any(probed & ~declared)
     assert probed.any() or role == "plant"  # the probe saw something to cover
+
+
+def test_continuous_batch_over_J_equals_single_runs():
+    """The continuous loop under the solver: a batch over plant.J equals its single runs."""
+    rng = np.random.default_rng(8)
+    J = _misaligned(rng, 2)
+    loop = paper_loop(timebase="continuous")
+    tol = dict(rtol=1e-8, atol=1e-10)
+    batch = simulate_batch(loop, 0.05, params_batch={"plant.J": J}, progress=False, **tol)
+    assert batch.ok.all()
+    for b in range(2):
+        single = simulate_fast(loop, 0.05, params={"plant.J": J[..., b]}, **tol)
+        # Each run's own step control in a batch: agreement to the solver's tolerance.
+        assert_allclose(batch.outputs[:, :, b].T, single.outputs, rtol=1e-5, atol=1e-6)
