@@ -1,6 +1,7 @@
-"""Loop assembly: the paper's closed loop from interchangeable blocks.
+"""Loop assembly: a closed loop is blocks plus signal names (design principle 8).
 
-Blocks connect by signal name (python-control's implicit interconnection)::
+Blocks connect by signal name (python-control's implicit interconnection).  The paper's
+loop has seven roles (:data:`ROLES`)::
 
     reference ─ yd, yd_dot, yd_ddot ─┬─────────────► controller ─ u ─┬─► fault ─ ua ─► plant
     disturbance ─ d ─────────────────┼──► fault, plant               └─► observer
@@ -8,13 +9,19 @@ Blocks connect by signal name (python-control's implicit interconnection)::
     observer ─ dhat ─► controller;   fault ─ d_l (true lumped disturbance, for judging d̂)
     monitor ─ e, bound, bound_lo, bound_hi (tracking error and the prescribed band)
 
-Any block can be replaced by another with the same signals (a TLO for the ILO, the no-PPB
-controller, a different fault schedule, an exact plant...).
+The assembly is open: any block can be replaced by another with the same signals
+(:meth:`Loop.replace`), any number of extra blocks can be added under roles of their own
+(:meth:`Loop.add`), and a block can be inserted on a named signal for chosen readers only
+(:meth:`Loop.insert`: a delay between the controller's ``u`` and the fault while the observer
+keeps reading the commanded ``u``).  The result is a :class:`Loop`, a
+:class:`control.InterconnectedSystem` whose typed :class:`LoopInfo` (``loop.info``) records
+its blocks by role and how they were wired, so every engine and linear tool takes it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 
 import control as ct
 import numpy as np
@@ -27,21 +34,37 @@ from .monitor import tracking_monitor
 from .observers import DEFAULT_PADE_ORDER, learning_observer, observer_initial_state
 from .performance import PerformanceFunction
 from .plant import attitude_plant
+from .rigid_body import RigidBodyModel, rigid_body_plant
 from .scenarios import Scenario, get_scenario
 from .signals import signal_names
 from .sources import disturbance_source, reference_source
 
 __all__ = [
+    "ROLES",
+    "PLANTS",
+    "OBSERVERS",
+    "CONTROLLERS",
+    "LOOP_OUTPUTS",
+    "Insertion",
+    "LoopInfo",
+    "Loop",
     "closed_loop",
     "paper_loop",
+    "loop_roles",
     "loop_initial_state",
-    "LoopInfo",
-    "LOOP_OUTPUTS",
 ]
 
+#: The roles of the paper's loop, in the order of the loop's state vector.
 ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
+#: Plant variants :func:`paper_loop` builds by name.
+PLANTS = ("paper", "rigid-body")
+#: Observer variants (improved / traditional learning observer).
+OBSERVERS = ("ilo", "tlo")
+#: Controller variants (with / without the prescribed performance bound).
+CONTROLLERS = ("ppb", "backstepping")
 
-#: Signals every assembled loop outputs, by base name (length 3 unless thrust: m).
+#: Signals every paper loop outputs, by base name (length 3 unless thrust: m).  A loop with
+#: extra or inserted blocks outputs these (those present) and then the extra blocks' outputs.
 LOOP_OUTPUTS = (
     "chi1",
     "chi2",
@@ -59,86 +82,379 @@ LOOP_OUTPUTS = (
 )
 
 
+def _base(label: str) -> str:
+    return label.split("[")[0]
+
+
+@dataclass(frozen=True)
+class Insertion:
+    """A block inserted on a named signal.
+
+    Parameters
+    ----------
+    block : InputOutputSystem
+        The block; it gets one input per element of ``signal`` and as many outputs.  Its
+        inputs are renamed ``signal[i]`` and its outputs ``output[i]``.
+    signal : str
+        Base name of the signal it reads (``'u'``, ``'chi2'``...).
+    to : str or tuple of str, optional
+        Roles that read the block's output instead of ``signal`` (default: every block that
+        reads ``signal``).  The others keep reading ``signal``.
+    output : str, optional
+        Base name of its output signal (default ``signal + '_' + role``).
+    role : str, optional
+        Its role in the loop (default the block's name).
+    """
+
+    block: object
+    signal: str
+    to: str | tuple | None = None
+    output: str | None = None
+    role: str | None = None
+
+
 @dataclass
 class LoopInfo:
-    """What :func:`closed_loop` knows about the loop it built (attached as ``loop.ftc``).
+    """What a :class:`Loop` knows about itself.
 
     Parameters
     ----------
     blocks : dict
-        Role → block.
+        Role → block as wired in the loop (the objects in ``loop.syslist``, in that order):
+        a block whose inputs were renamed by an insertion is a renamed copy.
     timebase : str
         ``'sampled'`` or ``'continuous'``.
     dt : float
         python-control ``dt`` (0 continuous, h sampled).
-    performance : PerformanceFunction
+    performance : PerformanceFunction or None
         The bound the monitor reports.
     x0 : ndarray or None
         Default initial state of the whole loop.
     enforces_bound : bool
-        Whether the controller needs the error inside the bound (PPB): then leaving it
-        stops the run.
+        Whether the controller needs the error inside the bound (PPB).
     scenario : Scenario or None
         Scenario the loop was built from.
-    labels : dict
-        Human-readable names of the variants used (observer, controller...).
+    labels : dict or None
+        Human-readable names of the variants used (observer, controller, plant...).
+    given : dict
+        Role → block as given, before any renaming (what :meth:`Loop.replace` rebuilds from).
+    insertions : tuple of Insertion
+        The insertions, resolved (role, output and readers filled in), in order.
+    name : str
+        Name of the loop.
     """
 
     blocks: dict
     timebase: str
     dt: float
-    performance: PerformanceFunction
+    performance: PerformanceFunction | None
     x0: np.ndarray | None = None
     enforces_bound: bool = False
     scenario: Scenario | None = None
     labels: dict | None = None
+    given: dict = field(default_factory=dict)
+    insertions: tuple = ()
+    name: str = "closed_loop"
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """The roles, in the order of the loop's state vector."""
+        return tuple(self.blocks)
+
+
+class Loop(ct.InterconnectedSystem):
+    """An assembled closed loop: a python-control diagram with its typed metadata.
+
+    Made by :func:`closed_loop` / :func:`paper_loop` (not constructed directly).  It is an
+    :class:`control.InterconnectedSystem` in every respect (simulate, linearize, copy), plus
+    ``info`` (:class:`LoopInfo`) and the methods that build variants of it.
+    """
+
+    info: LoopInfo
+
+    @classmethod
+    def _wrap(cls, sys: ct.InterconnectedSystem, info: LoopInfo) -> Loop:
+        # python-control builds the diagram (interconnect resolves the signal names); the
+        # Loop takes its state over rather than repeating that resolution.
+        loop = cls.__new__(cls)
+        loop.__dict__.update(sys.__dict__)
+        loop.info = info
+        return loop
+
+    @property
+    def ftc(self) -> LoopInfo:
+        """Alias of :attr:`info` (the name the engines and the linear tools read)."""
+        return self.info
+
+    def state_slices(self) -> dict[str, slice]:
+        """Role → slice of the loop's state vector."""
+        out = {}
+        for role, sys in loop_roles(self):
+            start = self.state_offset[self.syslist.index(sys)]
+            out[role] = slice(start, start + sys.nstates)
+        return out
+
+    def signals(self) -> dict[str, dict]:
+        """Signal table: base name → ``{'source': role, 'destinations': [roles], 'size': n}``."""
+        table: dict[str, dict] = {}
+        pairs = loop_roles(self)
+        for role, sys in pairs:
+            for lab in sys.output_labels:
+                entry = table.setdefault(_base(lab), {"source": role, "destinations": [], "size": 0})
+                entry["size"] += 1
+        for role, sys in pairs:
+            for base in dict.fromkeys(_base(lab) for lab in sys.input_labels):
+                if base in table and role not in table[base]["destinations"]:
+                    table[base]["destinations"].append(role)
+        return table
+
+    def _rebuild(self, given: dict, insertions: Sequence[Insertion]) -> Loop:
+        info = self.info
+        new = closed_loop(
+            insertions=insertions,
+            performance=info.performance,
+            enforces_bound=info.enforces_bound,
+            name=info.name,
+            scenario=info.scenario,
+            labels=info.labels,
+            **given,
+        )
+        if info.x0 is not None:
+            new.info.x0 = _carry_state(self, new)
+        return new
+
+    def replace(self, **blocks) -> Loop:
+        """The same loop with blocks replaced by role (inserted blocks included).
+
+        Parameters
+        ----------
+        **blocks
+            Role → new block with the same signals (``plant=my_plant``).
+        """
+        known = set(self.info.given) | {ins.role for ins in self.info.insertions}
+        unknown = sorted(set(blocks) - known)
+        if unknown:
+            raise ValueError(
+                f"no block with role(s) {unknown} in this loop; its roles are {sorted(known)}"
+                " (use add() for a new role)"
+            )
+        given = {r: blocks.get(r, b) for r, b in self.info.given.items()}
+        insertions = [
+            replace(ins, block=blocks[ins.role]) if ins.role in blocks else ins
+            for ins in self.info.insertions
+        ]
+        return self._rebuild(given, insertions)
+
+    def add(self, role: str, block) -> Loop:
+        """The loop with an extra block, connected by its signal names.
+
+        Parameters
+        ----------
+        role : str
+            Its role (a new one).
+        block : InputOutputSystem
+            The block; its inputs read the loop's signals of the same names, and its outputs
+            become loop outputs (and feed any block that reads them).
+        """
+        if role in self.info.blocks:
+            raise ValueError(f"role {role!r} is taken; use replace() to swap that block")
+        given = {**self.info.given, role: block}
+        return self._rebuild(given, self.info.insertions)
+
+    def insert(
+        self,
+        block,
+        signal: str,
+        *,
+        to: str | Sequence[str] | None = None,
+        output: str | None = None,
+        role: str | None = None,
+    ) -> Loop:
+        """The loop with ``block`` inserted on ``signal`` for the readers ``to``.
+
+        Parameters
+        ----------
+        block : InputOutputSystem
+            As many inputs and outputs as ``signal`` has elements.
+        signal : str
+            Base name of the signal (``'u'``, ``'ua'``, ``'chi2'``...).
+        to : str or sequence of str, optional
+            Roles that read the inserted block's output (default: every reader of
+            ``signal``); e.g. ``to='fault'`` delays the thrust the fault sees while the
+            observer keeps the commanded one.
+        output : str, optional
+            Base name of the block's output (default ``signal + '_' + role``).
+        role : str, optional
+            Role of the block (default its name).
+
+        Returns
+        -------
+        Loop
+            A new loop; the initial state keeps every existing block's part, the new block
+            starts at zero.
+        """
+        ins = Insertion(block, signal, to=to, output=output, role=role)
+        return self._rebuild(self.info.given, (*self.info.insertions, ins))
+
+
+def loop_roles(loop: ct.InterconnectedSystem) -> list[tuple[str, ct.InputOutputSystem]]:
+    """(role, block) pairs of an assembled loop, in the order of its state vector.
+
+    Parameters
+    ----------
+    loop : Loop
+        A loop from :func:`closed_loop` / :func:`paper_loop`.
+
+    Raises
+    ------
+    ValueError
+        If the loop carries no block table, or a block of the diagram is not in it.
+    """
+    info = getattr(loop, "ftc", None)
+    if not isinstance(info, LoopInfo):
+        raise ValueError(
+            "loop has no block table (a Loop's info): build it with "
+            "ftcblocks.loop.closed_loop or paper_loop"
+        )
+    by_id = {id(sys): role for role, sys in info.blocks.items()}
+    pairs = []
+    for sys in loop.syslist:
+        if id(sys) not in by_id:
+            raise ValueError(f"block {sys.name!r} of the loop is not in its block table")
+        pairs.append((by_id[id(sys)], sys))
+    return pairs
+
+
+def _carry_state(old: Loop, new: Loop) -> np.ndarray:
+    """The new loop's initial state: each role's part from the old loop where it fits."""
+    old_x0, old_sl = old.info.x0, old.state_slices()
+    parts = []
+    for role, sys in loop_roles(new):
+        sl = old_sl.get(role)
+        if sl is not None and sl.stop - sl.start == sys.nstates:
+            parts.append(old_x0[sl])
+        else:
+            parts.append(np.zeros(sys.nstates))
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _check_role(role) -> str:
+    if not isinstance(role, str) or not role.isidentifier():
+        raise ValueError(f"a role must be a name like 'plant' or 'delay'; got {role!r}")
+    return role
+
+
+def _as_tuple(value) -> tuple | None:
+    if value is None:
+        return None
+    return (value,) if isinstance(value, str) else tuple(value)
+
+
+def _wire(given: dict, insertions: Sequence[Insertion]):
+    """Resolve the insertions: each role's input and output labels, and the resolved list."""
+    inputs = {role: list(sys.input_labels) for role, sys in given.items()}
+    outputs = {role: list(sys.output_labels) for role, sys in given.items()}
+    blocks = dict(given)
+    resolved = []
+    for ins in insertions:
+        if not isinstance(ins, Insertion):
+            raise ValueError(f"insertions must be Insertion objects; got {type(ins).__name__}")
+        sys = ins.block
+        role = _check_role(ins.role or sys.name)
+        if role in blocks:
+            raise ValueError(
+                f"role {role!r} is taken in this loop; give the inserted block another "
+                f"role= (roles now: {list(blocks)})"
+            )
+        produced = {_base(lab): r for r, labs in outputs.items() for lab in labs}
+        if ins.signal not in produced:
+            raise ValueError(
+                f"cannot insert {role!r} on {ins.signal!r}: no block of the loop outputs it. "
+                f"Signals of the loop: {sorted(produced)}"
+            )
+        names = [lab for lab in outputs[produced[ins.signal]] if _base(lab) == ins.signal]
+        readers = [r for r, labs in inputs.items() if any(_base(lab) == ins.signal for lab in labs)]
+        to = _as_tuple(ins.to)
+        if to is None:
+            to = tuple(readers)
+        bad = [r for r in to if r not in readers]
+        if bad or not to:
+            raise ValueError(
+                f"signal {ins.signal!r} is read by {readers}; cannot route the inserted "
+                f"block to {bad or list(to)}. Give to= one or more of {readers} (or None for all)"
+            )
+        n = len(names)
+        if sys.ninputs != n or sys.noutputs != n:
+            raise ValueError(
+                f"the block inserted on {ins.signal!r} needs {n} inputs and {n} outputs "
+                f"(one per element); {sys.name!r} has {sys.ninputs} and {sys.noutputs}"
+            )
+        out = ins.output or f"{ins.signal}_{role}"
+        out_names = [lab.replace(ins.signal, out, 1) for lab in names]
+        if out in produced:
+            raise ValueError(f"signal {out!r} already exists in the loop; give another output=")
+        rename = dict(zip(names, out_names, strict=True))
+        for r in to:
+            inputs[r] = [rename.get(lab, lab) for lab in inputs[r]]
+        inputs[role], outputs[role], blocks[role] = list(names), out_names, sys
+        resolved.append(Insertion(sys, ins.signal, to=to, output=out, role=role))
+    wired = {}
+    for role, sys in blocks.items():
+        if list(sys.input_labels) == inputs[role] and list(sys.output_labels) == outputs[role]:
+            wired[role] = sys
+        else:
+            new = sys.copy(name=sys.name)
+            new.update_names(inputs=inputs[role], outputs=outputs[role])
+            wired[role] = new
+    return wired, tuple(resolved)
 
 
 def closed_loop(
     *,
-    plant: ct.NonlinearIOSystem,
-    fault: ct.NonlinearIOSystem,
-    observer: ct.NonlinearIOSystem,
-    controller: ct.NonlinearIOSystem,
-    reference: ct.NonlinearIOSystem,
-    disturbance: ct.NonlinearIOSystem,
-    monitor: ct.NonlinearIOSystem,
-    performance: PerformanceFunction,
+    performance: PerformanceFunction | None = None,
+    insertions: Sequence[Insertion] = (),
     enforces_bound: bool = False,
     name: str = "closed_loop",
-    **info,
-) -> ct.InterconnectedSystem:
-    """Interconnect the blocks of the loop by signal name.
+    x0: ArrayLike | None = None,
+    scenario: Scenario | None = None,
+    labels: dict | None = None,
+    **blocks,
+) -> Loop:
+    """Interconnect blocks by signal name into a :class:`Loop`.
 
     Parameters
     ----------
-    plant, fault, observer, controller, reference, disturbance, monitor : NonlinearIOSystem
-        One block per role, all in the same timebase (python-control cannot mix them).
-    performance : PerformanceFunction
-        The bound the monitor reports (for the loop's metadata).
+    performance : PerformanceFunction, optional
+        The bound the monitor reports (for the loop's metadata and the linear tools).
+    insertions : sequence of Insertion, optional
+        Blocks inserted on named signals, applied in order (a later one can sit on an
+        earlier one's output).
     enforces_bound : bool, optional
         True when the controller is a PPB law.
     name : str, optional
         Name of the interconnected system.
-    **info
-        Extra :class:`LoopInfo` fields (``x0``, ``scenario``, ``labels``).
+    x0 : array_like, optional
+        Default initial state of the loop.
+    scenario : Scenario, optional
+        Scenario the blocks were built from.
+    labels : dict, optional
+        Names of the variants used.
+    **blocks
+        Role → block, e.g. the seven of :data:`ROLES` and any extra ones; all in one
+        timebase (python-control cannot mix them; static blocks with ``dt=None`` adopt it).
 
     Returns
     -------
-    InterconnectedSystem
-        No external inputs; outputs :data:`LOOP_OUTPUTS`.  ``loop.ftc`` holds a
-        :class:`LoopInfo`.
+    Loop
+        No external inputs; outputs :data:`LOOP_OUTPUTS` (those some block produces), then
+        every output of the blocks outside :data:`ROLES`.
     """
-    blocks = dict(
-        plant=plant,
-        fault=fault,
-        observer=observer,
-        controller=controller,
-        reference=reference,
-        disturbance=disturbance,
-        monitor=monitor,
-    )
-    dts = {role: sys.dt for role, sys in blocks.items()}
+    if not blocks:
+        raise ValueError(f"a loop needs blocks, given by role ({', '.join(ROLES)}, ...)")
+    for role in blocks:
+        _check_role(role)
+    wired, resolved = _wire(blocks, insertions)
+    dts = {role: sys.dt for role, sys in wired.items()}
     distinct = {dt for dt in dts.values() if dt is not None}
     if len(distinct) > 1:
         raise ValueError(
@@ -146,23 +462,32 @@ def closed_loop(
             f"continuous and discrete blocks); got dt by role {dts}"
         )
     dt = distinct.pop() if distinct else 0
-    _check_shared_defaults(blocks)
-    m = plant.ninputs - 3
-    outputs = []
-    for base in LOOP_OUTPUTS:
-        outputs += signal_names(base, m if base in ("u", "ua") else 3)
-    loop = ct.interconnect(
-        list(blocks.values()), inputs=[], outputs=outputs, name=name, dt=dt, check_unused=False
+    _check_shared_defaults(wired)
+    produced = {}
+    for sys in wired.values():
+        for lab in sys.output_labels:
+            produced.setdefault(_base(lab), []).append(lab)
+    outputs = [lab for base in LOOP_OUTPUTS for lab in produced.get(base, [])]
+    for role, sys in wired.items():
+        if role not in ROLES:
+            outputs += [lab for lab in sys.output_labels if lab not in outputs]
+    sys = ct.interconnect(
+        list(wired.values()), inputs=[], outputs=outputs, name=name, dt=dt, check_unused=False
     )
-    loop.ftc = LoopInfo(
-        blocks=blocks,
+    info = LoopInfo(
+        blocks=wired,
         timebase="continuous" if dt == 0 else "sampled",
         dt=dt,
         performance=performance,
+        x0=None if x0 is None else np.asarray(x0, dtype=float),
         enforces_bound=enforces_bound,
-        **info,
+        scenario=scenario,
+        labels=labels,
+        given=dict(blocks),
+        insertions=resolved,
+        name=name,
     )
-    return loop
+    return Loop._wrap(sys, info)
 
 
 def _check_shared_defaults(blocks: dict) -> None:
@@ -187,22 +512,18 @@ def _check_shared_defaults(blocks: dict) -> None:
                 )
 
 
-def loop_initial_state(
-    loop: ct.InterconnectedSystem, chi1_0: ArrayLike, chi2_0: ArrayLike
-) -> np.ndarray:
-    """Initial state of an assembled loop: plant at (χ₁(0), χ₂(0)), observer χ̂₂(0) = χ₂(0).
+def loop_initial_state(loop: Loop, chi1_0: ArrayLike, chi2_0: ArrayLike) -> np.ndarray:
+    """Initial state of a loop: plant at (χ₁(0), χ₂(0)), observer χ̂₂(0) = χ₂(0), others 0.
 
     Parameters
     ----------
-    loop : InterconnectedSystem
+    loop : Loop
         A loop made by :func:`closed_loop`.
     chi1_0, chi2_0 : array_like, shape (3,)
         Initial attitude [rad] and rates [rad/s].
     """
-    roles = {id(sys): role for role, sys in loop.ftc.blocks.items()}
     parts = []
-    for sys in loop.syslist:
-        role = roles.get(id(sys))
+    for role, sys in loop_roles(loop):
         if role == "plant":
             parts.append(np.concatenate([np.asarray(chi1_0, float), np.asarray(chi2_0, float)]))
         elif role == "observer":
@@ -212,30 +533,59 @@ def loop_initial_state(
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
+def _variant(value, valid: tuple, role: str):
+    """(name, None) for a variant name, (None, block) for a block."""
+    if isinstance(value, str):
+        if value not in valid:
+            raise ValueError(f"{role} must be one of {valid} or a block; got {value!r}")
+        return value, None
+    if not isinstance(value, ct.InputOutputSystem):
+        raise ValueError(
+            f"{role} must be one of {valid} or a python-control block; got {type(value).__name__}"
+        )
+    return None, value
+
+
 def paper_loop(
     scenario: str | Scenario = "paper",
     *,
-    observer: str = "ilo",
-    controller: str = "ppb",
+    plant: str | ct.InputOutputSystem = "paper",
+    fault: ct.InputOutputSystem | None = None,
+    observer: str | ct.InputOutputSystem = "ilo",
+    controller: str | ct.InputOutputSystem = "ppb",
+    reference: ct.InputOutputSystem | None = None,
+    disturbance: ct.InputOutputSystem | None = None,
+    monitor: ct.InputOutputSystem | None = None,
     timebase: str = "sampled",
     h: float = 1e-3,
     pade_order: int = DEFAULT_PADE_ORDER,
     robust: str | None = None,
     epsilon: float | None = None,
     substeps: int = 1,
-    **blocks,
-) -> ct.InterconnectedSystem:
+    insertions: Sequence[Insertion] = (),
+) -> Loop:
     """Build the paper's closed loop (or a variant) in one call.
+
+    Every role of :data:`ROLES` is a keyword taking either a variant name or a block of
+    one's own with the same signals.
 
     Parameters
     ----------
     scenario : str or Scenario
         ``'paper'`` (default), ``'as-printed'``, a variant name of
         :func:`~ftcblocks.scenarios.scenario_variants`, or a Scenario.
-    observer : {'ilo', 'tlo'}
+    plant : {'paper', 'rigid-body'} or block
+        The truth plant: the paper's model f (``'paper'``) or the exact rigid body
+        (:func:`~ftcblocks.rigid_body.rigid_body_plant`, principal inertias, ω₀ and J of the
+        scenario).  The observer and controller keep the paper's model either way.
+    fault : block, optional
+        Fault block (default: the scenario's :func:`~ftcblocks.faults.actuator_fault`).
+    observer : {'ilo', 'tlo'} or block
         Improved or traditional learning observer.
-    controller : {'ppb', 'backstepping'}
+    controller : {'ppb', 'backstepping'} or block
         With or without the prescribed performance bound.
+    reference, disturbance, monitor : block, optional
+        Replacements for the scenario's sources and the tracking monitor.
     timebase : {'sampled', 'continuous'}
         Sampled-data model (exact delays, true sgn: the faithful one) or the continuous
         design model (Padé delays, boundary layer by default).
@@ -250,14 +600,13 @@ def paper_loop(
         Boundary-layer width (default: the scenario's controller gains, 0.05).
     substeps : int
         RK4 sub-steps per sample in the sampled plant.
-    **blocks
-        Replace any block by role (``plant=``, ``fault=``, ``observer_block=``,
-        ``controller_block=``, ``reference=``, ``disturbance=``, ``monitor=``).
+    insertions : sequence of Insertion, optional
+        Blocks inserted on named signals (see :meth:`Loop.insert`).
 
     Returns
     -------
-    InterconnectedSystem
-        The loop, with ``loop.ftc.x0`` set from the scenario.
+    Loop
+        The loop, with ``loop.info.x0`` set from the scenario.
     """
     sc = get_scenario(scenario)
     if timebase not in TIMEBASES:
@@ -265,48 +614,49 @@ def paper_loop(
     sc.performance.check_initial_error(sc.initial_error)
     hh = h if timebase == "sampled" else None
     kw = dict(timebase=timebase, h=hh)
-
-    if observer not in ("ilo", "tlo"):
-        raise ValueError(f"observer must be 'ilo' or 'tlo'; got {observer!r}")
-    if controller not in ("ppb", "backstepping"):
-        raise ValueError(f"controller must be 'ppb' or 'backstepping'; got {controller!r}")
-    gains = sc.observer_gains if observer == "ilo" else sc.observer_gains.traditional()
+    plant_name, plant_block = _variant(plant, PLANTS, "plant")
+    obs_name, obs_block = _variant(observer, OBSERVERS, "observer")
+    ctrl_name, ctrl_block = _variant(controller, CONTROLLERS, "controller")
+    for role, value in (("fault", fault), ("reference", reference),
+                        ("disturbance", disturbance), ("monitor", monitor)):  # fmt: skip
+        if value is not None and not isinstance(value, ct.InputOutputSystem):
+            raise ValueError(f"{role} must be a python-control block; got {type(value).__name__}")
     cg = sc.controller_gains
     robust = robust or ("sgn" if timebase == "sampled" else "tanh")
     cg = ControllerGains(
         cg.lambda1, cg.lambda2, cg.nu, robust, cg.epsilon if epsilon is None else epsilon
     )
-
-    unknown = set(blocks) - {
-        "plant",
-        "fault",
-        "observer_block",
-        "controller_block",
-        "reference",
-        "disturbance",
-        "monitor",
-    }
-    if unknown:
-        raise ValueError(f"unknown block role(s) {sorted(unknown)}")
-    parts = dict(
-        plant=blocks.get("plant") or attitude_plant(sc.plant, substeps=substeps, **kw),
-        fault=blocks.get("fault") or actuator_fault(sc.fault, J=sc.plant.J, **kw),
-        observer=blocks.get("observer_block")
-        or learning_observer(gains, plant=sc.plant, pade_order=pade_order, timebase=timebase, h=hh),
-        controller=blocks.get("controller_block")
-        or (
+    if plant_block is None:
+        if plant_name == "paper":
+            plant_block = attitude_plant(sc.plant, substeps=substeps, **kw)
+        else:
+            model = RigidBodyModel.from_plant_model(sc.plant)
+            plant_block = rigid_body_plant(model, substeps=substeps, **kw)
+    if obs_block is None:
+        gains = sc.observer_gains if obs_name == "ilo" else sc.observer_gains.traditional()
+        obs_block = learning_observer(
+            gains, plant=sc.plant, pade_order=pade_order, timebase=timebase, h=hh
+        )
+    if ctrl_block is None:
+        ctrl_block = (
             ppb_controller(sc.performance, cg, plant=sc.plant, **kw)
-            if controller == "ppb"
+            if ctrl_name == "ppb"
             else backstepping_controller(cg, plant=sc.plant, **kw)
-        ),
-        reference=blocks.get("reference") or reference_source(sc.reference, **kw),
-        disturbance=blocks.get("disturbance") or disturbance_source(sc.disturbance, **kw),
-        monitor=blocks.get("monitor") or tracking_monitor(sc.performance, **kw),
+        )
+    parts = dict(
+        plant=plant_block,
+        fault=fault or actuator_fault(sc.fault, J=sc.plant.J, **kw),
+        observer=obs_block,
+        controller=ctrl_block,
+        reference=reference or reference_source(sc.reference, **kw),
+        disturbance=disturbance or disturbance_source(sc.disturbance, **kw),
+        monitor=monitor or tracking_monitor(sc.performance, **kw),
     )
     labels = dict(
         scenario=sc.name,
-        observer=observer,
-        controller=controller,
+        plant=plant_name or plant_block.name,
+        observer=obs_name or obs_block.name,
+        controller=ctrl_name or ctrl_block.name,
         timebase=timebase,
         h=hh,
         robust=robust,
@@ -315,11 +665,12 @@ def paper_loop(
     )
     loop = closed_loop(
         **parts,
+        insertions=insertions,
         performance=sc.performance,
-        enforces_bound=controller == "ppb" and "controller_block" not in blocks,
-        name=f"{sc.name}-{observer}-{controller}-{timebase}",
+        enforces_bound=ctrl_name == "ppb",
+        name=f"{sc.name}-{labels['observer']}-{labels['controller']}-{timebase}",
         scenario=sc,
         labels=labels,
     )
-    loop.ftc.x0 = loop_initial_state(loop, sc.chi1_0, sc.chi2_0)
+    loop.info.x0 = loop_initial_state(loop, sc.chi1_0, sc.chi2_0)
     return loop
