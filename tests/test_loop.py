@@ -6,7 +6,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks.errors import BoundViolationError
-from ftcblocks.loop import LOOP_OUTPUTS, closed_loop, paper_loop
+from ftcblocks.actuators import transport_delay
+from ftcblocks.loop import LOOP_OUTPUTS, ROLES, Insertion, Loop, LoopInfo, closed_loop, paper_loop
+from ftcblocks.loop import loop_roles
 from ftcblocks.observers import LearningObserverGains, learning_observer
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.scenarios import paper_scenario
@@ -68,16 +70,19 @@ def test_swap_observer_block():
     """A variant architecture is one argument away: a TLO with a custom Q."""
     gains = LearningObserverGains(q=8.0, l3=0.0)
     obs = learning_observer(gains, timebase="sampled", h=1e-3)
-    loop = paper_loop(observer_block=obs)
-    assert loop.ftc.blocks["observer"] is obs
+    loop = paper_loop(observer=obs)
+    assert loop.info.blocks["observer"] is obs
+    assert loop.info.labels["observer"] == obs.name
     resp = simulate(loop, 0.05)
     assert np.all(np.isfinite(resp.outputs))
 
 
 def test_mixed_timebases_rejected():
     loop = paper_loop()
-    blocks = dict(loop.ftc.blocks)
+    blocks = dict(loop.info.blocks)
     blocks["observer"] = learning_observer(timebase="continuous")
+    with pytest.raises(ValueError, match="one timebase"):
+        loop.replace(observer=blocks["observer"])
     with pytest.raises(ValueError, match="one timebase"):
         closed_loop(**blocks, performance=PerformanceFunction())
 
@@ -90,7 +95,9 @@ def test_mixed_timebases_rejected():
         (dict(timebase="hybrid"), "timebase"),
         (dict(h=3e-3), "whole multiple"),
         (dict(scenario="nominal"), "unknown scenario"),
-        (dict(actuator=None), "unknown block role"),
+        (dict(plant="flexible"), "plant must be one of"),
+        (dict(observer=3), "observer must be"),
+        (dict(fault="none"), "fault must be a python-control block"),
     ],
 )
 def test_bad_loop_arguments_rejected(kwargs, match):
@@ -104,3 +111,101 @@ def test_continuous_loop_is_a_python_control_system():
     assert loop.ftc.labels["robust"] == "tanh"
     resp = simulate(loop, 0.2)
     assert np.all(np.isfinite(resp.outputs))
+
+
+def _identity(n, name="ident"):
+    return ct.nlsys(None, lambda t, x, u, p: u, inputs=n, outputs=n, name=name, dt=None)
+
+
+@pytest.mark.parametrize("signal, to", [("u", "fault"), ("u", None), ("chi2", "observer")])
+def test_identity_insertion_changes_nothing(signal, to, engine):
+    base = paper_loop()
+    n = 4 if signal == "u" else 3
+    loop = base.insert(_identity(n), signal, to=to)
+    assert isinstance(loop, Loop) and isinstance(loop.info, LoopInfo)
+    r0, r1 = simulate(base, 0.3, engine=engine), simulate(loop, 0.3, engine=engine)
+    assert_allclose(r1.outputs[: base.noutputs], r0.outputs, rtol=0, atol=1e-12)
+    assert loop.output_labels[base.noutputs] == f"{signal}_ident[0]"
+
+
+def test_insert_routes_only_to_the_chosen_readers():
+    base = paper_loop()
+    loop = base.insert(transport_delay(steps=[3, 0, 0, 0]), "u", to="fault")
+    table = loop.signals()
+    assert table["u"]["destinations"] == ["observer", "delay"]  # the observer keeps u
+    assert table["u_delay"] == {"source": "delay", "destinations": ["fault"], "size": 4}
+    assert loop.info.insertions[0] == Insertion(
+        loop.info.given.get("delay", loop.info.insertions[0].block), "u", ("fault",),
+        "u_delay", "delay",
+    )  # fmt: skip
+    assert [r for r, _ in loop_roles(loop)] == [*ROLES, "delay"]
+    assert loop.info.blocks["observer"] is base.info.blocks["observer"]  # untouched
+    # the initial state keeps every block's part; the delay starts empty
+    assert_allclose(loop.info.x0[: base.nstates], base.info.x0)
+    resp = simulate(loop, 0.02)
+    frame = trajectory_frame(resp)
+    assert_allclose(frame["u_delay[0]"].to_numpy()[3:], frame["u[0]"].to_numpy()[:-3])
+    assert_allclose(frame["u_delay[1]"], frame["u[1]"])
+
+
+def test_inserting_on_an_inserted_signal_and_replacing_keeps_the_wiring():
+    base = paper_loop()
+    loop = base.insert(transport_delay(steps=2), "u", to="fault").insert(
+        _identity(4, "ident"), "u_delay"
+    )
+    assert loop.signals()["u_delay_ident"]["destinations"] == ["fault"]
+    swapped = loop.replace(delay=transport_delay(steps=1))
+    assert swapped.signals()["u_delay_ident"]["destinations"] == ["fault"]
+    assert swapped.info.blocks["delay"].nstates == 4
+
+
+def test_extra_block_is_connected_by_name():
+    loop = paper_loop().add("probe", _identity(3, "probe").copy(name="probe"))
+    assert "y[0]" in loop.output_labels  # the extra block's outputs are loop outputs
+    extra = ct.nlsys(None, lambda t, x, u, p: 2 * u, inputs=["chi1[0]"], outputs=["double"],
+                     name="twice", dt=None)  # fmt: skip
+    loop = paper_loop().add("twice", extra)
+    resp = trajectory_frame(simulate(loop, 0.01))
+    assert_allclose(resp["double"], 2 * resp["chi1[0]"])
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(signal="nope"), "no block of the loop outputs it"),
+        (dict(signal="u", to="plant"), "read by"),
+        (dict(signal="chi1"), "needs 3 inputs"),
+        (dict(signal="u", role="plant"), "role 'plant' is taken"),
+        (dict(signal="u", output="ua"), "already exists"),
+    ],
+)
+def test_bad_insertions_rejected(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        paper_loop().insert(_identity(4), **kwargs)
+
+
+def test_replace_and_add_reject_unknown_or_taken_roles():
+    loop = paper_loop()
+    with pytest.raises(ValueError, match="no block with role"):
+        loop.replace(actuator=_identity(4))
+    with pytest.raises(ValueError, match="is taken"):
+        loop.add("plant", _identity(4))
+
+
+def test_roles_listed_once_and_loop_roles_needs_a_loop():
+    assert set(paper_loop().info.roles) == set(ROLES)
+    with pytest.raises(ValueError, match="block table"):
+        loop_roles(ct.interconnect([_identity(3)], inputs=[], outputs=[]))
+
+
+def test_inserted_loop_linearizes_and_opens():
+    from ftcblocks.linear.openings import loop_signals, open_loop
+
+    loop = paper_loop(timebase="continuous").insert(
+        transport_delay(0.01, timebase="continuous", pade_order=2), "u", to="fault"
+    )
+    assert loop_signals(loop)["u_delay"]["destinations"] == ["fault"]
+    broken = open_loop(loop, "u_delay")
+    assert broken.ninputs == 4 and broken.nstates == loop.nstates
+    lin = loop.linearize(loop.info.x0, [])
+    assert lin.nstates == loop.nstates
