@@ -12,6 +12,9 @@ def _blocks():
     from ftcblocks.observers import learning_observer
     from ftcblocks.plant import attitude_plant
     from ftcblocks.sources import disturbance_source, reference_source
+    from ftcblocks.actuators import actuator_lag, rate_limiter, saturation, transport_delay
+    from ftcblocks.rigid_body import rigid_body_plant
+    from ftcblocks.sensors import measurement_delay, quantizer, sensor_noise
 
     return [
         ("attitude_plant", "ftcblocks.plant.attitude_plant", attitude_plant()),
@@ -26,6 +29,14 @@ def _blocks():
         ("reference_source", "ftcblocks.sources.reference_source", reference_source()),
         ("disturbance_source", "ftcblocks.sources.disturbance_source", disturbance_source()),
         ("tracking_monitor", "ftcblocks.monitor.tracking_monitor", tracking_monitor()),
+        ("rigid_body_plant", "ftcblocks.rigid_body.rigid_body_plant", rigid_body_plant()),
+        ("actuator_lag", "ftcblocks.actuators.actuator_lag", actuator_lag(0.02)),
+        ("rate_limiter", "ftcblocks.actuators.rate_limiter", rate_limiter(10.0)),
+        ("saturation", "ftcblocks.actuators.saturation", saturation(-5.0, 5.0)),
+        ("transport_delay", "ftcblocks.actuators.transport_delay", transport_delay(steps=2)),
+        ("sensor_noise", "ftcblocks.sensors.sensor_noise", sensor_noise(sigma=1e-3)),
+        ("quantizer", "ftcblocks.sensors.quantizer", quantizer(1e-3)),
+        ("measurement_delay", "ftcblocks.sensors.measurement_delay", measurement_delay(steps=2)),
     ]
 
 

@@ -24,7 +24,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_integer, as_positive_scalar, as_vector, timebase_dt
+from ._validation import as_integer, as_vector, timebase_dt
 from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
 from .observers import pade_realization
 from .signals import signal_names

@@ -20,7 +20,7 @@ its blocks by role and how they were wired, so every engine and linear tool take
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import control as ct
@@ -200,7 +200,9 @@ class Loop(ct.InterconnectedSystem):
         pairs = loop_roles(self)
         for role, sys in pairs:
             for lab in sys.output_labels:
-                entry = table.setdefault(_base(lab), {"source": role, "destinations": [], "size": 0})
+                entry = table.setdefault(
+                    _base(lab), {"source": role, "destinations": [], "size": 0}
+                )
                 entry["size"] += 1
         for role, sys in pairs:
             for base in dict.fromkeys(_base(lab) for lab in sys.input_labels):

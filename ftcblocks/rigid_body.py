@@ -241,7 +241,14 @@ def rigid_body_accel(x, u, inertia, inertia_inv, w0, J, out):
     """
     m = u.size - 3
     C = np.empty((3, 3))
-    wr, w, Iw, n, In, tq = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    wr, w, Iw, n, In, tq = (
+        np.empty(3),
+        np.empty(3),
+        np.empty(3),
+        np.empty(3),
+        np.empty(3),
+        np.empty(3),
+    )
     cth = _relative_and_body_rate(x, w0, C, wr, w)
     for i in range(3):
         n[i] = C[i, 2]

@@ -267,5 +267,7 @@ def measurement_delay(
     name : str, optional
         Block name.
     """
-    return transport_delay(delay, n, steps=steps, timebase=timebase, h=h,
-                           pade_order=pade_order, signal=signal, output=output, name=name)  # fmt: skip
+    return transport_delay(
+        delay, n, steps=steps, timebase=timebase, h=h, pade_order=pade_order,
+        signal=signal, output=output, name=name,
+    )  # fmt: skip

@@ -5,10 +5,18 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.errors import BoundViolationError
 from ftcblocks.actuators import transport_delay
-from ftcblocks.loop import LOOP_OUTPUTS, ROLES, Insertion, Loop, LoopInfo, closed_loop, paper_loop
-from ftcblocks.loop import loop_roles
+from ftcblocks.errors import BoundViolationError
+from ftcblocks.loop import (
+    LOOP_OUTPUTS,
+    ROLES,
+    Insertion,
+    Loop,
+    LoopInfo,
+    closed_loop,
+    loop_roles,
+    paper_loop,
+)
 from ftcblocks.observers import LearningObserverGains, learning_observer
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.scenarios import paper_scenario

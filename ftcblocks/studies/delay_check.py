@@ -21,16 +21,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..actuators import transport_delay
-from ..linear.openings import loop_transfers
 from ..linear.margins import margin_table
+from ..linear.openings import loop_transfers
 from ..linear.trim import steady_loop, steady_scenario, trim_loop
 from ..loop import paper_loop
 from ..simulate import simulate, trajectory_frame
 
-__all__ = ["DelayCheck", "linear_delay_margin", "swing_growth", "destabilizing_delay", "delay_check"]
+__all__ = [
+    "DelayCheck",
+    "linear_delay_margin",
+    "swing_growth",
+    "destabilizing_delay",
+    "delay_check",
+]
 
 
-def linear_delay_margin(channel: int = 0, *, scenario: str = "paper", observer: str = "ilo") -> float:
+def linear_delay_margin(
+    channel: int = 0, *, scenario: str = "paper", observer: str = "ilo"
+) -> float:
     """Loop-at-a-time delay margin [s] at thruster ``channel`` (opened at u, to the fault).
 
     Parameters

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import BoundViolationError, SimulationError
-from ..loop import LOOP_OUTPUTS, paper_loop
+from ..loop import LOOP_OUTPUTS, PLANTS, paper_loop
 from ..metrics import tracking_metrics
 from ..simulate import ENGINES, simulate, trajectory_frame
 
@@ -29,6 +29,7 @@ def run(
     h: float = 1e-3,
     t_final: float | None = None,
     engine: str = "fast",
+    plant: str = "paper",
 ) -> dict:
     """Simulate one loop and write ``trajectory.csv`` and ``metrics.json`` to ``out_dir``.
 
@@ -50,6 +51,8 @@ def run(
         Horizon [s] (the scenario's if omitted).
     engine : {'control', 'fast'}
         Simulation engine.
+    plant : {'paper', 'rigid-body'}
+        Truth plant: the paper's model or the exact rigid body.
 
     Returns
     -------
@@ -58,7 +61,9 @@ def run(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    loop = paper_loop(scenario, observer=observer, controller=controller, timebase=timebase, h=h)
+    loop = paper_loop(
+        scenario, plant=plant, observer=observer, controller=controller, timebase=timebase, h=h
+    )
     start = time.perf_counter()
     resp = simulate(loop, t_final, engine=engine, on_violation="truncate")
     elapsed = time.perf_counter() - start
@@ -103,6 +108,7 @@ def _main(args: argparse.Namespace) -> int:
             h=args.h,
             t_final=args.t_final,
             engine=args.engine,
+            plant=args.plant,
         )
     except (ValueError, SimulationError) as err:
         print(f"ftcblocks simulate: {err}")
@@ -140,5 +146,6 @@ def add_parser(subparsers) -> None:
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
     p.add_argument("--engine", default="fast", choices=list(ENGINES))
+    p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)
