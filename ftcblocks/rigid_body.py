@@ -252,6 +252,7 @@ def rigid_body_accel(x, u, inertia, inertia_inv, w0, J, out):
     cth = _relative_and_body_rate(x, w0, C, wr, w)
     for i in range(3):
         n[i] = C[i, 2]
+    for i in range(3):
         acc_w = 0.0
         acc_n = 0.0
         for j in range(3):

@@ -206,6 +206,13 @@ def test_roles_listed_once_and_loop_roles_needs_a_loop():
         loop_roles(ct.interconnect([_identity(3)], inputs=[], outputs=[]))
 
 
+def test_identity_insertion_changes_nothing_in_continuous_time():
+    base = paper_loop(timebase="continuous")
+    loop = base.insert(_identity(3), "chi2", to=["observer", "controller"])
+    r0, r1 = simulate(base, 0.05, engine="fast"), simulate(loop, 0.05, engine="fast")
+    assert_allclose(r1.outputs[: base.noutputs], r0.outputs, rtol=0, atol=1e-12)
+
+
 def test_inserted_loop_linearizes_and_opens():
     from ftcblocks.linear.openings import loop_signals, open_loop
 

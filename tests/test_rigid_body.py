@@ -222,3 +222,40 @@ def test_paper_loop_accepts_the_rigid_body():
     assert loop.info.blocks["plant"].kernel.derivative is None  # sampled by default
     resp = simulate(loop, 0.2, engine="fast")
     assert np.all(np.isfinite(resp.outputs))
+
+
+def test_sampled_plant_is_rk4_of_the_continuous_one():
+    """Sampled = RK4 over each step with inputs held: matches solve_ivp of the continuous."""
+    model = RigidBodyModel(inertia=FULL_INERTIA, omega0=0.10312)
+    chi1_0, chi2_0 = np.array([0.5, 0.15, 1.2]), np.array([0.5, 1.0, 0.7])
+    ua, d = np.array([0.3, -0.2, 0.1, 0.4]), np.array([0.05, -0.1, 0.02])
+    exact = _plant_truth(model, chi1_0, chi2_0, ua, d, np.array([0.0, 0.5]))[-1]
+    errors = []
+    for substeps in (1, 2):
+        sampled = rigid_body_plant(model, timebase="sampled", h=1e-3, substeps=substeps)
+        x = np.concatenate([chi1_0, chi2_0])
+        for _ in range(500):
+            x = sampled.dynamics(0.0, x, np.concatenate([ua, d]))
+        errors.append(np.abs(x - exact).max())
+    # RK4 at h = 1 ms over 0.5 s is accurate to ~1e-13 here (the reference's own level);
+    # a wrong stage or a stale temporary shows as an error orders of magnitude larger.
+    assert max(errors) < 1e-10
+
+
+@pytest.mark.parametrize("attitude, stable", [([0.1, 0.05, 0.06], True), (None, False)])
+def test_rigid_body_loop_trims_and_linearizes(attitude, stable):
+    """The linear tools take the rigid-body loop.  At a small-angle reference it is stable;
+    at the paper's reference (φ_d = 1.8 rad, where E(χ₁) turns the pitch and yaw commands by
+    ~100° from what the paper's model assumes) the linearized loop is unstable."""
+    from ftcblocks.linear import loop_transfers, trim_loop
+    from ftcblocks.linear.trim import steady_scenario
+    from ftcblocks.loop import paper_loop
+
+    sc = steady_scenario("paper", attitude=attitude)
+    loop = paper_loop(sc, plant="rigid-body", timebase="continuous", robust="tanh")
+    op = trim_loop(loop)
+    # At rest at the reference: the thrusters hold gravity gradient and d.
+    plant_state = op.x[loop.state_slices()["plant"]]
+    assert_allclose(plant_state[3:], 0.0, atol=1e-8)
+    lt = loop_transfers(loop, "u", op, to="fault")
+    assert (np.max(np.real(lt.closed_loop_poles())) < 0) == stable
