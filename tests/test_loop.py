@@ -224,3 +224,13 @@ def test_inserted_loop_linearizes_and_opens():
     assert broken.ninputs == 4 and broken.nstates == loop.nstates
     lin = loop.linearize(loop.info.x0, [])
     assert lin.nstates == loop.nstates
+
+
+def test_paper_loop_takes_insertions_and_the_loop_copies():
+    ins = Insertion(transport_delay(steps=[1, 0, 0, 0]), "u", to="fault")
+    a = paper_loop(insertions=[ins])
+    b = paper_loop().insert(ins.block, "u", to="fault")
+    assert a.signals() == b.signals()
+    assert_allclose(a.info.x0, b.info.x0)
+    c = a.copy(name=a.name)
+    assert isinstance(c, Loop) and c.info.insertions[0].output == "u_delay"
