@@ -259,3 +259,14 @@ def test_rigid_body_loop_trims_and_linearizes(attitude, stable):
     assert_allclose(plant_state[3:], 0.0, atol=1e-8)
     lt = loop_transfers(loop, "u", op, to="fault")
     assert (np.max(np.real(lt.closed_loop_poles())) < 0) == stable
+
+
+def test_simulate_command_selects_the_rigid_body(tmp_path):
+    from ftcblocks.cli import main
+
+    assert main(["simulate", "--plant", "rigid-body", "--t-final", "0.05", "--out",
+                 str(tmp_path)]) == 0  # fmt: skip
+    import json
+
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["run"]["plant"] == "rigid-body"
