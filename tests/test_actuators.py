@@ -122,3 +122,18 @@ def test_continuous_delay_is_the_pade_approximant():
 def test_bad_arguments_rejected(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+def test_lag_parameters_vary_per_run_in_a_batch():
+    """A run of a batch equals the same run alone (the kernel gets its own parameters)."""
+    from ftcblocks.fastsim import simulate_batch
+    from ftcblocks.loop import paper_loop
+
+    loop = paper_loop().insert(actuator_lag(0.02), "u", to="fault")
+    taus = [np.full(4, 0.01), np.full(4, 0.05)]
+    # one dict per run
+    both = simulate_batch(loop, 0.03, params_batch=[{"lag.tau": tau} for tau in taus])
+    alone = simulate_batch(loop, 0.03, params_batch=[{"lag.tau": taus[1]}])
+    col = list(both.output_labels).index("u_lag[0]")
+    assert_allclose(both.outputs[:, col, 1], alone.outputs[:, col, 0], atol=1e-14)
+    assert np.abs(both.outputs[:, col, 0] - both.outputs[:, col, 1]).max() > 1e-3
