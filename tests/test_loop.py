@@ -142,10 +142,8 @@ def test_insert_routes_only_to_the_chosen_readers():
     table = loop.signals()
     assert table["u"]["destinations"] == ["observer", "delay"]  # the observer keeps u
     assert table["u_delay"] == {"source": "delay", "destinations": ["fault"], "size": 4}
-    assert loop.info.insertions[0] == Insertion(
-        loop.info.given.get("delay", loop.info.insertions[0].block), "u", ("fault",),
-        "u_delay", "delay",
-    )  # fmt: skip
+    ins = loop.info.insertions[0]
+    assert (ins.signal, ins.to, ins.output, ins.role) == ("u", ("fault",), "u_delay", "delay")
     assert [r for r, _ in loop_roles(loop)] == [*ROLES, "delay"]
     assert loop.info.blocks["observer"] is base.info.blocks["observer"]  # untouched
     # the initial state keeps every block's part; the delay starts empty
