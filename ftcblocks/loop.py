@@ -36,7 +36,6 @@ from .performance import PerformanceFunction
 from .plant import attitude_plant
 from .rigid_body import RigidBodyModel, rigid_body_plant
 from .scenarios import Scenario, get_scenario
-from .signals import signal_names
 from .sources import disturbance_source, reference_source
 
 __all__ = [
