@@ -201,7 +201,7 @@ def test_replace_and_add_reject_unknown_or_taken_roles():
 def test_roles_listed_once_and_loop_roles_needs_a_loop():
     assert set(paper_loop().info.roles) == set(ROLES)
     with pytest.raises(ValueError, match="block table"):
-        loop_roles(ct.interconnect([_identity(3)], inputs=[], outputs=[]))
+        loop_roles(ct.interconnect([_identity(3)], inputs=[], outputs=[], check_unused=False))
 
 
 def test_identity_insertion_changes_nothing_in_continuous_time():
