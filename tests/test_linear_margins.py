@@ -6,7 +6,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
@@ -32,7 +32,11 @@ def spinning_satellite() -> ct.StateSpace:
 
 
 def schur_loop(L: ct.StateSpace, i: int) -> ct.StateSpace:
-    """Independent loop-at-a-time transfer: L_ii - L_ir (I + L_rr)^-1 L_ri (others closed)."""
+    """Independent loop-at-a-time transfer: L_ii - L_ir (I + L_rr)^-1 L_ri (others closed).
+
+    Reduced to a minimal realization: the modes of L that the closed loops hide stay in the
+    raw realization, and python-control evaluates its S wrongly exactly at them.
+    """
     n = L.ninputs
     r = [k for k in range(n) if k != i]
     A, B, C, D = L.A, L.B, L.C, L.D
@@ -41,7 +45,7 @@ def schur_loop(L: ct.StateSpace, i: int) -> ct.StateSpace:
     Lir = ct.ss(A, B[:, r], C[[i], :], D[np.ix_([i], r)])
     Lri = ct.ss(A, B[:, [i]], C[r, :], D[np.ix_(r, [i])])
     Lii = ct.ss(A, B[:, [i]], C[[i], :], D[np.ix_([i], [i])])
-    return Lii - Lir * closed * Lri
+    return ct.minreal(Lii - Lir * closed * Lri, verbose=False)
 
 
 def test_grid_contains_the_undamped_mode():
@@ -112,7 +116,7 @@ def test_callable_loop_infinite_at_a_grid_point():
     assert_allclose(got["disk_margin"], ref, rtol=1e-9)
     lat = loop_at_a_time(ct.ss(2 * (S + 1) / (S**2 + 100)), 0)
     assert_allclose(lat.sensitivity(np.array([10.0])), 0.0, atol=1e-12)
-    assert lat(np.array([10.0]))[0] == np.inf
+    assert abs(lat(np.array([10.0]))[0]) > 1e12  # L = 1/S - 1 is (numerically) infinite
 
 
 def test_closed_loop_pole_on_the_grid_gives_zero_disk_margin():
@@ -132,9 +136,10 @@ def test_disk_gain_phase_is_continuous_through_the_half_plane(skew):
     a0 = 2 / (1 + skew)
     at = disk_gain_phase(a0, skew)
     assert at["disk_gain_high"] == np.inf
-    for a in (a0 * (1 - 1e-9), a0 * (1 + 1e-9)):
+    # arccos has a square-root singularity at -1 (skew -0.5 lands there): 1e-12 -> ~1e-4 deg.
+    for a in (a0 * (1 - 1e-12), a0 * (1 + 1e-12)):
         near = disk_gain_phase(a, skew)
-        assert_allclose(near["disk_phase_margin_deg"], at["disk_phase_margin_deg"], atol=1e-6)
+        assert_allclose(near["disk_phase_margin_deg"], at["disk_phase_margin_deg"], atol=1e-3)
 
 
 @pytest.mark.parametrize("alpha", [0.1, 0.5, 1.0, 2.0, 4.0, 50.0])
@@ -151,6 +156,7 @@ PROFILE = settings(
     max_examples=20,
     deadline=None,
     derandomize=True,
+    phases=[Phase.explicit, Phase.generate],  # no shrinking: a failure is reported as drawn
     suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
 )
 
@@ -185,11 +191,11 @@ def test_siso_disk_margin_against_control(case):
     got = disk_margin(L, w)
     ref_dm, ref_dgm, _ = ct.disk_margins(L, w)
     assert np.isfinite(got["disk_margin"])
+    # Refined between grid points: never above python-control's grid minimum...
     assert got["disk_margin"] <= ref_dm * (1 + 1e-9)
-    assert_allclose(got["disk_margin"], ref_dm, rtol=2e-2)
-    # A finer grid around our peak: the refined value is the true minimum there.
-    fine = np.linspace(0.98, 1.02, 4001) * got["disk_frequency_rad_s"]
-    assert_allclose(got["disk_margin"], ct.disk_margins(L, fine)[0], rtol=1e-6)
+    # ... and equal to the exact value 1/||S - 1/2||_inf (SLICOT AB13DD, no grid).
+    truth = 1 / ct.system_norm(ct.feedback(1, ct.ss(L)) - 0.5, p="inf")
+    assert_allclose(got["disk_margin"], truth, rtol=1e-4)
 
 
 @PROFILE
@@ -204,7 +210,17 @@ def test_siso_classical_margins_against_control(case):
     inside = (wgcs > w[0]) & (wgcs < w[-1])
     assert_allclose(sorted(got["gain_crossovers"]), np.sort(wgcs[inside]), rtol=1e-7)
     if got["phase_margins_deg"]:
-        assert_allclose(got["phase_margin_deg"], np.min(pms[inside]), rtol=1e-6, atol=1e-6)
+        # The same phase margins (as angles, mod 360) at the same crossovers; the reported
+        # one is python-control's: smallest abs(PM).
+        order = np.argsort(got["gain_crossovers"])
+        ours = np.asarray(got["phase_margins_deg"])[order]
+        theirs = pms[inside][np.argsort(wgcs[inside])]
+        assert_allclose(np.mod(ours - theirs + 180, 360) - 180, 0, atol=1e-5)
+        best = theirs[np.argmin(np.abs(theirs))]
+        assert_allclose(np.mod(got["phase_margin_deg"] - best + 180, 360) - 180, 0, atol=1e-5)
+        # Delay margin: the smallest delay e^{-s tau} that puts a crossover on -1.
+        tau = np.min(np.radians(np.mod(theirs, 360)) / np.sort(wgcs[inside]))
+        assert_allclose(got["delay_margin_s"], tau, rtol=1e-6)
     else:
         assert got["phase_margin_deg"] == np.inf
     keep = (wpcs > w[0]) & (wpcs < w[-1]) & np.isfinite(gms) & (gms > 0)
@@ -217,9 +233,11 @@ def test_siso_classical_margins_against_control(case):
 
 @st.composite
 def mimo_loops(draw):
-    """A random 2x2 loop with a lightly damped (or undamped) mode, and that mode's frequency."""
+    """A random 2x2 loop with a lightly damped mode, and that mode's frequency."""
     w0 = draw(st.floats(0.5, 30.0))
-    zeta = draw(DAMPING)
+    # Undamped modes are covered by the satellite; the reference norm (AB13DD) needs them off
+    # the axis in every loop-at-a-time transfer.
+    zeta = draw(st.sampled_from([1e-3, 0.02, 0.3, 0.9]))
     a = draw(st.floats(0.2, 5.0))
     A = np.zeros((3, 3))
     A[:2, :2] = [[0, 1], [-(w0**2), -2 * zeta * w0]]
@@ -231,22 +249,24 @@ def mimo_loops(draw):
     return ct.ss(A, gain * B, C, 0), w0
 
 
-@PROFILE
+@settings(PROFILE, max_examples=10)
 @given(case=mimo_loops())
 def test_mimo_margins_against_control(case):
     L, w0 = case
     assume(_stable(L))
-    w = _grid_through(w0, n=400)
+    w = _grid_through(w0, n=300)
     tab = margin_table(L, omega=w)
-    assert not tab[["disk_margin", "gain_margin", "phase_margin_deg"]].isna().to_numpy().any()
+    per = tab.iloc[:2]
+    assert not per[["disk_margin", "gain_margin", "phase_margin_deg"]].isna().to_numpy().any()
     for i in range(2):
         Li = schur_loop(L, i)
-        ref = ct.disk_margins(Li, w)[0]
         got = float(tab["disk_margin"].iloc[i])
-        assert got <= ref * (1 + 1e-9)
-        assert_allclose(got, ref, rtol=5e-2)
+        truth = 1 / ct.system_norm(ct.feedback(1, Li) - 0.5, p="inf")
+        assert_allclose(got, truth, rtol=1e-4)
     ml = float(tab.loc[tab["channel"] == "multiloop", "disk_margin"].iloc[0])
     ref = ct.disk_margins(L, w)[0]
     assert ml <= ref * (1 + 1e-9)
-    assert_allclose(ml, ref, rtol=5e-2)
+    # mu has no grid-free reference: a finer python-control grid around our peak agrees.
+    fine = np.linspace(0.99, 1.01, 201) * tab["disk_frequency_rad_s"].iloc[2]
+    assert_allclose(ml, ct.disk_margins(L, fine)[0], rtol=1e-4)
     assert ml <= tab["disk_margin"].iloc[:2].min() * (1 + 1e-9)

@@ -233,17 +233,18 @@ class DelayResponse:
     @property
     def S(self) -> ct.FrequencyResponseData:
         """(I + L)⁻¹ on :attr:`omega`."""
-        from .margins import _sensitivity
+        from .margins import sensitivity_response
 
-        return self._frd(_sensitivity(self.evaluate(self.omega)), f"S({self.signal}, {self.model})")
+        S = sensitivity_response(self, self.omega)
+        return self._frd(S, f"S({self.signal}, {self.model})")
 
     @property
     def T(self) -> ct.FrequencyResponseData:
         """I − S on :attr:`omega`."""
-        from .margins import _sensitivity
+        from .margins import sensitivity_response
 
         n = len(self.channels)
-        S = _sensitivity(self.evaluate(self.omega))
+        S = sensitivity_response(self, self.omega)
         return self._frd(np.eye(n)[:, :, None] - S, f"T({self.signal}, {self.model})")
 
     def with_pade(self, order: int | None) -> DelayResponse:

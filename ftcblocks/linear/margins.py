@@ -9,10 +9,17 @@ Loop-at-a-time: the loop seen at channel i with every other loop closed is
 
 .. math::  L_i(j\\omega) = 1 / [S(j\\omega)]_{ii} - 1, \\qquad S = (I + L)^{-1}.
 
-Classical margins of a SISO loop: gain margin GM = −1/Re L(jω_pc) at a phase crossover
-(Im L = 0, Re L < 0; the crossover with abs(log GM) smallest is reported), phase margin
-PM = 180° + ∠L(jω_gc) at a gain crossover (abs(L) = 1; the smallest is reported), delay margin
-DM = min over gain crossovers of PM_k [rad] / ω_gc,k (0 if some PM_k ≤ 0).
+Classical margins of a SISO loop (python-control's choices): gain margin
+GM = −1/Re L(jω_pc) at a phase crossover (Im L = 0, Re L < 0; the crossover with abs(log GM)
+smallest is reported), phase margin PM = 180° + ∠L(jω_gc) in (−180°, 180°] at a gain
+crossover (abs(L) = 1; the one of smallest abs(PM) is reported), delay margin
+DM = min over gain crossovers of (PM_k mod 360°) [rad] / ω_gc,k: the smallest delay that moves
+a gain crossover onto −1 (the delay margin when the closed loop is stable).
+
+All of them are computed from S = (I + L)⁻¹, never from L where L is infinite: a state-space
+loop's S comes from the realization of S itself, a response given point-wise takes the
+two-sided limit at a mode of L (where S is continuous), and a closed-loop pole on the grid
+(S infinite) gives a disk margin of exactly 0.
 
 Disk margin with skew σ (Seiler, Packard, Gahinet 2020): α = 1 / max_ω abs(S + (σ−1)/2) for
 one loop, α = 1 / max_ω μ(S + (σ−1)/2·I) (diagonal complex uncertainty, upper bound from
@@ -37,6 +44,11 @@ __all__ = [
     "disk_gain_phase",
     "multiloop_disk_margin",
     "loop_at_a_time",
+    "loop_response",
+    "sensitivity",
+    "sensitivity_response",
+    "ss_response",
+    "SisoLoop",
     "margin_table",
     "snapshot_margins",
     "MARGIN_COLUMNS",
@@ -88,33 +100,275 @@ def frequency_grid(wmin: float = 1e-3, wmax: float = 1e4, n: int = 4000) -> np.n
 
 Response = Callable[[np.ndarray], np.ndarray]
 
-
-def _siso(fun) -> Response:
-    """Accept a SISO LTI or a callable ω ↦ L(jω) (complex, shape of ω)."""
-    if isinstance(fun, ct.FrequencyResponseData):
-        return _frd_interpolant(fun, 0, 0)
-    if isinstance(fun, ct.LTI):
-        if not fun.issiso():
-            raise ValueError("a SISO loop is needed here; use margin_table for MIMO loops")
-        return lambda w: np.asarray(fun(1j * np.atleast_1d(w)), complex).ravel()
-    if callable(fun):
-        return lambda w: np.asarray(fun(np.atleast_1d(np.asarray(w, float))), complex).ravel()
-    raise ValueError(
-        f"expected a SISO LTI system or a callable omega -> L(j omega); got {type(fun).__name__}"
-    )
+#: Relative step of the two-sided limit taken where L(jω) is not finite (a mode of L on the
+#: grid): S is continuous there, and the mean of S(ω(1 ± δ)) is S(ω) to O(δ²).
+_LIMIT_STEP = 1e-6
 
 
-def _frd_interpolant(frd: ct.FrequencyResponseData, i: int, j: int) -> Response:
+def ss_response(sys: ct.StateSpace, omega: np.ndarray) -> np.ndarray:
+    """C (jωI − A)⁻¹ B + D, complex array of shape (noutputs, ninputs, len(omega)).
+
+    Where jω is an eigenvalue of A (the matrix is exactly singular) the entries are ``inf``.
+
+    Parameters
+    ----------
+    sys : StateSpace
+        Continuous-time system.
+    omega : ndarray
+        Frequencies [rad/s].
+    """
+    w = np.atleast_1d(np.asarray(omega, float))
+    A, B, C, D = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
+    ny, nu, nx = D.shape[0], D.shape[1], A.shape[0]
+    out = np.broadcast_to(D[:, :, None], (ny, nu, w.size)).astype(complex)
+    if nx == 0:
+        return out
+    M = 1j * w[:, None, None] * np.eye(nx)[None] - A[None]
+    singular = np.zeros(w.size, bool)
+    try:
+        X = np.linalg.solve(M, np.broadcast_to(B, (w.size, nx, nu)))
+    except np.linalg.LinAlgError:
+        X = np.zeros((w.size, nx, nu), complex)
+        for k in range(w.size):
+            try:
+                X[k] = np.linalg.solve(M[k], B)
+            except np.linalg.LinAlgError:
+                singular[k] = True
+    out = out + (C[None] @ X).transpose(1, 2, 0)
+    out[:, :, singular] = np.inf
+    return out
+
+
+def sensitivity(Lw: np.ndarray) -> np.ndarray:
+    """S = (I + L)⁻¹ per frequency from a response L of shape (n, n, k).
+
+    Exact limits instead of NaN: a SISO L that is infinite gives S = 0; a singular I + L
+    (a closed-loop pole at that frequency) gives S = inf.  Where a MIMO L is not finite the
+    limit needs L near that frequency: those entries are NaN here, and
+    :func:`sensitivity_response` fills them by a two-sided limit.
+
+    Parameters
+    ----------
+    Lw : ndarray, shape (n, n, k)
+        Loop transfer L(jω) on k frequencies.
+    """
+    Lw = np.asarray(Lw, complex)
+    n, k = Lw.shape[0], Lw.shape[2]
+    S = np.full((k, n, n), np.nan, complex)
+    Lk = Lw.transpose(2, 0, 1)
+    finite = np.all(np.isfinite(Lk), axis=(1, 2))
+    idx = np.nonzero(finite)[0]
+    M = np.eye(n)[None] + Lk[idx]
+    try:
+        S[idx] = np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        for j, Mj in zip(idx, M, strict=True):
+            try:
+                S[j] = np.linalg.inv(Mj)
+            except np.linalg.LinAlgError:
+                S[j] = np.inf
+    if n == 1:
+        S[~finite & np.isinf(Lk[:, 0, 0])] = 0.0
+    return S.transpose(1, 2, 0)
+
+
+def _guarded(loop_fun: Callable[[np.ndarray], np.ndarray]) -> Response:
+    """ω ↦ S(jω) from ω ↦ L(jω) (n, n, k), with the two-sided limit where L is not finite."""
+
+    def fun(omega):
+        w = np.atleast_1d(np.asarray(omega, float))
+        S = sensitivity(loop_fun(w))
+        bad = ~np.all(np.isfinite(S) | np.isinf(S), axis=(0, 1))
+        if np.any(bad):
+            wb = w[bad]
+            lo = sensitivity(loop_fun(wb * (1 - _LIMIT_STEP)))
+            hi = sensitivity(loop_fun(wb * (1 + _LIMIT_STEP)))
+            S[:, :, bad] = 0.5 * (lo + hi)
+        return S
+
+    return fun
+
+
+def _lti_sensitivity(sys: ct.LTI) -> Response:
+    """ω ↦ S(jω) of a square LTI loop, from the state space of S itself (no L formed)."""
+    n = sys.ninputs
+    L = ct.ss(sys)
+    if L.isdtime(strict=True):
+        raise ValueError(
+            "this is a discrete-time loop: use ftcblocks.linear.sampled for the margins in "
+            "z = exp(j omega h)"
+        )
+    ID = np.eye(n) + np.asarray(L.D, float)
+    if abs(np.linalg.det(ID)) < 1e-12:
+        # I + D singular: S is improper; evaluate L and invert per frequency instead.
+        return _guarded(lambda w: ss_response(L, w))
+    Sss = ct.feedback(ct.ss([], [], [], np.eye(n)), L)
+    return lambda w: ss_response(Sss, w)
+
+
+def _frd_response(frd: ct.FrequencyResponseData) -> Response:
+    """ω ↦ L(jω) (n, n, k) of an FRD, linear interpolation in log ω."""
     w0 = np.asarray(frd.omega, float)
     data = np.asarray(frd.complex if hasattr(frd, "complex") else frd.fresp)
-    data = data.reshape(frd.noutputs, frd.ninputs, w0.size)[i, j]
+    data = data.reshape(frd.noutputs, frd.ninputs, w0.size)
     logw = np.log(w0)
 
     def fun(w):
-        lw = np.log(np.atleast_1d(w))
-        return np.interp(lw, logw, data.real) + 1j * np.interp(lw, logw, data.imag)
+        lw = np.log(np.atleast_1d(np.asarray(w, float)))
+        out = np.empty(data.shape[:2] + (lw.size,), complex)
+        for i in range(data.shape[0]):
+            for j in range(data.shape[1]):
+                d = data[i, j]
+                out[i, j] = np.interp(lw, logw, d.real) + 1j * np.interp(lw, logw, d.imag)
+        return out
 
     return fun
+
+
+def _frd_sensitivity(frd: ct.FrequencyResponseData) -> Response:
+    """S interpolated from S at the FRD's own points (where L may be infinite)."""
+    S0 = sensitivity(_frd_response(frd)(frd.omega))
+    return _frd_response(ct.frd(S0, frd.omega))
+
+
+def _check_square(n_out: int, n_in: int) -> None:
+    if n_out != n_in:
+        raise ValueError(f"the loop transfer must be square; got {n_out} outputs x {n_in} inputs")
+
+
+def loop_response(sys, omega: np.ndarray) -> np.ndarray:
+    """L(jω) of an opened loop, complex (n, n, len(omega)).
+
+    Parameters
+    ----------
+    sys : LoopTransfers, DelayResponse, LTI or FrequencyResponseData
+        Square loop transfer L.
+    omega : ndarray
+        Frequencies [rad/s].
+    """
+    w = np.atleast_1d(np.asarray(omega, float))
+    if hasattr(sys, "evaluate"):
+        return sys.evaluate(w)
+    if isinstance(sys, ct.FrequencyResponseData):
+        _check_square(sys.noutputs, sys.ninputs)
+        return _frd_response(sys)(w)
+    if isinstance(sys, ct.LTI):
+        _check_square(sys.noutputs, sys.ninputs)
+        return ss_response(ct.ss(sys), w)
+    raise ValueError(
+        f"expected LoopTransfers, DelayResponse, StateSpace or FRD; got {type(sys).__name__}"
+    )
+
+
+def _mimo_sensitivity(sys) -> tuple[Response, int]:
+    """(ω ↦ S(jω) of shape (n, n, k), n) for any loop object the margins accept."""
+    if isinstance(getattr(sys, "S", None), ct.StateSpace):
+        # LoopTransfers: S was built in state space at the opening.
+        Sss = sys.S
+        return (lambda w: ss_response(Sss, w)), Sss.ninputs
+    if hasattr(sys, "evaluate"):
+        return _guarded(sys.evaluate), len(sys.channels)
+    if isinstance(sys, ct.FrequencyResponseData):
+        _check_square(sys.noutputs, sys.ninputs)
+        return _frd_sensitivity(sys), sys.ninputs
+    if isinstance(sys, ct.LTI):
+        _check_square(sys.noutputs, sys.ninputs)
+        return _lti_sensitivity(sys), sys.ninputs
+    raise ValueError(
+        f"expected LoopTransfers, DelayResponse, StateSpace or FRD; got {type(sys).__name__}"
+    )
+
+
+def _cached(fun: Response) -> Response:
+    """``fun`` remembering its last grid (the margins of every channel share one S)."""
+    memo: dict = {}
+
+    def cached(w):
+        w = np.atleast_1d(np.asarray(w, float))
+        key = (w.size, w.tobytes()) if w.size > 1 else None
+        if key is not None and memo.get("key") == key:
+            return memo["value"]
+        value = fun(w)
+        if key is not None:
+            memo.update(key=key, value=value)
+        return value
+
+    return cached
+
+
+def sensitivity_response(sys, omega: np.ndarray) -> np.ndarray:
+    """S(jω) = (I + L(jω))⁻¹ of an opened loop, complex (n, n, len(omega)), never NaN.
+
+    State-space loops (and :class:`~ftcblocks.linear.openings.LoopTransfers`) are evaluated
+    from the realization of S itself, so a mode of L on the grid (L infinite) costs nothing;
+    responses given point-wise take the two-sided limit there.  A closed-loop pole on the
+    grid gives ``inf``.
+
+    Parameters
+    ----------
+    sys : LoopTransfers, DelayResponse, LTI or FrequencyResponseData
+        Square loop transfer L.
+    omega : ndarray
+        Frequencies [rad/s].
+    """
+    fun, _ = _mimo_sensitivity(sys)
+    return fun(np.atleast_1d(np.asarray(omega, float)))
+
+
+class SisoLoop:
+    """A SISO loop known through its sensitivity S(jω) = 1/(1 + L(jω)).
+
+    Calling it gives L(jω) = 1/S − 1 (``inf`` where S = 0, a mode of L); the margins use
+    :meth:`sensitivity`, which stays finite there.
+
+    Parameters
+    ----------
+    sensitivity : callable
+        ω ↦ S(jω), complex, the shape of ω.
+    """
+
+    def __init__(self, sensitivity: Response):
+        self._sensitivity = sensitivity
+
+    def sensitivity(self, omega: np.ndarray) -> np.ndarray:
+        """S(jω), complex, shape of ``omega``.
+
+        Parameters
+        ----------
+        omega : ndarray
+            Frequencies [rad/s].
+        """
+        return np.asarray(self._sensitivity(np.atleast_1d(np.asarray(omega, float))), complex)
+
+    def __call__(self, omega: np.ndarray) -> np.ndarray:
+        Sw = self.sensitivity(omega)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Lw = 1.0 / Sw - 1.0
+        return np.where(Sw == 0, np.inf, Lw)
+
+
+def _siso(fun) -> Response:
+    """ω ↦ S(jω) for a SISO loop given as SisoLoop, LTI, FRD or callable ω ↦ L(jω)."""
+    if isinstance(fun, SisoLoop):
+        return fun.sensitivity
+    if isinstance(fun, ct.FrequencyResponseData | ct.LTI):
+        if not fun.issiso():
+            raise ValueError("a SISO loop is needed here; use margin_table for MIMO loops")
+        if isinstance(fun, ct.FrequencyResponseData):
+            S = _frd_sensitivity(fun)
+        else:
+            S = _lti_sensitivity(fun)
+        return lambda w: S(w)[0, 0]
+    if callable(fun):
+
+        def Lfun(w):
+            return np.asarray(fun(np.atleast_1d(np.asarray(w, float))), complex).reshape(1, 1, -1)
+
+        S = _guarded(Lfun)
+        return lambda w: S(w)[0, 0]
+    raise ValueError(
+        f"expected a SISO LTI system or a callable omega -> L(j omega); got {type(fun).__name__}"
+    )
 
 
 def _roots(g: Callable[[float], float], omega: np.ndarray, values: np.ndarray) -> list[float]:
@@ -130,14 +384,36 @@ def _roots(g: Callable[[float], float], omega: np.ndarray, values: np.ndarray) -
     return roots
 
 
+#: log abs(L) is clipped here: at a mode of L (S = 0) or a zero (S = 1) it is ±inf.
+_LOG_CLIP = 700.0
+
+
+def _log_gain(Sw: np.ndarray) -> np.ndarray:
+    """log abs(L) = log abs(1 − S) − log abs(S), finite (clipped)."""
+    with np.errstate(divide="ignore"):
+        value = np.log(np.abs(1.0 - Sw)) - np.log(np.abs(Sw))
+    return np.clip(np.nan_to_num(value, nan=0.0), -_LOG_CLIP, _LOG_CLIP)
+
+
+def _imag_sign(Sw: np.ndarray) -> np.ndarray:
+    """Im S (= −Im L abs(S)²), with rounding noise of a real L set to 0."""
+    im = Sw.imag.copy()
+    im[np.abs(im) <= 1e-12 * np.abs(Sw)] = 0.0
+    return im
+
+
 def classical_margins(loop, omega: np.ndarray | None = None) -> dict:
     """Gain, phase and delay margins of a SISO loop (negative feedback).
 
+    Computed from S = 1/(1 + L), so that a mode of L on the grid (L infinite, S = 0) is no
+    special case: abs(L) = 1 ⇔ abs(1 − S) = abs(S); Im L = 0 ⇔ Im S = 0; Re L < 0 ⇔
+    Re S < abs(S)²; GM = −1/Re L = abs(S)²/(abs(S)² − Re S).
+
     Parameters
     ----------
-    loop : LTI or callable
-        SISO loop transfer L (StateSpace, TransferFunction, FrequencyResponseData) or a
-        callable ``omega -> L(j omega)``.
+    loop : LTI, SisoLoop or callable
+        SISO loop transfer L (StateSpace, TransferFunction, FrequencyResponseData), a
+        :class:`SisoLoop`, or a callable ``omega -> L(j omega)``.
     omega : ndarray, optional
         Grid used to bracket the crossovers (default :func:`frequency_grid`).
 
@@ -147,29 +423,43 @@ def classical_margins(loop, omega: np.ndarray | None = None) -> dict:
         ``gain_margin`` (factor; inf without phase crossover), ``gain_margin_db``,
         ``phase_crossover_rad_s``, ``phase_margin_deg`` (inf without gain crossover),
         ``gain_crossover_rad_s``, ``delay_margin_s`` (inf without gain crossover),
-        ``gain_crossovers`` and ``phase_margins_deg`` (all of them).
+        ``gain_crossovers`` and ``phase_margins_deg`` (all of them).  No entry is NaN except
+        the crossover frequencies when there is no crossover.
     """
-    fun = _siso(loop)
+    Sf = _siso(loop)
     w = frequency_grid() if omega is None else np.asarray(omega, float)
-    Lw = fun(w)
-    with np.errstate(divide="ignore"):
-        mag_log = np.log(np.abs(Lw))
-    gc = _roots(lambda x: float(np.log(np.abs(fun(x)[0]))), w, mag_log)
-    pc = [x for x in _roots(lambda x: float(fun(x)[0].imag), w, Lw.imag) if fun(x)[0].real < 0]
-    gms = [-1.0 / float(fun(x)[0].real) for x in pc]
-    if gms:
-        k = int(np.argmin(np.abs(np.log(gms))))
-        gm, wpc = gms[k], pc[k]
+    Sw = Sf(w)
+
+    def S1(x):
+        return complex(Sf(np.array([x]))[0])
+
+    def log_gain(x):
+        return float(_log_gain(np.array([S1(x)]))[0])
+
+    # A refined root must be a crossover, not a pole of L where the sign flips through inf.
+    gc = [x for x in _roots(log_gain, w, _log_gain(Sw)) if abs(log_gain(x)) < 1e-6]
+    pc = []
+    for x in _roots(lambda x: S1(x).imag, w, _imag_sign(Sw)):
+        s = S1(x)
+        mag2 = abs(s) ** 2
+        if abs(s.imag) <= 1e-6 * abs(s) * abs(1 - s) and s.real < mag2:
+            pc.append((x, mag2 / (mag2 - s.real)))
+    if pc:
+        k = int(np.argmin([abs(np.log(g)) for _, g in pc]))
+        wpc, gm = pc[k]
     else:
         gm, wpc = np.inf, np.nan
     pms = []
     for x in gc:
-        pm = 180.0 + np.degrees(np.angle(fun(x)[0]))
+        s = S1(x)
+        pm = 180.0 + np.degrees(np.angle((1.0 - s) / s))
         pms.append(pm - 360.0 if pm > 180.0 else pm)
     if pms:
-        k = int(np.argmin(pms))
+        k = int(np.argmin(np.abs(pms)))
         pm, wgc = pms[k], gc[k]
-        dm = 0.0 if min(pms) <= 0 else min(np.radians(p) / x for p, x in zip(pms, gc, strict=True))
+        # The delay τ turns L(jω_k) by −ω_k τ: the first crossover to reach −1 needs the lag
+        # PM_k mod 360° (a negative PM_k is a lead of abs(PM_k), i.e. a lag of 360° − abs(PM_k)).
+        dm = min(np.radians(np.mod(p, 360.0)) / x for p, x in zip(pms, gc, strict=True))
     else:
         pm, wgc, dm = np.inf, np.nan, np.inf
     return {
@@ -187,6 +477,14 @@ def classical_margins(loop, omega: np.ndarray | None = None) -> dict:
 def disk_gain_phase(alpha: float, skew: float = 0.0) -> dict:
     """Gain interval and phase margin guaranteed by a disk margin α with skew σ.
 
+    The gains are the image of the disk abs(δ) < α under
+    f(δ) = (1 + (1−σ)δ/2)/(1 − (1+σ)δ/2): γ_min = f(−α), γ_max = f(α).  For α(1+σ) < 2 this
+    is a disk with diameter [γ_min, γ_max]; at α(1+σ) = 2 the half plane Re > γ_min; beyond,
+    the outside of the disk with diameter [f(α), γ_min] (f(α) < 0), so every gain above
+    γ_min is covered (γ_max = inf).  The phase margin is the largest θ with e^{jθ} inside:
+    cos θ = (1 + γ_min f(α))/(γ_min + f(α)) (= γ_min at the half plane), 180° where the
+    whole unit circle is covered.  It is continuous in α through α(1+σ) = 2.
+
     Parameters
     ----------
     alpha : float
@@ -202,15 +500,19 @@ def disk_gain_phase(alpha: float, skew: float = 0.0) -> dict:
     """
     lo = (1 - 0.5 * alpha * (1 - skew)) / (1 + 0.5 * alpha * (1 + skew))
     den = 1 - 0.5 * alpha * (1 + skew)
-    hi = (1 + 0.5 * alpha * (1 - skew)) / den if den > 0 else np.inf
+    far = (1 + 0.5 * alpha * (1 - skew)) / den if den != 0 else np.inf
+    hi = far if den > 0 else np.inf
     with np.errstate(divide="ignore"):
         gm_db = 20 * np.log10(min(1 / lo if lo > 0 else np.inf, hi))
-    if not np.isfinite(hi):
-        pm = 90.0 if lo <= 0 else np.degrees(np.arccos(min(1.0, lo)))
-        pm = 90.0 if lo <= 0 else pm
+    if den == 0:
+        c = lo
+    elif lo + far == 0:
+        c = -1.0  # a disk centred on 0 with 1 inside: every phase
     else:
-        c = (1 + lo * hi) / (lo + hi)
-        pm = np.degrees(np.arccos(c)) if abs(c) < 1 else np.inf
+        c = (1 + lo * far) / (lo + far)
+        if den > 0 and lo + far < 0:
+            c = -1.0
+    pm = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
     return {
         "disk_gain_low": lo,
         "disk_gain_high": hi,
@@ -222,10 +524,13 @@ def disk_gain_phase(alpha: float, skew: float = 0.0) -> dict:
 def _peak(
     h: Callable[[float], float], omega: np.ndarray, values: np.ndarray
 ) -> tuple[float, float]:
-    """Max of ``values`` on the grid, refined by a bounded search between neighbours."""
+    """Max of ``values`` on the grid, refined by a bounded search between neighbours.
+
+    An infinite value (a closed-loop pole on the grid) is returned as it is.
+    """
     k = int(np.argmax(values))
     best_w, best = float(omega[k]), float(values[k])
-    if 0 < k < len(omega) - 1:
+    if 0 < k < len(omega) - 1 and np.isfinite(best):
         res = minimize_scalar(
             lambda lw: -h(np.exp(lw)),
             bounds=(np.log(omega[k - 1]), np.log(omega[k + 1])),
@@ -237,12 +542,19 @@ def _peak(
     return best, best_w
 
 
+def _alpha(peak: float) -> float:
+    return 0.0 if not np.isfinite(peak) else (np.inf if peak == 0 else 1.0 / peak)
+
+
 def disk_margin(loop, omega: np.ndarray | None = None, *, skew: float = 0.0) -> dict:
     """SISO disk margin α = 1/‖S + (σ−1)/2‖∞ of a loop L, S = 1/(1 + L).
 
+    S is evaluated without forming 1/(1 + L) where L is infinite (see :class:`SisoLoop`);
+    a closed-loop pole on the grid gives α = 0.
+
     Parameters
     ----------
-    loop : LTI or callable
+    loop : LTI, SisoLoop or callable
         SISO loop transfer or ``omega -> L(j omega)``.
     omega : ndarray, optional
         Frequency grid (default :func:`frequency_grid`).
@@ -255,50 +567,20 @@ def disk_margin(loop, omega: np.ndarray | None = None, *, skew: float = 0.0) -> 
         ``disk_margin`` α, ``disk_frequency_rad_s`` (where the peak is), and the gain
         interval / phase margin of :func:`disk_gain_phase`.
     """
-    fun = _siso(loop)
+    Sf = _siso(loop)
     w = frequency_grid() if omega is None else np.asarray(omega, float)
     shift = 0.5 * (skew - 1.0)
 
     def h(x):
-        return np.abs(1.0 / (1.0 + fun(x)) + shift)
+        return np.abs(Sf(x) + shift)
 
-    peak, wpk = _peak(lambda x: float(h(x)[0]), w, h(w))
-    alpha = 1.0 / peak
+    peak, wpk = _peak(lambda x: float(h(np.array([x]))[0]), w, h(w))
+    alpha = _alpha(peak)
     return {"disk_margin": alpha, "disk_frequency_rad_s": wpk, **disk_gain_phase(alpha, skew)}
 
 
-def _mimo(sys) -> tuple[Callable[[np.ndarray], np.ndarray], int]:
-    if hasattr(sys, "evaluate"):
-        n = len(sys.channels)
-        return sys.evaluate, n
-    if isinstance(sys, ct.FrequencyResponseData):
-        n = sys.ninputs
-        funs = [[_frd_interpolant(sys, i, j) for j in range(n)] for i in range(n)]
-        return (lambda w: np.array([[funs[i][j](w) for j in range(n)] for i in range(n)]), n)
-    if isinstance(sys, ct.LTI):
-        if sys.ninputs != sys.noutputs:
-            raise ValueError(
-                f"the loop transfer must be square; got {sys.noutputs} outputs x "
-                f"{sys.ninputs} inputs"
-            )
-        n = sys.ninputs
-        return (
-            lambda w: np.asarray(sys(1j * np.atleast_1d(w)), complex).reshape(n, n, np.size(w)),
-            n,
-        )
-    raise ValueError(
-        f"expected LoopTransfers, DelayResponse, StateSpace or FRD; got {type(sys).__name__}"
-    )
-
-
-def _sensitivity(Lw: np.ndarray) -> np.ndarray:
-    n = Lw.shape[0]
-    M = np.eye(n)[:, :, None] + Lw
-    return np.linalg.inv(M.transpose(2, 0, 1)).transpose(1, 2, 0)
-
-
-def loop_at_a_time(sys, channel: int) -> Response:
-    """The SISO loop at ``channel`` with the others closed: ω ↦ 1/S_ii(jω) − 1.
+def loop_at_a_time(sys, channel: int) -> SisoLoop:
+    """The SISO loop at ``channel`` with the others closed: S_ii(jω), L_i = 1/S_ii − 1.
 
     Parameters
     ----------
@@ -307,10 +589,10 @@ def loop_at_a_time(sys, channel: int) -> Response:
     channel : int
         Channel index.
     """
-    fun, n = _mimo(sys)
+    fun, n = _mimo_sensitivity(sys)
     if not 0 <= channel < n:
         raise ValueError(f"channel must be in 0..{n - 1}; got {channel}")
-    return lambda w: 1.0 / _sensitivity(fun(w))[channel, channel] - 1.0
+    return SisoLoop(lambda w: fun(w)[channel, channel])
 
 
 def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float = 0.0) -> dict:
@@ -318,6 +600,7 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
 
     α = 1 / max_ω μ_Δ(S + (σ−1)/2·I), Δ diagonal complex; μ's upper bound from SLICOT
     AB13MD (the same computation as :func:`control.disk_margins`, refined at the peak).
+    A closed-loop pole on the grid (S infinite) gives α = 0 (AB13MD is not called there).
 
     Parameters
     ----------
@@ -333,19 +616,27 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
     dict
         As :func:`disk_margin`.
     """
+    fun, n = _mimo_sensitivity(sys)
+    w = frequency_grid() if omega is None else np.asarray(omega, float)
+    return _multiloop(fun, n, w, skew)
+
+
+def _multiloop(fun: Response, n: int, w: np.ndarray, skew: float) -> dict:
     from slycot import ab13md
 
-    fun, n = _mimo(sys)
-    w = frequency_grid() if omega is None else np.asarray(omega, float)
     shift = 0.5 * (skew - 1.0) * np.eye(n)
     nblk, itype = np.ones(n, dtype=int), 2 * np.ones(n, dtype=int)
 
     def mu(x):
-        S = _sensitivity(fun(np.atleast_1d(x)))
-        return np.array([ab13md(S[:, :, k] + shift, nblk, itype)[0] for k in range(S.shape[2])])
+        S = fun(np.atleast_1d(x))
+        out = np.full(S.shape[2], np.inf)
+        for k in range(S.shape[2]):
+            if np.all(np.isfinite(S[:, :, k])):
+                out[k] = ab13md(S[:, :, k] + shift, nblk, itype)[0]
+        return out
 
     peak, wpk = _peak(lambda x: float(mu(x)[0]), w, mu(w))
-    alpha = 1.0 / peak
+    alpha = _alpha(peak)
     return {"disk_margin": alpha, "disk_frequency_rad_s": wpk, **disk_gain_phase(alpha, skew)}
 
 
@@ -380,7 +671,7 @@ def margin_table(
         (``'pade-<n>'`` or ``'exact-delay'``).
     """
     w = frequency_grid() if omega is None else np.asarray(omega, float)
-    _, n = _mimo(sys)
+    _, n = _mimo_sensitivity(sys)
     info = dict(getattr(sys, "info", {}) or {})
     labels = list(getattr(sys, "channels", [f"ch[{i}]" for i in range(n)]))
     signal = getattr(sys, "signal", "")
@@ -399,15 +690,18 @@ def margin_table(
         "robust": info.get("robust"),
         "epsilon": info.get("epsilon"),
     }
+    fun = _cached(_mimo_sensitivity(sys)[0])
     rows = []
     for i in range(n) if channels is None else channels:
-        Li = loop_at_a_time(sys, i)
+        if not 0 <= i < n:
+            raise ValueError(f"channels must be in 0..{n - 1}; got {i}")
+        Li = SisoLoop(lambda x, i=i: fun(x)[i, i])
         cm = classical_margins(Li, w)
         cm.pop("gain_crossovers")
         cm.pop("phase_margins_deg")
         rows.append({**common, "channel": labels[i], **cm, **disk_margin(Li, w, skew=skew)})
     if multiloop and n > 1:
-        rows.append({**common, "channel": "multiloop", **multiloop_disk_margin(sys, w, skew=skew)})
+        rows.append({**common, "channel": "multiloop", **_multiloop(fun, n, w, skew)})
     frame = pd.DataFrame(rows)
     return frame.reindex(columns=list(MARGIN_COLUMNS))
 

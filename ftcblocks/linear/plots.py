@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from .margins import _mimo, _sensitivity, frequency_grid
+from .margins import frequency_grid, loop_response, sensitivity_response
 
 __all__ = ["plot_singular_values", "plot_margins", "plot_snapshots"]
 
@@ -34,9 +34,9 @@ def plot_singular_values(
     Axes
     """
     w = frequency_grid(n=1500) if omega is None else np.asarray(omega, float)
-    fun, n = _mimo(sys)
-    Lw = fun(w)
-    S = _sensitivity(Lw)
+    Lw = loop_response(sys, w)
+    S = sensitivity_response(sys, w)
+    n = S.shape[0]
     T = np.eye(n)[:, :, None] - S
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
