@@ -35,6 +35,7 @@ __all__ = [
     "closed_loop",
     "paper_loop",
     "loop_initial_state",
+    "loop_roles",
     "LoopInfo",
     "LOOP_OUTPUTS",
 ]
@@ -185,6 +186,34 @@ def _check_shared_defaults(blocks: dict) -> None:
                     f"blocks {first!r} and {role!r} give parameter {key!r} different defaults "
                     f"({val0!r} vs {value!r}); build them from the same values"
                 )
+
+
+def loop_roles(loop: ct.InterconnectedSystem) -> list[tuple[str, ct.InputOutputSystem]]:
+    """(role, block) pairs of an assembled loop, in the order of its state vector.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        A loop made by :func:`closed_loop` (``loop.ftc.blocks`` holds its blocks by role).
+
+    Raises
+    ------
+    ValueError
+        If the loop has no block table, or a subsystem is not in it.
+    """
+    info = getattr(loop, "ftc", None)
+    if info is None:
+        raise ValueError(
+            "loop has no block table (loop.ftc): build it with "
+            "ftcblocks.loop.closed_loop or paper_loop"
+        )
+    by_id = {id(sys): role for role, sys in info.blocks.items()}
+    pairs = []
+    for sys in loop.syslist:
+        if id(sys) not in by_id:
+            raise ValueError(f"block {sys.name!r} of the loop is not in loop.ftc.blocks")
+        pairs.append((by_id[id(sys)], sys))
+    return pairs
 
 
 def loop_initial_state(

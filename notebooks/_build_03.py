@@ -25,8 +25,9 @@ import numpy as np
 import pandas as pd
 
 from ftcblocks.linear import (exact_delay_response, frequency_grid, loop_transfers,
-                              margin_table, snapshot_margins, steady_loop, trim_loop)
+                              margin_table, snapshot_margins, trim_loop)
 from ftcblocks.linear.plots import plot_margins, plot_singular_values, plot_snapshots
+from ftcblocks.studies.paper_linear import steady_loop
 
 pd.set_option("display.precision", 4)
 omega = frequency_grid(n=1200)""",

@@ -17,7 +17,6 @@ from ftcblocks.linear import (
     margin_table,
     multiloop_disk_margin,
     open_loop,
-    steady_loop,
     trim_loop,
     trim_plant,
 )
@@ -25,6 +24,7 @@ from ftcblocks.linear.openings import signal_value
 from ftcblocks.linear.trim import find_equilibrium
 from ftcblocks.loop import paper_loop
 from ftcblocks.plant import attitude_f, attitude_plant
+from ftcblocks.studies.paper_linear import steady_loop
 
 S = ct.tf("s")
 W = frequency_grid(1e-3, 1e4, 3000)
@@ -45,7 +45,7 @@ def steady():
 def test_trim_is_equilibrium(steady):
     loop, op, _ = steady
     # Independent check: the loop's own right-hand side vanishes there (tol 1e-8).
-    assert np.max(np.abs(loop._rhs(0.0, op.x, np.zeros(0)))) < 1e-8
+    assert np.max(np.abs(loop.dynamics(0.0, op.x, np.zeros(0)))) < 1e-8
     # At rest, the plant holds chi2 = 0 and the observer's d̂ is the steady 8 % biased d_l.
     assert_allclose(op.signal("chi2"), 0.0, atol=1e-9)
     gain = loop.ftc.scenario.observer_gains.steady_gain

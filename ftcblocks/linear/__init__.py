@@ -1,7 +1,8 @@
 """Linear analysis of assembled ftcblocks loops (Simulink Control Design's workflow).
 
-- :mod:`~ftcblocks.linear.trim`: operating points of the plant and of the closed loop
-  (steady state, or frozen at a time), with an error when the search does not converge;
+- :mod:`~ftcblocks.linear.trim`: operating points of the plant and of any assembled loop
+  (steady state, or frozen at a time), with an error when the search does not converge
+  (the paper's steady loop is built in :mod:`ftcblocks.studies.paper_linear`);
 - :mod:`~ftcblocks.linear.openings`: loop openings at a named signal, returning the loop
   transfer L, S = (I + L)⁻¹ and T = I − S as named ``control.StateSpace`` systems;
 - :mod:`~ftcblocks.linear.margins`: loop-at-a-time classical and disk margins, the
@@ -17,7 +18,6 @@ result records ``robust`` and ``epsilon``.
 
 from .delays import (
     DelayResponse,
-    compare_delay_models,
     exact_delay_response,
     open_delay_observer,
     pade_response,
@@ -31,13 +31,11 @@ from .margins import (
     snapshot_margins,
 )
 from .openings import LoopTransfers, loop_signals, loop_transfers, open_loop
-from .trim import OperatingPoint, TrimError, steady_loop, steady_scenario, trim_loop, trim_plant
+from .trim import OperatingPoint, TrimError, trim_loop, trim_plant
 
 __all__ = [
     "TrimError",
     "OperatingPoint",
-    "steady_scenario",
-    "steady_loop",
     "trim_loop",
     "trim_plant",
     "loop_signals",
@@ -54,5 +52,4 @@ __all__ = [
     "exact_delay_response",
     "pade_response",
     "DelayResponse",
-    "compare_delay_models",
 ]

@@ -33,19 +33,19 @@ from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
-import pandas as pd
 
-from ..observers import learning_law, observer_rate
+from ..loop import loop_roles
+from ..observers import LearningObserverGains, learning_law, observer_rate
+from ..plant import model_params
 from ..signals import signal_names
-from .openings import _roles, loop_transfers, rebuild_open, signal_value
-from .trim import OperatingPoint, require_smooth, steady_loop, trim_loop
+from .openings import rebuild_open, signal_value
+from .trim import OperatingPoint, require_smooth
 
 __all__ = [
     "open_delay_observer",
     "DelayResponse",
     "exact_delay_response",
     "pade_response",
-    "compare_delay_models",
     "DELAY_INPUTS",
     "DELAY_OUTPUTS",
 ]
@@ -64,10 +64,10 @@ def open_delay_observer(
     Parameters
     ----------
     params : dict
-        The observer block's parameters (keys ``name + '.q'``, ``'.l1'``, ``'.l2'``,
-        ``'.l3'`` and ``model.k``, ``model.omega0``, ``model.sigma``, ``model.J``, or their
-        ``plant.*`` fallbacks), e.g.
-        ``learning_observer(...).params``.
+        The observer block's parameters, e.g. ``learning_observer(...).params`` (merged with
+        the loop's, for the plant's ``plant.*`` keys): the keys of
+        :meth:`~ftcblocks.observers.LearningObserverGains.params` and of the nominal model
+        (:func:`~ftcblocks.plant.model_params`: ``model.*``, falling back to ``plant.*``).
     m : int, optional
         Number of thrusters.
     name : str, optional
@@ -79,13 +79,15 @@ def open_delay_observer(
         Inputs ``chi1``, ``chi2``, ``u[0..m-1]``, ``dhat_del``, ``xtilde_del``; outputs
         ``dhat``, ``chi2hat``, ``xtilde``; states ``chi2hat`` (3).
     """
-    keys = [f"{name}.{k}" for k in ("q", "l1", "l2", "l3")]
-    # The nominal model: model.* keys, falling back to the true plant's plant.*.
+    # The block's parameter keys as the observer module defines them: its gains, then the
+    # nominal model's entries (model.*, each falling back to the true plant's plant.*).
     params = dict(params)
-    for k in ("k", "omega0", "sigma", "J"):
-        if f"model.{k}" not in params and f"plant.{k}" in params:
-            params[f"model.{k}"] = params[f"plant.{k}"]
-    keys += [f"model.{k}" for k in ("k", "omega0", "sigma", "J")]
+    keys = list(LearningObserverGains().params(name))
+    for entry in model_params(m, pseudo_inverse=False):
+        if entry.key not in params and entry.fallback in params:
+            params[entry.key] = params[entry.fallback]
+        keys.append(entry.key)
+    key = {k.rsplit(".", 1)[1]: k for k in keys}
     missing = [k for k in keys if k not in params]
     if missing:
         raise ValueError(
@@ -98,24 +100,14 @@ def open_delay_observer(
     def estimate(x, u, p):
         _, chi2, _, dhat_del, xtilde_del = split(u)
         xtilde = chi2 - x[0:3]
-        dhat = learning_law(dhat_del, xtilde, xtilde_del, p[keys[1]], p[keys[2]], p[keys[3]])
+        dhat = learning_law(dhat_del, xtilde, xtilde_del, p[key["l1"]], p[key["l2"]], p[key["l3"]])
         return dhat, xtilde
 
     def updfcn(t, x, u, p):
         chi1, chi2, ucmd, _, _ = split(u)
         dhat, _ = estimate(x, u, p)
-        return observer_rate(
-            chi1,
-            chi2,
-            x[0:3],
-            ucmd,
-            dhat,
-            p[keys[0]],
-            p[keys[4]],
-            p[keys[5]],
-            p[keys[6]],
-            p[keys[7]],
-        )
+        model = (p[key[k]] for k in ("k", "omega0", "sigma", "J"))
+        return observer_rate(chi1, chi2, x[0:3], ucmd, dhat, p[key["q"]], *model)
 
     def outfcn(t, x, u, p):
         dhat, xtilde = estimate(x, u, p)
@@ -271,7 +263,7 @@ class DelayResponse:
 
 def _state_slices(loop) -> dict[str, slice]:
     out, k = {}, 0
-    for role, sys in _roles(loop):
+    for role, sys in loop_roles(loop):
         out[role] = slice(k, k + sys.nstates)
         k += sys.nstates
     return out
@@ -333,7 +325,7 @@ def exact_delay_response(
     open_obs = open_delay_observer({**loop.params, **obs.params}, m=m, name=obs.name)
     sl = _state_slices(loop)
     parts = []
-    for role, _sys in _roles(loop):
+    for role, _sys in loop_roles(loop):
         xs = point.x[sl[role]]
         parts.append(xs[:3] if role == "observer" else xs)
     x = np.concatenate(parts)
@@ -377,66 +369,3 @@ def pade_response(response: DelayResponse, order: int) -> DelayResponse:
         Padé order n ≥ 1.
     """
     return response.with_pade(order)
-
-
-def compare_delay_models(
-    scenario="paper",
-    *,
-    observer: str = "ilo",
-    controller: str = "ppb",
-    signal: str = "u",
-    to: str | Sequence[str] | None = "fault",
-    orders: Sequence[int] = (1, 2, 3, 4, 5, 6, 8),
-    omega: np.ndarray | None = None,
-    skew: float = 0.0,
-    epsilon: float | None = None,
-) -> pd.DataFrame:
-    """Margins of the steady loop with Padé delays of each order and with the exact delay.
-
-    For each order n the steady loop is built with Padé order n, trimmed and linearized
-    (state space); the exact-delay margins come from :func:`exact_delay_response` at the
-    trim point of the highest order.
-
-    Parameters
-    ----------
-    scenario : str or Scenario
-        Base scenario (made steady by :func:`~ftcblocks.linear.trim.steady_scenario`).
-    observer : {'ilo', 'tlo'}
-        Observer variant.
-    controller : {'ppb', 'backstepping'}
-        Controller variant.
-    signal : str, optional
-        Signal to open.
-    to : str or sequence of str, optional
-        Destinations to cut.
-    orders : sequence of int, optional
-        Padé orders.
-    omega : ndarray, optional
-        Frequency grid.
-    skew : float, optional
-        Disk-margin skew.
-    epsilon : float, optional
-        Boundary-layer width.
-
-    Returns
-    -------
-    DataFrame
-        :func:`~ftcblocks.linear.margins.margin_table` rows with ``observer``,
-        ``controller`` and ``model`` (``'pade-<n>'``, ``'exact-delay'``).
-    """
-    from .margins import margin_table
-
-    frames = []
-    op = loop = None
-    for n in orders:
-        loop = steady_loop(
-            scenario, observer=observer, controller=controller, epsilon=epsilon, pade_order=int(n)
-        )
-        op = trim_loop(loop)
-        frames.append(margin_table(loop_transfers(loop, signal, op, to=to), omega=omega, skew=skew))
-    exact = exact_delay_response(loop, signal, op, to=to, omega=omega)
-    frames.append(margin_table(exact, omega=omega, skew=skew))
-    frame = pd.concat(frames, ignore_index=True)
-    frame.insert(0, "controller", controller)
-    frame.insert(0, "observer", observer)
-    return frame

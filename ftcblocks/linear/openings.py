@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
+from ..loop import loop_roles
 from ..signals import signal_names
 from .trim import OperatingPoint, require_smooth
 
@@ -46,22 +47,6 @@ def _base(label: str) -> str:
     return label.split("[")[0]
 
 
-def _roles(loop: ct.InterconnectedSystem) -> list[tuple[str, ct.InputOutputSystem]]:
-    info = getattr(loop, "ftc", None)
-    if info is None:
-        raise ValueError(
-            "loop has no block table (loop.ftc): build it with "
-            "ftcblocks.loop.closed_loop or paper_loop"
-        )
-    by_id = {id(sys): role for role, sys in info.blocks.items()}
-    pairs = []
-    for sys in loop.syslist:
-        if id(sys) not in by_id:
-            raise ValueError(f"block {sys.name!r} of the loop is not in loop.ftc.blocks")
-        pairs.append((by_id[id(sys)], sys))
-    return pairs
-
-
 def loop_signals(loop: ct.InterconnectedSystem) -> dict[str, dict]:
     """The loop's signals: who produces each and who reads it.
 
@@ -75,7 +60,7 @@ def loop_signals(loop: ct.InterconnectedSystem) -> dict[str, dict]:
     dict
         Base name → ``{'source': role, 'destinations': [roles], 'size': n}``.
     """
-    pairs = _roles(loop)
+    pairs = loop_roles(loop)
     signals: dict[str, dict] = {}
     for role, sys in pairs:
         for lab in sys.output_labels:
@@ -181,7 +166,7 @@ def rebuild_open(
     injected = signal_names(signal + INJECTED_SUFFIX, n)
     rename = dict(zip(names, injected, strict=True))
     syslist = []
-    for role, sys in _roles(loop):
+    for role, sys in loop_roles(loop):
         sys = replace.get(role, sys)
         if role in cut:
             new = sys.copy(name=sys.name)
@@ -219,14 +204,14 @@ def signal_value(loop: ct.InterconnectedSystem, signal: str, x: np.ndarray, t: f
     if entry is None:
         raise ValueError(f"no signal {signal!r} in this loop")
     probe = ct.interconnect(
-        [sys for _, sys in _roles(loop)],
+        [sys for _, sys in loop_roles(loop)],
         inputs=[],
         outputs=signal_names(signal, entry["size"]),
         dt=loop.dt,
         check_unused=False,
         name=f"{loop.name}-probe",
     )
-    return np.asarray(probe._out(t, np.asarray(x, float), np.zeros(0)), dtype=float)
+    return np.asarray(probe.output(t, np.asarray(x, float), np.zeros(0)), dtype=float)
 
 
 def _named(sys: ct.StateSpace, inputs, outputs, name) -> ct.StateSpace:

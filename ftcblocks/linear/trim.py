@@ -1,12 +1,11 @@
 """Operating points (trim) of the plant and of assembled loops.
 
-The paper's loop is time-varying through φ(t), y_d(t) and d(t).  Two kinds of operating
-point are offered:
+An assembled loop is in general time-varying (the paper's through φ(t), y_d(t) and d(t)).
+Two kinds of operating point are offered, for any loop:
 
-- *steady*: a scenario with a constant reference, a constant disturbance, constant faults
-  and the performance function at its steady value φ∞ (``phi0 = phi_inf``), so that the
-  loop is time-invariant and has a true equilibrium (:func:`steady_scenario`,
-  :func:`steady_loop`);
+- *steady*: a loop built time-invariant (constant sources, the performance function at
+  φ∞), which has a true equilibrium: ``trim_loop(loop)``; the paper's steady loop is
+  built by :func:`ftcblocks.studies.paper_linear.steady_loop`;
 - *frozen at t*: the loop's right-hand side evaluated at a fixed time ``t``
   (``trim_loop(loop, t=...)``), i.e. the equilibrium of the frozen-time system.
 
@@ -17,24 +16,19 @@ when the root search fails; here a non-converged search raises :class:`TrimError
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..loop import paper_loop
 from ..plant import thruster_pseudo_inverse
-from ..scenarios import Scenario, get_scenario
 from ..signals import signal_names
-from ..sources import DisturbanceSignal, ReferenceSignal
 
 __all__ = [
     "TrimError",
     "OperatingPoint",
     "find_equilibrium",
-    "steady_scenario",
-    "steady_loop",
     "trim_loop",
     "trim_plant",
     "require_smooth",
@@ -157,7 +151,7 @@ def find_equilibrium(
     result = op.result
     x, u = np.asarray(op.states, dtype=float), np.asarray(op.inputs, dtype=float)
     with np.errstate(all="ignore"):
-        rhs = np.asarray(sys._rhs(t, x, u), dtype=float)
+        rhs = np.asarray(sys.dynamics(t, x, u), dtype=float)
     residual = float(np.max(np.abs(result.fun))) if np.size(result.fun) else 0.0
     if not np.all(np.isfinite(x)) or not np.isfinite(residual):
         residual = np.inf
@@ -206,94 +200,6 @@ def require_smooth(loop: ct.InterconnectedSystem) -> dict:
     return labels
 
 
-def steady_scenario(
-    scenario: str | Scenario = "paper",
-    *,
-    t_ref: float = 0.0,
-    attitude: ArrayLike | None = None,
-    disturbance: ArrayLike | None = None,
-) -> Scenario:
-    """A time-invariant copy of a scenario, for trimming.
-
-    The reference and the disturbance are frozen at their values at ``t_ref`` (or given),
-    the faults are kept (they are constant in the paper's scenario; a schedule is evaluated
-    as given by the fault block), the performance function starts at its steady value
-    (φ₀ = φ∞, so φ̇ = 0), and the initial state is the reference at rest.
-
-    Parameters
-    ----------
-    scenario : str or Scenario
-        Base scenario.
-    t_ref : float, optional
-        Time at which y_d and d are frozen [s].
-    attitude : array_like, shape (3,), optional
-        Constant reference [rad] (default y_d(t_ref)).
-    disturbance : array_like, shape (3,), optional
-        Constant disturbance [rad/s²] (default d(t_ref)).
-
-    Returns
-    -------
-    Scenario
-        Named ``'<name>-steady'``.
-    """
-    sc = get_scenario(scenario)
-    yd = np.asarray(sc.reference.value(t_ref), float) if attitude is None else attitude
-    d = np.asarray(sc.disturbance.value(t_ref), float) if disturbance is None else disturbance
-    ref = ReferenceSignal.constant(yd)
-    dist = DisturbanceSignal.constant(d)
-    perf = replace(sc.performance, phi0=sc.performance.phi_inf)
-    return sc.with_(
-        name=f"{sc.name}-steady",
-        description=(
-            f"{sc.name} made time-invariant for trimming: "
-            f"{ref.description}, {dist.description}, phi = phi_inf"
-        ),
-        reference=ref,
-        disturbance=dist,
-        performance=perf,
-        chi1_0=ref.value(0.0),
-        chi2_0=np.zeros(3),
-    )
-
-
-def steady_loop(
-    scenario: str | Scenario = "paper",
-    *,
-    observer: str = "ilo",
-    controller: str = "ppb",
-    epsilon: float | None = None,
-    pade_order: int | None = None,
-    t_ref: float = 0.0,
-) -> ct.InterconnectedSystem:
-    """The paper's loop made time-invariant (continuous model, boundary layer).
-
-    Parameters
-    ----------
-    scenario : str or Scenario
-        Base scenario, made steady by :func:`steady_scenario`.
-    observer : {'ilo', 'tlo'}
-        Observer variant.
-    controller : {'ppb', 'backstepping'}
-        Controller variant.
-    epsilon : float, optional
-        Boundary-layer width ε of tanh(z₂/ε) (default: the scenario's, 0.05).
-    pade_order : int, optional
-        Padé order of the observer's delays (default: the library's).
-    t_ref : float, optional
-        Time at which y_d and d are frozen [s].
-    """
-    kw = {} if pade_order is None else {"pade_order": pade_order}
-    return paper_loop(
-        steady_scenario(scenario, t_ref=t_ref),
-        observer=observer,
-        controller=controller,
-        timebase="continuous",
-        robust="tanh",
-        epsilon=epsilon,
-        **kw,
-    )
-
-
 def trim_loop(
     loop: ct.InterconnectedSystem,
     *,
@@ -306,7 +212,8 @@ def trim_loop(
     Parameters
     ----------
     loop : InterconnectedSystem
-        A continuous loop with the boundary-layer robust term, e.g. :func:`steady_loop`.
+        A continuous loop with the boundary-layer robust term, e.g.
+        :func:`ftcblocks.studies.paper_linear.steady_loop`.
     t : float, optional
         Frozen time [s].  Default: 0 for a loop whose performance function is already at φ∞
         (a steady loop); otherwise required, since the answer depends on it.
@@ -332,7 +239,8 @@ def trim_loop(
         if not np.allclose(perf.phi0, perf.phi_inf):
             raise ValueError(
                 "this loop's bound phi(t) still decays (phi0 != phi_inf): give "
-                "the frozen time t explicitly, or use steady_loop()"
+                "the frozen time t explicitly, or build the loop with phi0 = phi_inf "
+                "(ftcblocks.studies.paper_linear.steady_loop for the paper's)"
             )
         t = 0.0
     x0 = info.x0 if x0 is None else np.asarray(x0, dtype=float)

@@ -1,7 +1,7 @@
 """``ftcblocks margins``: stability margins of the paper's loop at its steady state.
 
 For each observer (ILO, TLO) and controller (PPB, backstepping without PPB) the paper's
-loop is made time-invariant (:func:`~ftcblocks.linear.trim.steady_scenario`: y_d and d
+loop is made time-invariant (:func:`~ftcblocks.studies.paper_linear.steady_scenario`: y_d and d
 frozen at t = 0, faults as in the scenario, φ = φ∞), trimmed, opened at the thrusters (the
 commanded thrust ``u`` cut at the fault; the observer still reads ``u``) and its
 loop-at-a-time and multiloop margins computed, with the Padé delay model of the continuous
@@ -25,7 +25,8 @@ from ..linear.delays import exact_delay_response  # noqa: E402
 from ..linear.margins import frequency_grid, margin_table  # noqa: E402
 from ..linear.openings import loop_transfers  # noqa: E402
 from ..linear.plots import plot_margins, plot_singular_values  # noqa: E402
-from ..linear.trim import steady_loop, trim_loop  # noqa: E402
+from ..linear.trim import trim_loop  # noqa: E402
+from .paper_linear import steady_loop  # noqa: E402
 
 __all__ = ["run", "add_parser", "VARIANTS"]
 
