@@ -34,7 +34,7 @@ import pandas as pd
 
 from ftcblocks import observer_analysis as oa
 
-KEYS = ("q", "l1", "l2", "l3", "T")
+KEYS = ("q", "l1", "l2", "l3", "delay")
 ILO = tuple(oa.PAPER_ILO[k] for k in KEYS)
 TLO = tuple(oa.PAPER_TLO[k] for k in KEYS)
 res = {"ILO": oa.spectral_abscissa(*ILO), "TLO": oa.spectral_abscissa(*TLO)}

@@ -2,7 +2,7 @@
 
 from ftcblocks import observer_analysis as oa
 
-KEYS = ("q", "l1", "l2", "l3", "T")
+KEYS = oa.GAIN_NAMES
 ILO = tuple(oa.PAPER_ILO[k] for k in KEYS)
 TLO = tuple(oa.PAPER_TLO[k] for k in KEYS)
 

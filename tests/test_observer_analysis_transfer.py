@@ -100,3 +100,24 @@ def test_dc_gain_against_observer_block(which, timebase):
 def test_bad_input_raises_value_error(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_one_owner_of_the_gains_and_the_dc_gain():
+    from ftcblocks.observers import LearningObserverGains
+    from ftcblocks.studies.paper_metrics import theory_bias
+
+    for gains, table in (
+        (LearningObserverGains.paper_ilo(), oa.PAPER_ILO),
+        (LearningObserverGains.paper_tlo(), oa.PAPER_TLO),
+    ):
+        # The analysis dicts are the observer's gains, with the observer's name for T_i.
+        assert table == {
+            "q": gains.q[0],
+            "l1": gains.l1[0],
+            "l2": gains.l2[0],
+            "l3": gains.l3[0],
+            "delay": gains.delay,
+        }
+        args = (table["q"], table["l1"], table["l2"], table["l3"])
+        assert_allclose(oa.estimation_dc_gain(*args), gains.steady_gain[0], rtol=1e-15)
+        assert_allclose(theory_bias(*args), 1 - gains.steady_gain[0], rtol=1e-15)

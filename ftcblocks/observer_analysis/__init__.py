@@ -117,7 +117,8 @@ necessary conditions are :math:`l_2^2 < \lambda_{\min}(Q)`, :math:`l_1^2 < 1`,
 
 Layout
 ------
-One module per job: :mod:`~ftcblocks.observer_analysis.gains` (the paper's gains),
+One module per job: :mod:`~ftcblocks.observer_analysis.gains` (the paper's gains as dicts,
+from :class:`~ftcblocks.observers.LearningObserverGains`; ``delay`` is T below),
 :mod:`~ftcblocks.observer_analysis.spectrum` (characteristic function, roots, spectral
 abscissa), :mod:`~ftcblocks.observer_analysis.sampled` (sampled observer),
 :mod:`~ftcblocks.observer_analysis.transfer` (estimation transfers),
@@ -137,7 +138,7 @@ from .conditions import (
     conditions_margin_reduced,
     sufficient_conditions,
 )
-from .gains import PAPER_ILO, PAPER_TLO
+from .gains import GAIN_NAMES, PAPER_ILO, PAPER_TLO, gain_dict
 from .pade import pade_convergence, pade_error_system
 from .plots import plot_estimation_error, plot_roots, plot_stability_chart
 from .sampled import SampledSpectrum, sampled_characteristic_polynomial, sampled_spectrum
@@ -163,6 +164,8 @@ from .transfer import (
 __all__ = [
     "PAPER_ILO",
     "PAPER_TLO",
+    "GAIN_NAMES",
+    "gain_dict",
     "SpectralAbscissa",
     "SampledSpectrum",
     "ConditionsResult",

@@ -44,7 +44,7 @@ def stability_chart(
     Parameters
     ----------
     x, y : str
-        Names of the swept gains, each one of "q", "l1", "l2", "l3", "T".
+        Names of the swept gains, each one of "q", "l1", "l2", "l3", "delay".
     x_values, y_values : array_like
         Values of the swept gains.
     base : dict, optional

@@ -8,8 +8,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
+from ..observers import LearningObserverGains
 from .gains import GAIN_NAMES, PAPER_ILO, PAPER_TLO, check_gains
-from .spectrum import _delta
+from .spectrum import characteristic_function
 
 __all__ = [
     "estimation_dc_gain",
@@ -34,10 +35,12 @@ def estimation_dc_gain(q: float, l1: float, l2: float, l3: float) -> float:
         :math:`(l_2 + l_3) / (l_2 + l_3 + q(1 - l_1))`.
     """
     q, l1, l2, l3, _ = check_gains(q, l1, l2, l3, 1.0)
-    den = l2 + l3 + q * (1 - l1)
-    if den == 0:
+    if l2 + l3 + q * (1 - l1) == 0:
         raise ValueError("l2 + l3 + q(1 - l1) = 0: s = 0 is a root, the DC gain is undefined")
-    return (l2 + l3) / den
+    if l2 + l3 == 0:
+        return 0.0  # d̂ never learns: the formula's limit q(1 - l1)/(l2 + l3) -> inf
+    # The formula is owned by the observer's gains (LearningObserverGains.steady_gain).
+    return float(LearningObserverGains(q=q, l1=l1, l2=l2, l3=l3).steady_gain[0])
 
 
 def estimation_bias(q: float, l1: float, l2: float, l3: float) -> float:
@@ -68,7 +71,7 @@ def _omega(omega) -> np.ndarray:
 def _error_ratio(w, q, l1, l2, l3, T):
     s = 1j * w
     z = np.exp(-s * T)
-    return (s + q) * (1 - l1 * z) / _delta(s, q, l1, l2, l3, T)
+    return (s + q) * (1 - l1 * z) / characteristic_function(s, q, l1, l2, l3, T)
 
 
 def _estimation_frd(output, q, l1, l2, l3, T, omega, name):
@@ -152,7 +155,7 @@ def estimation_error_table(
         Frequencies [rad/s]; the paper's disturbances are at 0.5, 1 and 1.5 rad/s (the
         last through the reference :math:`0.6\cos 1.5t`), and 0 for the constant part.
     observers : dict of str to dict, optional
-        Observer name -> gains dict with keys q, l1, l2, l3, T.  Default
+        Observer name -> gains dict with keys q, l1, l2, l3, delay.  Default
         ``{"ILO": PAPER_ILO, "TLO": PAPER_TLO}``.
 
     Returns

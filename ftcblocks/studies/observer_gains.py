@@ -1,7 +1,8 @@
 """Observer-gain study: exact stability, estimation accuracy and the paper's conditions.
 
 ``ftcblocks observer-gains --out DIR`` (or :func:`run`) writes, for the paper's ILO and TLO
-gains (Q = 16, l1 = 0.88, l2 = 9, l3 = 13 or 0, T = 0.02 s):
+gains (Q = 16, l1 = 0.88, l2 = 9, l3 = 13 or 0, delay T = 0.02 s), one function per
+table (each returns a DataFrame) and :func:`run`, the writer:
 
 - ``spectrum.csv``, ``roots.csv``, ``roots.png``: spectral abscissa (rightmost root and
   neutral-chain limit ln|l1|/T), argument-principle verification;
@@ -29,14 +30,33 @@ import pandas as pd
 
 from .. import observer_analysis as oa
 
-__all__ = ["run", "add_parser", "main"]
+__all__ = [
+    "run",
+    "add_parser",
+    "main",
+    "paper_observers",
+    "spectral_results",
+    "spectrum_table",
+    "roots_table",
+    "sampled_table",
+    "estimation_table",
+    "conditions_table",
+    "chart_tables",
+    "charts_summary",
+    "decay_table",
+    "dc_gain_table",
+    "pade_table",
+]
 
-_KEYS = ("q", "l1", "l2", "l3", "T")
 _DEFAULT_OUT = "results/observer_gains/"
+#: File names keep the paper's symbol T for the delay (``chart_q_T_ILO.csv``).
+_FILE_SYMBOL = {"delay": "T"}
+
+Gains = dict[str, float]
 
 
-def _args(g: dict) -> tuple[float, ...]:
-    return tuple(g[k] for k in _KEYS)
+def _args(g: Gains) -> tuple[float, ...]:
+    return tuple(g[k] for k in oa.GAIN_NAMES)
 
 
 def _grids(n: int) -> dict[str, np.ndarray]:
@@ -45,16 +65,429 @@ def _grids(n: int) -> dict[str, np.ndarray]:
         "l2": np.linspace(-20.0, 40.0, n),
         "l3": np.linspace(-30.0, 40.0, n),
         "q": np.linspace(0.5, 60.0, n),
-        "T": np.linspace(0.002, 0.2, n),
+        "delay": np.linspace(0.002, 0.2, n),
     }
 
 
-def _save_fig(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+def paper_observers() -> dict[str, Gains]:
+    """The paper's ILO and TLO gains by name (``{'ILO': ..., 'TLO': ...}``)."""
+    return {"ILO": dict(oa.PAPER_ILO), "TLO": dict(oa.PAPER_TLO)}
+
+
+def spectral_results(observers: dict[str, Gains]) -> dict:
+    """Exact spectral abscissa (with argument-principle verification) per observer.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains (keys :data:`~ftcblocks.observer_analysis.GAIN_NAMES`).
+    """
+    return {name: oa.spectral_abscissa(*_args(g)) for name, g in observers.items()}
+
+
+def spectrum_table(observers: dict[str, Gains], results: dict) -> pd.DataFrame:
+    """One row per observer: abscissa, chain limit ln abs(l1)/T, verification.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains.
+    results : dict
+        Name -> :class:`~ftcblocks.observer_analysis.SpectralAbscissa`
+        (:func:`spectral_results`).
+    """
+    rows = []
+    for name, g in observers.items():
+        res = results[name]
+        low = res.low_frequency_roots
+        low_up = low[low.imag >= 0]
+        rows.append(
+            {
+                "observer": name,
+                **g,
+                "abscissa": res.abscissa,
+                "chain_abscissa": res.chain_abscissa,
+                "attained": res.attained,
+                "rightmost_root_found": str(res.rightmost_root),
+                "low_frequency_root": str(low_up[0]) if low_up.size else "",
+                "n_roots_found": res.roots.size,
+                "verify_margin": res.verified_margin,
+                "roots_right_of_abscissa_plus_margin": res.roots_right_of_abscissa,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def roots_table(observers: dict[str, Gains], results: dict) -> pd.DataFrame:
+    """Every root found, with the residual abs(Δ(s)).
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains.
+    results : dict
+        Name -> spectral result (:func:`spectral_results`).
+    """
+    rows = []
+    for name, g in observers.items():
+        roots = results[name].roots
+        resid = np.abs(oa.characteristic_function(roots, *_args(g)))
+        for r, e in zip(roots, resid, strict=True):
+            rows.append({"observer": name, "re": r.real, "im": r.imag, "abs_delta": e})
+    return pd.DataFrame(rows)
+
+
+def sampled_table(observers: dict[str, Gains], sampled_steps: tuple[int, ...]) -> pd.DataFrame:
+    """Spectral radius of the forward-Euler shift-register observer at h = T/N.
+
+    Each observer is also run with l1 = 1 (marginal continuous, unstable sampled).
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains.
+    sampled_steps : tuple of int
+        Values of N.
+    """
+    cases = dict(observers)
+    for name, g in observers.items():
+        cases[f"{name} (l1=1)"] = dict(g, l1=1.0)
+    rows = []
+    for name, g in cases.items():
+        cont = oa.spectral_abscissa(*_args(g), verify=False)
+        for N in sampled_steps:
+            sp = oa.sampled_spectrum(*_args(g), int(N))
+            rows.append(
+                {
+                    "observer": name,
+                    "l1": g["l1"],
+                    "N": int(N),
+                    "h": sp.h,
+                    "spectral_radius": sp.spectral_radius,
+                    "stable": sp.stable,
+                    "equivalent_rate": sp.equivalent_rate,
+                    "dominant_root": str(sp.dominant_root),
+                    "dominant_frequency": sp.dominant_frequency,
+                    "nyquist_frequency": sp.nyquist_frequency,
+                    "continuous_abscissa": cont.abscissa,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def estimation_table(observers: dict[str, Gains]) -> pd.DataFrame:
+    """Exact abs(d̃/d) at 0, 0.5, 1, 1.5 rad/s and the DC bias formula.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains.
+    """
+    est = oa.estimation_error_table((0.0, 0.5, 1.0, 1.5), observers=observers)
+    est["dc_bias_formula"] = est["observer"].map(
+        {n: oa.estimation_bias(g["q"], g["l1"], g["l2"], g["l3"]) for n, g in observers.items()}
+    )
+    return est
+
+
+def conditions_table(observers: dict[str, Gains]) -> pd.DataFrame:
+    """The paper's sufficient conditions (29)-(31), printed and derived, per observer.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains (an example with small gains is added).
+    """
+    cases = {n: {k: g[k] for k in ("q", "l1", "l2", "l3")} for n, g in observers.items()}
+    cases["example small gains"] = {"q": 16.0, "l1": 0.3, "l2": 1.0, "l3": 0.5}
+    rows = []
+    for name, g in cases.items():
+        for variant in ("printed", "derived"):
+            cr = oa.check_sufficient_conditions(g["q"], g["l1"], g["l2"], g["l3"], variant=variant)
+            rows.append(
+                {
+                    "case": name,
+                    **g,
+                    "variant": variant,
+                    "feasible": cr.feasible,
+                    "best_min_k": cr.margin,
+                    "k1": cr.k[0],
+                    "k2": cr.k[1],
+                    "k3": cr.k[2],
+                    "reduced_best_k1": cr.reduced_margin,
+                    "necessary_violations": "; ".join(cr.necessary_violations),
+                    **{f"best_{k}": v for k, v in cr.constants.items()},
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _ilo_tlo(observers: dict[str, Gains]) -> tuple[Gains, Gains]:
+    ilo = observers.get("ILO", oa.PAPER_ILO)
+    return ilo, observers.get("TLO", dict(ilo, l3=0.0))
+
+
+def chart_tables(
+    observers: dict[str, Gains], grid_size: int, *, progress: bool | None = None
+) -> list[tuple[str, str, str, dict[str, pd.DataFrame]]]:
+    """The stability charts: ``(x, y, tag, {base name: chart DataFrame})`` per chart.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains (the ILO, and the TLO, are the bases).
+    grid_size : int
+        Points per axis (>= 3).
+    progress : bool, optional
+        Progress bars (default: only on a terminal).
+    """
+    if int(grid_size) != grid_size or grid_size < 3:
+        raise ValueError(f"grid_size must be an integer >= 3; got {grid_size!r}")
+    grids = _grids(int(grid_size))
+    ilo, tlo = _ilo_tlo(observers)
+    # The zoom shows where (29)-(31) can hold at all (|l3| < 1, l2^2 < q): invisible at the
+    # scale of the paper's gains.
+    zoom = {
+        "l2": np.linspace(-4.0, 4.0, int(grid_size)),
+        "l3": np.linspace(-1.0, 1.0, int(grid_size)),
+    }
+    specs = [
+        ("l1", "l3", {"ILO": ilo}, grids, ""),
+        ("l2", "l3", {"ILO": ilo}, grids, ""),
+        ("l1", "l2", {"ILO": ilo, "TLO": tlo}, grids, ""),
+        ("q", "delay", {"ILO": ilo, "TLO": tlo}, grids, ""),
+        ("l2", "l3", {"ILO": ilo}, zoom, "_zoom"),
+    ]
+    out = []
+    for x, y, bases, grid, tag in specs:
+        charts = {
+            bname: oa.stability_chart(x, grid[x], y, grid[y], base=base, progress=progress)
+            for bname, base in bases.items()
+        }
+        out.append((x, y, tag, charts))
+    return out
+
+
+def charts_summary(charts: list) -> pd.DataFrame:
+    """Stable and (29)-(31)-satisfiable fractions of each chart.
+
+    Parameters
+    ----------
+    charts : list
+        From :func:`chart_tables`.
+    """
+    rows = []
+    for x, y, tag, tables in charts:
+        for bname, df in tables.items():
+            rows.append(
+                {
+                    "chart": f"{_FILE_SYMBOL.get(x, x)}-{_FILE_SYMBOL.get(y, y)}{tag}",
+                    "base": bname,
+                    "points": len(df),
+                    "stable_fraction": df["stable"].mean(),
+                    "conditions_fraction": df["conditions_feasible"].mean(),
+                    "conditions_and_unstable": int(
+                        (df["conditions_feasible"] & ~df["stable"]).sum()
+                    ),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _decay_cases(observers: dict[str, Gains]) -> dict[str, Gains]:
+    """The observers and two l1 variants of the ILO, all with the ILO's delay."""
+    ilo, _ = _ilo_tlo(observers)
+    cases = dict(observers)
+    cases["l1=0.5"] = dict(ilo, l1=0.5)
+    cases["l1=0.95"] = dict(ilo, l1=0.95)
+    return {n: g for n, g in cases.items() if g["delay"] == ilo["delay"]}
+
+
+def _simulate_cases(cases: dict[str, Gains], t_final: float, **kw):
+    gq, g1, g2, g3 = (np.array([g[k] for g in cases.values()]) for k in ("q", "l1", "l2", "l3"))
+    delay = next(iter(cases.values()))["delay"]
+    return oa.simulate_error_dynamics(gq, g1, g2, g3, delay, t_final=t_final, N=20, **kw)
+
+
+def decay_table(observers: dict[str, Gains], t_final: float = 3.0) -> pd.DataFrame:
+    """Fitted decay rate of the simulated estimation error vs the spectral abscissa.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains.
+    t_final : float, optional
+        Simulation length [s].
+
+    Returns
+    -------
+    DataFrame
+        One row per case; ``attrs['simulation']`` holds the
+        :class:`~ftcblocks.observer_analysis.ErrorSimulation` (for the figure).
+    """
+    cases = _decay_cases(observers)
+    sim = _simulate_cases(cases, t_final)
+    rows = []
+    for j, (n, g) in enumerate(cases.items()):
+        ab = oa.spectral_abscissa(*_args(g), verify=False).abscissa
+        fit = oa.fit_decay_rate(sim.t, sim.dtilde[:, j], t_min=0.5, t_max=2.0)
+        rows.append(
+            {
+                "case": n,
+                "abscissa": ab,
+                "fitted_rate": fit,
+                "rel_diff": (fit - ab) / abs(ab),
+                "window": "[0.5, 2.0] s",
+                "signal": "envelope of |d̃|, e(0)=1, zero history, h=T/20",
+            }
+        )
+    frame = pd.DataFrame(rows)
+    frame.attrs["simulation"] = sim
+    return frame
+
+
+def dc_gain_table(observers: dict[str, Gains], t_final: float = 10.0) -> pd.DataFrame:
+    """DC gain formula vs d̂ at the end of a long exact simulation with d_l = 1.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains.
+    t_final : float, optional
+        Simulation length [s].
+    """
+    cases = _decay_cases(observers)
+    sim = _simulate_cases(cases, t_final, e0=0.0, d=1.0)
+    dc = pd.DataFrame(
+        {
+            "case": list(cases),
+            "dc_gain_formula": [
+                oa.estimation_dc_gain(g["q"], g["l1"], g["l2"], g["l3"]) for g in cases.values()
+            ],
+            "dhat_final_simulated": sim.dhat[-1],
+            "t_final": t_final,
+        }
+    )
+    dc["bias_formula"] = 1 - dc["dc_gain_formula"]
+    dc["abs_diff"] = np.abs(dc["dc_gain_formula"] - dc["dhat_final_simulated"])
+    return dc
+
+
+def pade_table(observers: dict[str, Gains], results: dict, orders: tuple[int, ...]) -> pd.DataFrame:
+    """Padé error-system eigenvalues nearest to the exact roots, per order.
+
+    Parameters
+    ----------
+    observers : dict
+        Name -> gains.
+    results : dict
+        Name -> spectral result (:func:`spectral_results`).
+    orders : tuple of int
+        Padé orders.
+    """
+    tabs = []
+    for name, g in observers.items():
+        tab = oa.pade_convergence(*_args(g), orders=orders, exact=results[name])
+        tab.insert(0, "observer", name)
+        tab["exact_abscissa"] = results[name].abscissa
+        tabs.append(tab)
+    return pd.concat(tabs, ignore_index=True)
+
+
+# --- figures -------------------------------------------------------------------------------
+
+
+def _roots_figure(results: dict):
     import matplotlib.pyplot as plt
 
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    oa.plot_roots(results, ax=axes[0], im_max=2700)
+    axes[0].set_title("roots of Δ(s) (upper half plane)")
+    oa.plot_roots(results, ax=axes[1], im_max=60)
+    axes[1].set_xlim(-20, 0)
+    axes[1].set_title("zoom: low-frequency roots")
+    return fig
+
+
+def _estimation_figure(observers: dict[str, Gains]):
+    import matplotlib.pyplot as plt
+
+    w = np.logspace(-2, math.log10(3000), 600)
+    frds = {n: oa.estimation_error_frd(*_args(g), w, name=n) for n, g in observers.items()}
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    oa.plot_estimation_error(frds, ax=ax)
+    ax.set_title("exact estimation error |d̃/d|(jω); marks at 0.5, 1, 1.5 rad/s")
+    return fig
+
+
+def _chart_figure(x: str, y: str, tables: dict[str, pd.DataFrame]):
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(tables), figsize=(5.6 * len(tables), 4.4), squeeze=False)
+    for ax, (bname, df) in zip(axes[0], tables.items(), strict=True):
+        base = df.attrs["base"]
+        marks = {f"paper {bname}": (base[x], base[y])}
+        if y == "l3":
+            marks["paper TLO (l3 = 0)"] = (base[x], 0.0)
+        finite = df["abscissa"][np.isfinite(df["abscissa"])]
+        oa.plot_stability_chart(
+            df,
+            ax=ax,
+            marks=marks,
+            vmin=max(finite.min(), -80),
+            vmax=min(finite.max(), 40),
+            title=f"{bname}: {y} vs {x} (others at paper values)",
+        )
+    return fig
+
+
+def _decay_figure(decay: pd.DataFrame):
+    import matplotlib.pyplot as plt
+
+    sim = decay.attrs["simulation"]
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for j, row in enumerate(decay.itertuples()):
+        (line,) = ax.semilogy(sim.t, np.abs(sim.dtilde[:, j]) + 1e-300, lw=0.8, label=row.case)
+        ax.semilogy(
+            sim.t,
+            np.abs(sim.dtilde[0, j]) * np.exp(row.abscissa * sim.t),
+            "--",
+            color=line.get_color(),
+            lw=0.8,
+        )
+    ax.set_ylim(1e-14, 1e2)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|d̃(t)| (homogeneous, e(0) = 1)")
+    ax.set_title("estimation error vs exp(abscissa·t) (dashed)")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def _pade_figure(pade: pd.DataFrame):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for (name, tgt), grp in pade.groupby(["observer", pade["target"].astype(str)], sort=False):
+        ax.semilogy(grp["order"], grp["error"], "o-", label=f"{name} {tgt}")
+    ax.set_xlabel("Padé order n")
+    ax.set_ylabel("|nearest Padé eigenvalue − exact root| [1/s]")
+    ax.set_title("Padé error system: convergence to the exact roots")
+    ax.legend(fontsize=6)
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def _save_fig(fig, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
     plt.close(fig)
+    return path
+
+
+def _save_csv(frame: pd.DataFrame, path: Path) -> Path:
+    frame.to_csv(path, index=False)
     return path
 
 
@@ -88,7 +521,7 @@ def run(
     progress : bool, optional
         Progress bars for the chart sweeps (default: only on a terminal).
     observers : dict, optional
-        Name -> gains (keys q, l1, l2, l3, T); default the paper's ILO and TLO.
+        Name -> gains (keys q, l1, l2, l3, delay); default the paper's ILO and TLO.
 
     Returns
     -------
@@ -98,270 +531,61 @@ def run(
     import matplotlib
 
     matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
 
     if int(grid_size) != grid_size or grid_size < 3:
         raise ValueError(f"grid_size must be an integer >= 3; got {grid_size!r}")
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    obs = observers or {"ILO": oa.PAPER_ILO, "TLO": oa.PAPER_TLO}
-    files: list[Path] = []
-    summary: dict = {}
-
-    # --- exact spectrum ----------------------------------------------------------------
-    spec_rows, root_rows, results = [], [], {}
-    for name, g in obs.items():
-        res = oa.spectral_abscissa(*_args(g))
-        results[name] = res
-        low = res.low_frequency_roots
-        low_up = low[low.imag >= 0]
-        spec_rows.append(
-            {
-                "observer": name,
-                **g,
-                "abscissa": res.abscissa,
-                "chain_abscissa": res.chain_abscissa,
-                "attained": res.attained,
-                "rightmost_root_found": str(res.rightmost_root),
-                "low_frequency_root": str(low_up[0]) if low_up.size else "",
-                "n_roots_found": res.roots.size,
-                "verify_margin": res.verified_margin,
-                "roots_right_of_abscissa_plus_margin": res.roots_right_of_abscissa,
-            }
-        )
-        resid = np.abs(oa.characteristic_function(res.roots, *_args(g)))
-        for r, e in zip(res.roots, resid, strict=True):
-            root_rows.append({"observer": name, "re": r.real, "im": r.imag, "abs_delta": e})
-    spec = pd.DataFrame(spec_rows)
-    files.append(out / "spectrum.csv")
-    spec.to_csv(files[-1], index=False)
-    files.append(out / "roots.csv")
-    pd.DataFrame(root_rows).to_csv(files[-1], index=False)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    oa.plot_roots(results, ax=axes[0], im_max=2700)
-    axes[0].set_title("roots of Δ(s) (upper half plane)")
-    oa.plot_roots(results, ax=axes[1], im_max=60)
-    axes[1].set_xlim(-20, 0)
-    axes[1].set_title("zoom: low-frequency roots")
-    files.append(_save_fig(fig, out / "roots.png"))
-    summary["spectrum"] = spec
-
-    # --- sampled data ------------------------------------------------------------------
-    samp_rows = []
-    cases = dict(obs)
-    for name, g in obs.items():
-        cases[f"{name} (l1=1)"] = dict(g, l1=1.0)
-    for name, g in cases.items():
-        cont = oa.spectral_abscissa(*_args(g), verify=False)
-        for N in sampled_steps:
-            sp = oa.sampled_spectrum(*_args(g), int(N))
-            samp_rows.append(
-                {
-                    "observer": name,
-                    "l1": g["l1"],
-                    "N": int(N),
-                    "h": sp.h,
-                    "spectral_radius": sp.spectral_radius,
-                    "stable": sp.stable,
-                    "equivalent_rate": sp.equivalent_rate,
-                    "dominant_root": str(sp.dominant_root),
-                    "dominant_frequency": sp.dominant_frequency,
-                    "nyquist_frequency": sp.nyquist_frequency,
-                    "continuous_abscissa": cont.abscissa,
-                }
-            )
-    samp = pd.DataFrame(samp_rows)
-    files.append(out / "sampled_spectrum.csv")
-    samp.to_csv(files[-1], index=False)
-    summary["sampled"] = samp
-
-    # --- estimation transfer -----------------------------------------------------------
-    est = oa.estimation_error_table((0.0, 0.5, 1.0, 1.5), observers=obs)
-    est["dc_bias_formula"] = est["observer"].map(
-        {n: oa.estimation_bias(g["q"], g["l1"], g["l2"], g["l3"]) for n, g in obs.items()}
-    )
-    files.append(out / "estimation_error.csv")
-    est.to_csv(files[-1], index=False)
-    w = np.logspace(-2, math.log10(3000), 600)
-    frds = {n: oa.estimation_error_frd(*_args(g), w, name=n) for n, g in obs.items()}
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    oa.plot_estimation_error(frds, ax=ax)
-    ax.set_title("exact estimation error |d̃/d|(jω); marks at 0.5, 1, 1.5 rad/s")
-    files.append(_save_fig(fig, out / "estimation_error.png"))
-    summary["estimation"] = est
-
-    # --- sufficient conditions ---------------------------------------------------------
-    cond_rows = []
-    example = {"q": 16.0, "l1": 0.3, "l2": 1.0, "l3": 0.5}
-    cond_cases = {n: {k: g[k] for k in ("q", "l1", "l2", "l3")} for n, g in obs.items()}
-    cond_cases["example small gains"] = example
-    for name, g in cond_cases.items():
-        for variant in ("printed", "derived"):
-            cr = oa.check_sufficient_conditions(g["q"], g["l1"], g["l2"], g["l3"], variant=variant)
-            cond_rows.append(
-                {
-                    "case": name,
-                    **g,
-                    "variant": variant,
-                    "feasible": cr.feasible,
-                    "best_min_k": cr.margin,
-                    "k1": cr.k[0],
-                    "k2": cr.k[1],
-                    "k3": cr.k[2],
-                    "reduced_best_k1": cr.reduced_margin,
-                    "necessary_violations": "; ".join(cr.necessary_violations),
-                    **{f"best_{k}": v for k, v in cr.constants.items()},
-                }
-            )
-    cond = pd.DataFrame(cond_rows)
-    files.append(out / "conditions.csv")
-    cond.to_csv(files[-1], index=False)
-    summary["conditions"] = cond
-
-    # --- stability charts --------------------------------------------------------------
-    grids = _grids(int(grid_size))
-    ilo = obs.get("ILO", oa.PAPER_ILO)
-    tlo = obs.get("TLO", dict(ilo, l3=0.0))
-    # The zoom shows where (29)-(31) can hold at all (|l3| < 1, l2^2 < q): invisible at the
-    # scale of the paper's gains.
-    zoom = {
-        "l2": np.linspace(-4.0, 4.0, int(grid_size)),
-        "l3": np.linspace(-1.0, 1.0, int(grid_size)),
+    obs = observers or paper_observers()
+    results = spectral_results(obs)
+    summary = {
+        "spectrum": spectrum_table(obs, results),
+        "sampled": sampled_table(obs, sampled_steps),
+        "estimation": estimation_table(obs),
+        "conditions": conditions_table(obs),
     }
-    chart_specs = [
-        ("l1", "l3", {"ILO": ilo}, grids, ""),
-        ("l2", "l3", {"ILO": ilo}, grids, ""),
-        ("l1", "l2", {"ILO": ilo, "TLO": tlo}, grids, ""),
-        ("q", "T", {"ILO": ilo, "TLO": tlo}, grids, ""),
-        ("l2", "l3", {"ILO": ilo}, zoom, "_zoom"),
+    files = [
+        _save_csv(summary["spectrum"], out / "spectrum.csv"),
+        _save_csv(roots_table(obs, results), out / "roots.csv"),
+        _save_fig(_roots_figure(results), out / "roots.png"),
+        _save_csv(summary["sampled"], out / "sampled_spectrum.csv"),
+        _save_csv(summary["estimation"], out / "estimation_error.csv"),
+        _save_fig(_estimation_figure(obs), out / "estimation_error.png"),
+        _save_csv(summary["conditions"], out / "conditions.csv"),
     ]
-    chart_summary = []
-    for x, y, bases, grid, tag in chart_specs:
-        fig, axes = plt.subplots(1, len(bases), figsize=(5.6 * len(bases), 4.4), squeeze=False)
-        for ax, (bname, base) in zip(axes[0], bases.items(), strict=True):
-            df = oa.stability_chart(x, grid[x], y, grid[y], base=base, progress=progress)
-            suffix = tag + (f"_{bname}" if len(bases) > 1 else "")
-            files.append(out / f"chart_{x}_{y}{suffix}.csv")
-            df.to_csv(files[-1], index=False)
-            marks = {f"paper {bname}": (base[x], base[y])}
-            if y == "l3":
-                marks["paper TLO (l3 = 0)"] = (base[x], 0.0)
-            finite = df["abscissa"][np.isfinite(df["abscissa"])]
-            oa.plot_stability_chart(
-                df,
-                ax=ax,
-                marks=marks,
-                vmin=max(finite.min(), -80),
-                vmax=min(finite.max(), 40),
-                title=f"{bname}: {y} vs {x} (others at paper values)",
-            )
-            chart_summary.append(
-                {
-                    "chart": f"{x}-{y}{tag}",
-                    "base": bname,
-                    "points": len(df),
-                    "stable_fraction": df["stable"].mean(),
-                    "conditions_fraction": df["conditions_feasible"].mean(),
-                    "conditions_and_unstable": int(
-                        (df["conditions_feasible"] & ~df["stable"]).sum()
-                    ),
-                }
-            )
-        files.append(_save_fig(fig, out / f"chart_{x}_{y}{tag}.png"))
-    charts = pd.DataFrame(chart_summary)
-    files.append(out / "charts_summary.csv")
-    charts.to_csv(files[-1], index=False)
-    summary["charts"] = charts
-
-    # --- time domain: decay rate -------------------------------------------------------
-    T = ilo["T"]
-    decay_cases = dict(obs)
-    decay_cases["l1=0.5"] = dict(ilo, l1=0.5)
-    decay_cases["l1=0.95"] = dict(ilo, l1=0.95)
-    same_T = {n: g for n, g in decay_cases.items() if g["T"] == T}
-    names = list(same_T)
-    gq, g1, g2, g3 = (np.array([same_T[n][k] for n in names]) for k in ("q", "l1", "l2", "l3"))
-    sim = oa.simulate_error_dynamics(gq, g1, g2, g3, T, t_final=decay_t_final, N=20)
-    decay_rows = []
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for j, n in enumerate(names):
-        ab = oa.spectral_abscissa(*_args(same_T[n]), verify=False).abscissa
-        fit = oa.fit_decay_rate(sim.t, sim.dtilde[:, j], t_min=0.5, t_max=2.0)
-        decay_rows.append(
-            {
-                "case": n,
-                "abscissa": ab,
-                "fitted_rate": fit,
-                "rel_diff": (fit - ab) / abs(ab),
-                "window": "[0.5, 2.0] s",
-                "signal": "envelope of |d̃|, e(0)=1, zero history, h=T/20",
-            }
-        )
-        (line,) = ax.semilogy(sim.t, np.abs(sim.dtilde[:, j]) + 1e-300, lw=0.8, label=n)
-        ax.semilogy(
-            sim.t,
-            np.abs(sim.dtilde[0, j]) * np.exp(ab * sim.t),
-            "--",
-            color=line.get_color(),
-            lw=0.8,
-        )
-    ax.set_ylim(1e-14, 1e2)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("|d̃(t)| (homogeneous, e(0) = 1)")
-    ax.set_title("estimation error vs exp(abscissa·t) (dashed)")
-    ax.legend(fontsize=7)
-    files.append(_save_fig(fig, out / "decay.png"))
-    decay = pd.DataFrame(decay_rows)
-    files.append(out / "decay.csv")
-    decay.to_csv(files[-1], index=False)
-    summary["decay"] = decay
-
-    # --- DC gain against a long simulation ----------------------------------------------
-    dsim = oa.simulate_error_dynamics(gq, g1, g2, g3, T, t_final=dc_t_final, N=20, e0=0.0, d=1.0)
-    dc = pd.DataFrame(
-        {
-            "case": names,
-            "dc_gain_formula": [
-                oa.estimation_dc_gain(*(same_T[n][k] for k in ("q", "l1", "l2", "l3")))
-                for n in names
-            ],
-            "dhat_final_simulated": dsim.dhat[-1],
-            "t_final": dc_t_final,
-        }
-    )
-    dc["bias_formula"] = 1 - dc["dc_gain_formula"]
-    dc["abs_diff"] = np.abs(dc["dc_gain_formula"] - dc["dhat_final_simulated"])
-    files.append(out / "dc_gain.csv")
-    dc.to_csv(files[-1], index=False)
-    summary["dc"] = dc
-
-    # --- Padé convergence ---------------------------------------------------------------
-    pade_tabs = []
-    for name, g in obs.items():
-        tab = oa.pade_convergence(*_args(g), orders=pade_orders, exact=results[name])
-        tab.insert(0, "observer", name)
-        tab["exact_abscissa"] = results[name].abscissa
-        pade_tabs.append(tab)
-    pade = pd.concat(pade_tabs, ignore_index=True)
-    pade_out = pade.assign(target=pade["target"].astype(str), nearest=pade["nearest"].astype(str))
-    files.append(out / "pade_convergence.csv")
-    pade_out.to_csv(files[-1], index=False)
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for (name, tgt), grp in pade.groupby(["observer", pade["target"].astype(str)], sort=False):
-        ax.semilogy(grp["order"], grp["error"], "o-", label=f"{name} {tgt}")
-    ax.set_xlabel("Padé order n")
-    ax.set_ylabel("|nearest Padé eigenvalue − exact root| [1/s]")
-    ax.set_title("Padé error system: convergence to the exact roots")
-    ax.legend(fontsize=6)
-    ax.grid(True, which="both", alpha=0.3)
-    files.append(_save_fig(fig, out / "pade_convergence.png"))
+    charts = chart_tables(obs, int(grid_size), progress=progress)
+    for x, y, tag, tables in charts:
+        stem = f"chart_{_FILE_SYMBOL.get(x, x)}_{_FILE_SYMBOL.get(y, y)}{tag}"
+        for bname, df in tables.items():
+            suffix = f"_{bname}" if len(tables) > 1 else ""
+            files.append(_save_csv(df, out / f"{stem}{suffix}.csv"))
+        files.append(_save_fig(_chart_figure(x, y, tables), out / f"{stem}.png"))
+    summary["charts"] = charts_summary(charts)
+    files.append(_save_csv(summary["charts"], out / "charts_summary.csv"))
+    summary["decay"] = decay_table(obs, decay_t_final)
+    files.append(_save_fig(_decay_figure(summary["decay"]), out / "decay.png"))
+    files.append(_save_csv(summary["decay"], out / "decay.csv"))
+    summary["dc"] = dc_gain_table(obs, dc_t_final)
+    files.append(_save_csv(summary["dc"], out / "dc_gain.csv"))
+    pade = pade_table(obs, results, pade_orders)
     summary["pade"] = pade
+    pade_out = pade.assign(target=pade["target"].astype(str), nearest=pade["nearest"].astype(str))
+    files.append(_save_csv(pade_out, out / "pade_convergence.csv"))
+    files.append(_save_fig(_pade_figure(pade), out / "pade_convergence.png"))
 
     elapsed = time.perf_counter() - t_start
     files.append(out / "report.md")
     files[-1].write_text(
-        _report(spec, samp, est, cond, charts, decay, dc, pade, elapsed), encoding="utf-8"
+        _report(
+            *(summary[k] for k in ("spectrum", "sampled", "estimation", "conditions")),
+            summary["charts"],
+            summary["decay"],
+            summary["dc"],
+            pade,
+            elapsed,
+        ),
+        encoding="utf-8",
     )
     return {"files": files, "summary": summary, "elapsed": elapsed}
 
