@@ -39,6 +39,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 __all__ = [
     "frequency_grid",
+    "sampled_frequency_grid",
     "classical_margins",
     "disk_margin",
     "disk_gain_phase",
@@ -51,6 +52,7 @@ __all__ = [
     "SisoLoop",
     "margin_table",
     "snapshot_margins",
+    "delay_margins",
     "MARGIN_COLUMNS",
 ]
 
@@ -98,6 +100,37 @@ def frequency_grid(wmin: float = 1e-3, wmax: float = 1e4, n: int = 4000) -> np.n
     return np.logspace(np.log10(wmin), np.log10(wmax), int(n))
 
 
+def sampled_frequency_grid(
+    h: float, wmin: float = 1e-3, n: int = 4000, *, fraction: float = 0.999
+) -> np.ndarray:
+    """Logarithmic grid [rad/s] of a sampled-data loop, up to ``fraction`` of Nyquist π/h.
+
+    Parameters
+    ----------
+    h : float
+        Sample time [s].
+    wmin : float, optional
+        Lowest frequency [rad/s].
+    n : int, optional
+        Number of points (≥ 10).
+    fraction : float, optional
+        Highest frequency as a fraction of π/h, in (0, 1).
+    """
+    if not (np.isfinite(h) and h > 0):
+        raise ValueError(f"h must be a sample time > 0 [s]; got {h!r}")
+    if not 0 < fraction < 1:
+        raise ValueError(f"fraction must be in (0, 1); got {fraction!r}")
+    return frequency_grid(wmin, fraction * np.pi / h, n)
+
+
+def _sample_time(sys) -> float | None:
+    """h of a discrete-time loop object (LTI, LoopTransfers), None if continuous."""
+    lti = sys if isinstance(sys, ct.LTI) else getattr(sys, "L", None)
+    if isinstance(lti, ct.LTI) and lti.isdtime(strict=True):
+        return float(lti.dt)
+    return None
+
+
 Response = Callable[[np.ndarray], np.ndarray]
 
 #: Relative step of the two-sided limit taken where L(jω) is not finite (a mode of L on the
@@ -105,38 +138,81 @@ Response = Callable[[np.ndarray], np.ndarray]
 _LIMIT_STEP = 1e-6
 
 
-def ss_response(sys: ct.StateSpace, omega: np.ndarray) -> np.ndarray:
-    """C (jωI − A)⁻¹ B + D, complex array of shape (noutputs, ninputs, len(omega)).
+#: Above this many states the response comes from SLICOT's Hessenberg method (TB05AD, through
+#: python-control); below, one batched solve is faster.
+_BATCHED_STATES = 16
 
-    Where jω is an eigenvalue of A (the matrix is exactly singular) the entries are ``inf``.
+
+def ss_response(sys: ct.StateSpace, omega: np.ndarray) -> np.ndarray:
+    """C (xI − A)⁻¹ B + D at x = jω (continuous) or x = e^{jωh} (discrete, dt = h).
+
+    Complex array of shape (noutputs, ninputs, len(omega)).  Where x is an eigenvalue of A
+    (the matrix is singular) the entries are ``inf``.
 
     Parameters
     ----------
     sys : StateSpace
-        Continuous-time system.
+        Continuous- or discrete-time system.
     omega : ndarray
         Frequencies [rad/s].
     """
-    w = np.atleast_1d(np.asarray(omega, float))
+    return _evaluator(sys)(omega)
+
+
+def _evaluator(sys: ct.StateSpace) -> Response:
+    """ω ↦ response of ``sys``; large systems keep their Hessenberg form between calls."""
     A, B, C, D = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
     ny, nu, nx = D.shape[0], D.shape[1], A.shape[0]
-    out = np.broadcast_to(D[:, :, None], (ny, nu, w.size)).astype(complex)
+    dt = sys.dt if sys.isdtime(strict=True) else 0.0
+
+    def point(w: np.ndarray) -> np.ndarray:
+        return np.exp(1j * w * dt) if dt else 1j * w
+
     if nx == 0:
+        return lambda w: np.broadcast_to(D[:, :, None], (ny, nu, np.atleast_1d(w).size)).astype(
+            complex
+        )
+    if nx > _BATCHED_STATES:
+        from slycot import tb05ad
+
+        # One O(n³) Hessenberg reduction (TB05AD 'NG' at a point far from every eigenvalue),
+        # then O(n²) per frequency ('NH'), as python-control does within one call.
+        far = 1j * (1.0 + np.max(np.abs(A))) * 1e3
+        at, bt, ct_ = tb05ad(nx, nu, ny, far, A, B, C, job="NG")[:3]
+
+        def hessenberg(omega):
+            x = point(np.atleast_1d(np.asarray(omega, float)))
+            out = np.empty((ny, nu, x.size), complex)
+            for k, xk in enumerate(x):
+                try:
+                    out[:, :, k] = tb05ad(nx, nu, ny, xk, at, bt, ct_, job="NH")[0] + D
+                except Exception:  # SLICOT reports a singular xI − A (x is a pole)
+                    out[:, :, k] = np.inf
+            out[~np.isfinite(out)] = np.inf
+            return out
+
+        return hessenberg
+
+    def batched(omega):
+        w = np.atleast_1d(np.asarray(omega, float))
+        x = point(w)
+        out = np.broadcast_to(D[:, :, None], (ny, nu, w.size)).astype(complex)
+        M = x[:, None, None] * np.eye(nx)[None] - A[None]
+        singular = np.zeros(w.size, bool)
+        try:
+            X = np.linalg.solve(M, np.broadcast_to(B, (w.size, nx, nu)))
+        except np.linalg.LinAlgError:
+            X = np.zeros((w.size, nx, nu), complex)
+            for k in range(w.size):
+                try:
+                    X[k] = np.linalg.solve(M[k], B)
+                except np.linalg.LinAlgError:
+                    singular[k] = True
+        out = out + (C[None] @ X).transpose(1, 2, 0)
+        out[:, :, singular] = np.inf
         return out
-    M = 1j * w[:, None, None] * np.eye(nx)[None] - A[None]
-    singular = np.zeros(w.size, bool)
-    try:
-        X = np.linalg.solve(M, np.broadcast_to(B, (w.size, nx, nu)))
-    except np.linalg.LinAlgError:
-        X = np.zeros((w.size, nx, nu), complex)
-        for k in range(w.size):
-            try:
-                X[k] = np.linalg.solve(M[k], B)
-            except np.linalg.LinAlgError:
-                singular[k] = True
-    out = out + (C[None] @ X).transpose(1, 2, 0)
-    out[:, :, singular] = np.inf
-    return out
+
+    return batched
 
 
 def sensitivity(Lw: np.ndarray) -> np.ndarray:
@@ -193,17 +269,11 @@ def _lti_sensitivity(sys: ct.LTI) -> Response:
     """ω ↦ S(jω) of a square LTI loop, from the state space of S itself (no L formed)."""
     n = sys.ninputs
     L = ct.ss(sys)
-    if L.isdtime(strict=True):
-        raise ValueError(
-            "this is a discrete-time loop: use ftcblocks.linear.sampled for the margins in "
-            "z = exp(j omega h)"
-        )
     ID = np.eye(n) + np.asarray(L.D, float)
     if abs(np.linalg.det(ID)) < 1e-12:
         # I + D singular: S is improper; evaluate L and invert per frequency instead.
-        return _guarded(lambda w: ss_response(L, w))
-    Sss = ct.feedback(ct.ss([], [], [], np.eye(n)), L)
-    return lambda w: ss_response(Sss, w)
+        return _guarded(_evaluator(L))
+    return _evaluator(ct.feedback(ct.ss([], [], [], np.eye(n), dt=L.dt), L))
 
 
 def _frd_response(frd: ct.FrequencyResponseData) -> Response:
@@ -262,10 +332,10 @@ def loop_response(sys, omega: np.ndarray) -> np.ndarray:
 
 def _mimo_sensitivity(sys) -> tuple[Response, int]:
     """(ω ↦ S(jω) of shape (n, n, k), n) for any loop object the margins accept."""
-    if isinstance(getattr(sys, "S", None), ct.StateSpace):
+    Sss = getattr(sys, "__dict__", {}).get("S")  # an attribute, not a computed property
+    if isinstance(Sss, ct.StateSpace):
         # LoopTransfers: S was built in state space at the opening.
-        Sss = sys.S
-        return (lambda w: ss_response(Sss, w)), Sss.ninputs
+        return _evaluator(Sss), Sss.ninputs
     if hasattr(sys, "evaluate"):
         return _guarded(sys.evaluate), len(sys.channels)
     if isinstance(sys, ct.FrequencyResponseData):
@@ -670,15 +740,26 @@ def margin_table(
         term the linearization went through; ``model`` is the delay model
         (``'pade-<n>'`` or ``'exact-delay'``).
     """
-    w = frequency_grid() if omega is None else np.asarray(omega, float)
+    h = _sample_time(sys)
+    if omega is None:
+        w = frequency_grid() if h is None else sampled_frequency_grid(h)
+    else:
+        w = np.asarray(omega, float)
+    if h is not None and np.max(w) >= np.pi / h:
+        raise ValueError(
+            f"a sampled-data loop (h = {h:g} s) has no margins above the Nyquist frequency "
+            f"pi/h = {np.pi / h:.6g} rad/s; the grid reaches {np.max(w):.6g} rad/s: use "
+            "sampled_frequency_grid(h)"
+        )
     _, n = _mimo_sensitivity(sys)
     info = dict(getattr(sys, "info", {}) or {})
     labels = list(getattr(sys, "channels", [f"ch[{i}]" for i in range(n)]))
     signal = getattr(sys, "signal", "")
     stable = np.nan
     if hasattr(sys, "closed_loop_poles"):
-        stable = bool(np.max(np.real(sys.closed_loop_poles())) < 0)
-    model = getattr(sys, "model", None)
+        poles = sys.closed_loop_poles()
+        stable = bool(np.max(np.abs(poles)) < 1) if h else bool(np.max(np.real(poles)) < 0)
+    model = getattr(sys, "model", None) or info.get("model")
     if model is None:
         order = info.get("pade_order")
         model = f"pade-{order}" if order else "state-space"
@@ -704,6 +785,54 @@ def margin_table(
         rows.append({**common, "channel": "multiloop", **_multiloop(fun, n, w, skew)})
     frame = pd.DataFrame(rows)
     return frame.reindex(columns=list(MARGIN_COLUMNS))
+
+
+def delay_margins(
+    sys,
+    *,
+    omega: np.ndarray | None = None,
+    channels: Sequence[int] | None = None,
+) -> pd.DataFrame:
+    """Loop-at-a-time delay margin per channel, in seconds (and samples when sampled).
+
+    The delay margin of channel i is the smallest pure delay on that channel alone (the
+    others closed) that brings a gain crossover of L_i onto −1: min over crossovers of
+    (PM_k mod 360°)/ω_k (:func:`~ftcblocks.linear.margins.classical_margins`).
+
+    Parameters
+    ----------
+    sys : LoopTransfers, DelayResponse or LTI
+        An opened loop, continuous (any delay model) or sampled (discrete L(z)).
+    omega : ndarray, optional
+        Frequency grid (default: the margins' grid, up to Nyquist when sampled).
+    channels : sequence of int, optional
+        Channels (default all).
+
+    Returns
+    -------
+    DataFrame
+        ``channel``, ``delay_margin_s``, ``gain_crossover_rad_s``, ``phase_margin_deg``,
+        ``h`` (NaN when continuous) and ``delay_margin_samples`` = delay_margin_s / h.
+    """
+    h = _sample_time(sys)
+    if omega is None:
+        omega = frequency_grid() if h is None else sampled_frequency_grid(h)
+    _, n = _mimo_sensitivity(sys)
+    labels = list(getattr(sys, "channels", [f"ch[{i}]" for i in range(n)]))
+    rows = []
+    for i in range(n) if channels is None else channels:
+        cm = classical_margins(loop_at_a_time(sys, i), omega)
+        rows.append(
+            {
+                "channel": labels[i],
+                "delay_margin_s": cm["delay_margin_s"],
+                "gain_crossover_rad_s": cm["gain_crossover_rad_s"],
+                "phase_margin_deg": cm["phase_margin_deg"],
+                "h": np.nan if h is None else h,
+                "delay_margin_samples": np.nan if h is None else cm["delay_margin_s"] / h,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def snapshot_margins(

@@ -215,7 +215,7 @@ def signal_value(loop: ct.InterconnectedSystem, signal: str, x: np.ndarray, t: f
 
 
 def _named(sys: ct.StateSpace, inputs, outputs, name) -> ct.StateSpace:
-    return ct.ss(sys.A, sys.B, sys.C, sys.D, inputs=inputs, outputs=outputs, name=name)
+    return ct.ss(sys.A, sys.B, sys.C, sys.D, sys.dt, inputs=inputs, outputs=outputs, name=name)
 
 
 @dataclass
@@ -260,17 +260,16 @@ class LoopTransfers:
         return list(self.L.output_labels)
 
     def evaluate(self, omega: np.ndarray) -> np.ndarray:
-        """L(jω), complex array of shape (n, n, len(omega)).
+        """L(jω) (or L(e^{jωh}) for a sampled-data loop), complex (n, n, len(omega)).
 
         Parameters
         ----------
         omega : ndarray
             Frequencies [rad/s].
         """
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
-        resp = np.asarray(self.L(1j * w), dtype=complex)
-        n = self.L.ninputs
-        return resp.reshape(n, n, w.size)
+        from .margins import ss_response
+
+        return ss_response(self.L, omega)
 
     def closed_loop_poles(self) -> np.ndarray:
         """Poles of ``control.feedback(L, I)`` (the closed loop's, by the sign convention)."""
@@ -289,10 +288,14 @@ def loop_transfers(
 ) -> LoopTransfers:
     """Linearize the loop opened at ``signal``: L, S and T as named StateSpace systems.
 
+    A sampled-data loop gives discrete-time L, S, T (dt = h) by finite differences of its
+    update map: the observer's shift registers are states, so the learning delay is exactly
+    z⁻ᴺ, and the plant's step integrates with its inputs held (the ZOH).
+
     Parameters
     ----------
     loop : InterconnectedSystem
-        A continuous loop with the boundary-layer robust term.
+        A loop (continuous or sampled) with the boundary-layer robust term.
     signal : str
         Signal to open (see :func:`open_loop`).
     point : OperatingPoint or ndarray
@@ -309,7 +312,7 @@ def loop_transfers(
     -------
     LoopTransfers
     """
-    labels = require_smooth(loop)
+    labels = require_smooth(loop, timebase=None)
     if isinstance(point, OperatingPoint):
         x = point.x
         t = point.t if t is None else t
@@ -327,7 +330,7 @@ def loop_transfers(
     inputs, outputs = list(broken.input_labels), list(broken.output_labels)
     n = len(inputs)
     L = _named(-G, inputs, outputs, f"L({signal})")
-    eye = ct.ss(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), np.eye(n))
+    eye = ct.ss(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), np.eye(n), dt=G.dt)
     S = _named(ct.feedback(eye, L), inputs, outputs, f"S({signal})")
     T = _named(ct.feedback(L, eye), inputs, outputs, f"T({signal})")
     return LoopTransfers(
@@ -339,5 +342,12 @@ def loop_transfers(
         t=float(t),
         x=x,
         injected_value=u_inj,
-        info=labels,
+        info={**labels, "model": _model(loop, labels)},
     )
+
+
+def _model(loop, labels: dict) -> str:
+    """How the loop's delays are modelled: ``'pade-<n>'`` or ``'sampled h=<h>'``."""
+    if getattr(loop, "dt", 0):
+        return f"sampled h={loop.dt:g}"
+    return f"pade-{labels['pade_order']}" if labels.get("pade_order") else "state-space"

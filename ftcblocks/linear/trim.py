@@ -108,10 +108,13 @@ def find_equilibrium(
 ) -> OperatingPoint:
     """:func:`control.find_operating_point` that raises when the search fails.
 
+    For a discrete-time system the operating point is a fixed point of the update map,
+    x = f(t, x, u) (python-control's convention).
+
     Parameters
     ----------
     sys : NonlinearIOSystem
-        Any continuous-time python-control system.
+        Any python-control system (continuous, or discrete-time).
     x0 : array_like
         Initial guess of the states.
     u0 : array_like, optional
@@ -121,7 +124,7 @@ def find_equilibrium(
     params : dict, optional
         Parameter overrides.
     tol : float, optional
-        Largest accepted residual max abs(ẋ) (and output/derivative constraint) at the solution.
+        Largest accepted residual max abs(ẋ) (discrete: max abs(x[k+1] − x[k])) at the solution.
     **constraints
         Passed on to :func:`control.find_operating_point` (``iu``, ``ix``, ``y0``, ``iy``,
         ``idx``, ``root_method``...).
@@ -135,11 +138,7 @@ def find_equilibrium(
     TrimError
         If the root finder reports failure or the residual exceeds ``tol``.
     """
-    if sys.isdtime(strict=True):
-        raise ValueError(
-            "find_equilibrium needs a continuous-time system (dt = 0); build the "
-            "loop with timebase='continuous'"
-        )
+    discrete = sys.isdtime(strict=True)
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (sys.nstates,):
         raise ValueError(f"x0 must have shape ({sys.nstates},); got {x0.shape}")
@@ -152,6 +151,8 @@ def find_equilibrium(
     x, u = np.asarray(op.states, dtype=float), np.asarray(op.inputs, dtype=float)
     with np.errstate(all="ignore"):
         rhs = np.asarray(sys.dynamics(t, x, u), dtype=float)
+    if discrete:
+        rhs = rhs - x  # a fixed point of the update map x[k+1] = f(x[k], u)
     residual = float(np.max(np.abs(result.fun))) if np.size(result.fun) else 0.0
     if not np.all(np.isfinite(x)) or not np.isfinite(residual):
         residual = np.inf
@@ -176,13 +177,15 @@ def find_equilibrium(
     )
 
 
-def require_smooth(loop: ct.InterconnectedSystem) -> dict:
+def require_smooth(loop: ct.InterconnectedSystem, *, timebase: str | None = "continuous") -> dict:
     """Return the loop's labels, or raise if its robust term is the non-smooth ``sgn``.
 
     Parameters
     ----------
     loop : InterconnectedSystem
         A loop from :func:`~ftcblocks.loop.paper_loop` (or one with ``loop.ftc.labels``).
+    timebase : {'continuous', 'sampled'} or None, optional
+        The timebase the caller needs (None: either).
     """
     info = getattr(loop, "ftc", None)
     labels = dict(info.labels or {}) if info is not None else {}
@@ -190,12 +193,12 @@ def require_smooth(loop: ct.InterconnectedSystem) -> dict:
         raise ValueError(
             "this loop uses the robust term sgn(z2), which has no derivative at z2 = 0: "
             "linearizing through it is meaningless. Build it with robust='tanh' (the "
-            "boundary layer tanh(z2/epsilon)) and timebase='continuous'"
+            "boundary layer tanh(z2/epsilon))"
         )
-    if info is not None and info.timebase != "continuous":
+    if info is not None and timebase is not None and info.timebase != timebase:
         raise ValueError(
-            "the linear tools need the continuous design model; build the loop "
-            "with timebase='continuous'"
+            f"this analysis needs the {timebase} loop; got a {info.timebase} one: build the "
+            f"loop with timebase={timebase!r}"
         )
     return labels
 
@@ -209,10 +212,13 @@ def trim_loop(
 ) -> OperatingPoint:
     """Equilibrium of an assembled loop (no external inputs), frozen at time ``t``.
 
+    A sampled-data loop (``timebase='sampled'``) gives the fixed point of its update map
+    (the shift registers then hold constant histories).
+
     Parameters
     ----------
     loop : InterconnectedSystem
-        A continuous loop with the boundary-layer robust term, e.g.
+        A loop with the boundary-layer robust term (continuous or sampled), e.g.
         :func:`ftcblocks.studies.paper_linear.steady_loop`.
     t : float, optional
         Frozen time [s].  Default: 0 for a loop whose performance function is already at φ∞
@@ -232,7 +238,7 @@ def trim_loop(
     TrimError
         When the search does not converge.
     """
-    labels = require_smooth(loop)
+    labels = require_smooth(loop, timebase=None)
     info = loop.ftc
     if t is None:
         perf = info.performance
