@@ -751,7 +751,8 @@ def margin_table(
             f"pi/h = {np.pi / h:.6g} rad/s; the grid reaches {np.max(w):.6g} rad/s: use "
             "sampled_frequency_grid(h)"
         )
-    _, n = _mimo_sensitivity(sys)
+    fun, n = _mimo_sensitivity(sys)
+    fun = _cached(fun)
     info = dict(getattr(sys, "info", {}) or {})
     labels = list(getattr(sys, "channels", [f"ch[{i}]" for i in range(n)]))
     signal = getattr(sys, "signal", "")
@@ -771,7 +772,6 @@ def margin_table(
         "robust": info.get("robust"),
         "epsilon": info.get("epsilon"),
     }
-    fun = _cached(_mimo_sensitivity(sys)[0])
     rows = []
     for i in range(n) if channels is None else channels:
         if not 0 <= i < n:

@@ -1,12 +1,13 @@
 """``ftcblocks margins``: stability margins of the paper's loop at its steady state.
 
 For each observer (ILO, TLO) and controller (PPB, backstepping without PPB) the paper's
-loop is made time-invariant (:func:`~ftcblocks.studies.paper_linear.steady_scenario`: y_d and d
-frozen at t = 0, faults as in the scenario, φ = φ∞), trimmed, opened at the thrusters (the
-commanded thrust ``u`` cut at the fault; the observer still reads ``u``) and its
+loop is made time-invariant (:func:`~ftcblocks.studies.paper_linear.steady_scenario`: y_d
+and d frozen at t = 0, faults as in the scenario, φ = φ∞), trimmed, opened at the thrusters
+(the commanded thrust ``u`` cut at the fault; the observer still reads ``u``) and its
 loop-at-a-time and multiloop margins computed, with the Padé delay model of the continuous
-design model and with the exact delay.  The ILO/PPB loop is also compared across Padé
-orders.  The robust term is the boundary layer tanh(z₂/ε) (sgn cannot be linearized).
+design model, with the exact delay, and for the sampled-data loop as simulated (h = 1 ms).
+The ILO/PPB loop is also compared across Padé orders.  The robust term is the boundary
+layer tanh(z₂/ε) (sgn cannot be linearized).
 """
 
 from __future__ import annotations
@@ -22,7 +23,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ..linear.delays import exact_delay_response  # noqa: E402
-from ..linear.margins import frequency_grid, margin_table  # noqa: E402
+from ..linear.margins import (  # noqa: E402
+    frequency_grid,
+    margin_table,
+    sampled_frequency_grid,
+)
 from ..linear.openings import loop_transfers  # noqa: E402
 from ..linear.plots import plot_margins, plot_singular_values  # noqa: E402
 from ..linear.trim import trim_loop  # noqa: E402
@@ -58,6 +63,7 @@ def run(
     epsilon: float | None = None,
     pade_orders: tuple[int, ...] = (1, 2, 3, 4, 6, 8),
     n_freq: int = 1500,
+    h: float | None = 1e-3,
 ) -> dict:
     """Compute the margins table, figures and report of the paper's loop at steady state.
 
@@ -79,7 +85,10 @@ def run(
     pade_orders : tuple of int
         Padé orders compared with the exact delay (ILO/PPB loop).
     n_freq : int
-        Points of the frequency grid (1e-3 .. 1e4 rad/s).
+        Points of the frequency grid (1e-3 .. 1e4 rad/s; sampled: up to 0.999 π/h).
+    h : float or None
+        Sample time [s] of the sampled-data loop analysed beside the continuous one
+        (:mod:`ftcblocks.linear.sampled`: the loop as simulated, delay z⁻ᴺ, ZOH); None skips it.
 
     Returns
     -------
@@ -96,8 +105,15 @@ def run(
         op = trim_loop(loop)
         lt = loop_transfers(loop, signal, op, to=to)
         exact = exact_delay_response(loop, signal, op, to=to, omega=omega)
-        for sys in (lt, exact):
-            tab = margin_table(sys, omega=omega, skew=skew)
+        tables = [margin_table(sys, omega=omega, skew=skew) for sys in (lt, exact)]
+        if h is not None:
+            sampled = steady_loop(
+                scenario, observer=obs, controller=ctrl, epsilon=epsilon, timebase="sampled", h=h
+            )
+            lt_s = loop_transfers(sampled, signal, trim_loop(sampled), to=to)
+            grid = sampled_frequency_grid(h, n=n_freq)
+            tables.append(margin_table(lt_s, omega=grid, skew=skew))
+        for tab in tables:
             tab.insert(0, "controller", ctrl)
             tab.insert(0, "observer", obs)
             frames.append(tab)
@@ -142,6 +158,11 @@ def run(
         "",
         _markdown(margins[_SHOW]),
         "",
+        "Models: `pade-<n>` the continuous design model, `exact-delay` the same with the "
+        "observer's delay exact (LFT per frequency), `sampled h=<h>` the sampled-data loop as "
+        "simulated (discrete time, delay z^-N, zero-order hold; margins on z = exp(j w h) up "
+        "to Nyquist). A delay margin DM [s] is DM/h samples.",
+        "",
         "## Exact delay vs Padé orders (ILO / PPB, LFT closed per frequency)",
         "",
         _markdown(pade[_SHOW]),
@@ -177,7 +198,9 @@ def _markdown(frame: pd.DataFrame) -> str:
 
 def _main(args: argparse.Namespace) -> int:
     try:
-        result = run(args.out, scenario=args.scenario, skew=args.skew)
+        result = run(
+            args.out, scenario=args.scenario, skew=args.skew, h=None if args.h == 0 else args.h
+        )
     except (ValueError, RuntimeError) as err:
         print(f"ftcblocks margins: {err}")
         return 2
@@ -202,4 +225,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", default="results/margins/", help="output folder")
     p.add_argument("--scenario", default="paper", help="base scenario")
     p.add_argument("--skew", type=float, default=0.0, help="disk-margin skew sigma")
+    p.add_argument(
+        "--h",
+        type=float,
+        default=1e-3,
+        help="sample time [s] of the sampled-data analysis beside the continuous one (0: skip)",
+    )
     p.set_defaults(func=_main)

@@ -17,14 +17,14 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from ..linear.delays import exact_delay_response
-from ..linear.margins import margin_table
+from ..linear.margins import delay_margins, frequency_grid, margin_table, sampled_frequency_grid
 from ..linear.openings import loop_transfers
 from ..linear.trim import trim_loop
 from ..loop import paper_loop
 from ..scenarios import Scenario, get_scenario
 from ..sources import DisturbanceSignal, ReferenceSignal
 
-__all__ = ["steady_scenario", "steady_loop", "compare_delay_models"]
+__all__ = ["steady_scenario", "steady_loop", "compare_delay_models", "paper_delay_margins"]
 
 
 def steady_scenario(
@@ -186,3 +186,68 @@ def compare_delay_models(
     frame.insert(0, "controller", controller)
     frame.insert(0, "observer", observer)
     return frame
+
+
+def paper_delay_margins(
+    scenario: str | Scenario = "paper",
+    *,
+    observer: str = "ilo",
+    controller: str = "ppb",
+    h: float = 1e-3,
+    epsilon: float | None = None,
+    pade_order: int | None = None,
+    n_freq: int = 1500,
+) -> pd.DataFrame:
+    """Per-thruster delay margin [s] of the steady paper loop, continuous and sampled-data.
+
+    Loop-at-a-time at the thrusters (``u`` cut at the fault): the smallest pure delay on one
+    thruster channel, the others closed, that brings a gain crossover onto −1.  For a later
+    check against simulation (a transport delay inserted on one channel of the nonlinear
+    sampled loop): the sampled-data value is the one to compare within a sample; the
+    continuous value lacks the sampling's own lag (about 0.5-0.8 h here).
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        Base scenario (made steady by :func:`steady_scenario`).
+    observer : {'ilo', 'tlo'}
+        Observer variant.
+    controller : {'ppb', 'backstepping'}
+        Controller variant.
+    h : float
+        Sample time of the sampled-data loop [s].
+    epsilon : float, optional
+        Boundary-layer width.
+    pade_order : int, optional
+        Padé order of the continuous model (the exact-delay row does not depend on it).
+    n_freq : int
+        Grid points.
+
+    Returns
+    -------
+    DataFrame
+        One row per (model, channel): ``model`` (``'pade-<n>'``, ``'exact-delay'``,
+        ``'sampled h=<h>'``), ``channel``, ``delay_margin_s``, ``delay_margin_samples``
+        (DM/h, also for the continuous models, against the same h), ``gain_crossover_rad_s``,
+        ``phase_margin_deg``.
+    """
+    kw = dict(observer=observer, controller=controller, epsilon=epsilon)
+    cont = steady_loop(scenario, pade_order=pade_order, **kw)
+    op = trim_loop(cont)
+    omega = frequency_grid(n=n_freq)
+    lt = loop_transfers(cont, "u", op, to="fault")
+    models = [
+        (lt.info["model"], lt, omega),
+        ("exact-delay", exact_delay_response(cont, "u", op, to="fault", omega=omega), omega),
+    ]
+    sampled = steady_loop(scenario, timebase="sampled", h=h, **kw)
+    lt_s = loop_transfers(sampled, "u", trim_loop(sampled), to="fault")
+    models.append((lt_s.info["model"], lt_s, sampled_frequency_grid(h, n=n_freq)))
+    frames = []
+    for name, sys, grid in models:
+        frame = delay_margins(sys, omega=grid)
+        frame["delay_margin_samples"] = frame["delay_margin_s"] / h
+        frame["h"] = h
+        frame.insert(0, "model", name)
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
