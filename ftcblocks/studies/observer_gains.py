@@ -1,14 +1,14 @@
 """Observer-gain study: exact stability, estimation accuracy and the paper's conditions.
 
-``ftcblocks observer-gains --out DIR`` (or :func:`run`) writes, for the paper's ILO and TLO
-gains (Q = 16, l1 = 0.88, l2 = 9, l3 = 13 or 0, delay T = 0.02 s), one function per
-table (each returns a DataFrame) and :func:`run`, the writer:
+One function per table, each returning a DataFrame, and :func:`run`, the writer behind
+``ftcblocks observer-gains --out DIR``, which writes, for the paper's ILO and TLO gains
+(Q = 16, l1 = 0.88, l2 = 9, l3 = 13 or 0, delay T = 0.02 s):
 
 - ``spectrum.csv``, ``roots.csv``, ``roots.png``: spectral abscissa (rightmost root and
-  neutral-chain limit ln|l1|/T), argument-principle verification;
+  neutral-chain limit ln abs(l1)/T), argument-principle verification;
 - ``sampled_spectrum.csv``: spectral radius of the forward-Euler shift-register observer
   at h = T/N, including l1 = 1 (marginal continuous, unstable sampled);
-- ``estimation_error.csv``, ``estimation_error.png``: exact |d̃/d|(jω), DC bias;
+- ``estimation_error.csv``, ``estimation_error.png``: exact abs(d̃/d)(jω), DC bias;
 - ``conditions.csv``: the paper's sufficient conditions (29)-(31), searched over c1..c7, ζ;
 - ``chart_<x>_<y>[_<obs>].csv/.png``: stability charts with the region where (29)-(31)
   can hold;
