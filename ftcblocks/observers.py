@@ -45,6 +45,7 @@ from .signals import signal_names
 
 __all__ = [
     "LearningObserverGains",
+    "learning_steady_gain",
     "DEFAULT_PADE_ORDER",
     "pade_realization",
     "learning_law",
@@ -123,8 +124,8 @@ class LearningObserverGains:
 
     @property
     def steady_gain(self) -> np.ndarray:
-        """DC gain of d_l → d̂ per axis: 1 / (1 + q(1 − l₁)/(l₂ + l₃))."""
-        return 1.0 / (1.0 + self.q * (1.0 - self.l1) / (self.l2 + self.l3))
+        """DC gain of d_l → d̂ per axis (:func:`learning_steady_gain`)."""
+        return learning_steady_gain(self.q, self.l1, self.l2, self.l3)
 
     def params(self, prefix: str) -> dict:
         """Parameter dict for the observer block, keys ``prefix + '.' + name``.
@@ -140,6 +141,19 @@ class LearningObserverGains:
             f"{prefix}.l2": self.l2,
             f"{prefix}.l3": self.l3,
         }
+
+
+def learning_steady_gain(q, l1, l2, l3):
+    """DC gain of d_l → d̂ of a learning observer: 1 / (1 + q(1 − l₁)/(l₂ + l₃)).
+
+    Defined for any gains (the analysis also studies unstable sets, abs(l1) ≥ 1).
+
+    Parameters
+    ----------
+    q, l1, l2, l3 : float or ndarray
+        Gains (broadcast).
+    """
+    return 1.0 / (1.0 + q * (1.0 - l1) / (l2 + l3))
 
 
 @lru_cache(maxsize=64)

@@ -121,3 +121,9 @@ def test_one_owner_of_the_gains_and_the_dc_gain():
         args = (table["q"], table["l1"], table["l2"], table["l3"])
         assert_allclose(oa.estimation_dc_gain(*args), gains.steady_gain[0], rtol=1e-15)
         assert_allclose(theory_bias(*args), 1 - gains.steady_gain[0], rtol=1e-15)
+
+
+def test_dc_gain_of_an_unstable_gain_set_is_still_the_formula():
+    # abs(l1) >= 1 is refused by LearningObserverGains, not by the analysis of gain sets.
+    q, l1, l2, l3 = 16.0, 1.2, 9.0, 13.0
+    assert_allclose(oa.estimation_dc_gain(q, l1, l2, l3), 1 / (1 + q * (1 - l1) / (l2 + l3)))

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from ..observers import LearningObserverGains
+from ..observers import learning_steady_gain
 from .gains import GAIN_NAMES, PAPER_ILO, PAPER_TLO, check_gains
 from .spectrum import characteristic_function
 
@@ -39,8 +39,8 @@ def estimation_dc_gain(q: float, l1: float, l2: float, l3: float) -> float:
         raise ValueError("l2 + l3 + q(1 - l1) = 0: s = 0 is a root, the DC gain is undefined")
     if l2 + l3 == 0:
         return 0.0  # d̂ never learns: the formula's limit q(1 - l1)/(l2 + l3) -> inf
-    # The formula is owned by the observer's gains (LearningObserverGains.steady_gain).
-    return float(LearningObserverGains(q=q, l1=l1, l2=l2, l3=l3).steady_gain[0])
+    # The formula is owned by the observer module (LearningObserverGains.steady_gain).
+    return float(learning_steady_gain(q, l1, l2, l3))
 
 
 def estimation_bias(q: float, l1: float, l2: float, l3: float) -> float:

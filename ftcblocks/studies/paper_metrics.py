@@ -19,7 +19,7 @@ from ..metrics import (
     rmse,
     signal_block,
 )
-from ..observers import LearningObserverGains
+from ..observers import learning_steady_gain
 
 __all__ = [
     "OBSERVER_TOLERANCES",
@@ -173,4 +173,4 @@ def theory_bias(q: float, l1: float, l2: float, l3: float) -> float:
     """
     if l2 + l3 == 0:
         raise ValueError("l2 + l3 must be nonzero (otherwise d_hat never learns)")
-    return 1.0 - float(LearningObserverGains(q=q, l1=l1, l2=l2, l3=l3).steady_gain[0])
+    return 1.0 - float(learning_steady_gain(q, l1, l2, l3))
