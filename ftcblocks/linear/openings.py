@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
+from ..loop import loop_roles
 from ..signals import signal_names
 from .trim import OperatingPoint, require_smooth
 
@@ -46,22 +47,6 @@ def _base(label: str) -> str:
     return label.split("[")[0]
 
 
-def _roles(loop: ct.InterconnectedSystem) -> list[tuple[str, ct.InputOutputSystem]]:
-    info = getattr(loop, "ftc", None)
-    if info is None:
-        raise ValueError(
-            "loop has no block table (loop.ftc): build it with "
-            "ftcblocks.loop.closed_loop or paper_loop"
-        )
-    by_id = {id(sys): role for role, sys in info.blocks.items()}
-    pairs = []
-    for sys in loop.syslist:
-        if id(sys) not in by_id:
-            raise ValueError(f"block {sys.name!r} of the loop is not in loop.ftc.blocks")
-        pairs.append((by_id[id(sys)], sys))
-    return pairs
-
-
 def loop_signals(loop: ct.InterconnectedSystem) -> dict[str, dict]:
     """The loop's signals: who produces each and who reads it.
 
@@ -75,7 +60,7 @@ def loop_signals(loop: ct.InterconnectedSystem) -> dict[str, dict]:
     dict
         Base name → ``{'source': role, 'destinations': [roles], 'size': n}``.
     """
-    pairs = _roles(loop)
+    pairs = loop_roles(loop)
     signals: dict[str, dict] = {}
     for role, sys in pairs:
         for lab in sys.output_labels:
@@ -181,7 +166,7 @@ def rebuild_open(
     injected = signal_names(signal + INJECTED_SUFFIX, n)
     rename = dict(zip(names, injected, strict=True))
     syslist = []
-    for role, sys in _roles(loop):
+    for role, sys in loop_roles(loop):
         sys = replace.get(role, sys)
         if role in cut:
             new = sys.copy(name=sys.name)
@@ -219,18 +204,18 @@ def signal_value(loop: ct.InterconnectedSystem, signal: str, x: np.ndarray, t: f
     if entry is None:
         raise ValueError(f"no signal {signal!r} in this loop")
     probe = ct.interconnect(
-        [sys for _, sys in _roles(loop)],
+        [sys for _, sys in loop_roles(loop)],
         inputs=[],
         outputs=signal_names(signal, entry["size"]),
         dt=loop.dt,
         check_unused=False,
         name=f"{loop.name}-probe",
     )
-    return np.asarray(probe._out(t, np.asarray(x, float), np.zeros(0)), dtype=float)
+    return np.asarray(probe.output(t, np.asarray(x, float), np.zeros(0)), dtype=float)
 
 
 def _named(sys: ct.StateSpace, inputs, outputs, name) -> ct.StateSpace:
-    return ct.ss(sys.A, sys.B, sys.C, sys.D, inputs=inputs, outputs=outputs, name=name)
+    return ct.ss(sys.A, sys.B, sys.C, sys.D, sys.dt, inputs=inputs, outputs=outputs, name=name)
 
 
 @dataclass
@@ -275,17 +260,16 @@ class LoopTransfers:
         return list(self.L.output_labels)
 
     def evaluate(self, omega: np.ndarray) -> np.ndarray:
-        """L(jω), complex array of shape (n, n, len(omega)).
+        """L(jω) (or L(e^{jωh}) for a sampled-data loop), complex (n, n, len(omega)).
 
         Parameters
         ----------
         omega : ndarray
             Frequencies [rad/s].
         """
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
-        resp = np.asarray(self.L(1j * w), dtype=complex)
-        n = self.L.ninputs
-        return resp.reshape(n, n, w.size)
+        from .margins import ss_response
+
+        return ss_response(self.L, omega)
 
     def closed_loop_poles(self) -> np.ndarray:
         """Poles of ``control.feedback(L, I)`` (the closed loop's, by the sign convention)."""
@@ -304,10 +288,14 @@ def loop_transfers(
 ) -> LoopTransfers:
     """Linearize the loop opened at ``signal``: L, S and T as named StateSpace systems.
 
+    A sampled-data loop gives discrete-time L, S, T (dt = h) by finite differences of its
+    update map: the observer's shift registers are states, so the learning delay is exactly
+    z⁻ᴺ, and the plant's step integrates with its inputs held (the ZOH).
+
     Parameters
     ----------
     loop : InterconnectedSystem
-        A continuous loop with the boundary-layer robust term.
+        A loop (continuous or sampled) with the boundary-layer robust term.
     signal : str
         Signal to open (see :func:`open_loop`).
     point : OperatingPoint or ndarray
@@ -324,7 +312,7 @@ def loop_transfers(
     -------
     LoopTransfers
     """
-    labels = require_smooth(loop)
+    labels = require_smooth(loop, timebase=None)
     if isinstance(point, OperatingPoint):
         x = point.x
         t = point.t if t is None else t
@@ -342,7 +330,7 @@ def loop_transfers(
     inputs, outputs = list(broken.input_labels), list(broken.output_labels)
     n = len(inputs)
     L = _named(-G, inputs, outputs, f"L({signal})")
-    eye = ct.ss(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), np.eye(n))
+    eye = ct.ss(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), np.eye(n), dt=G.dt)
     S = _named(ct.feedback(eye, L), inputs, outputs, f"S({signal})")
     T = _named(ct.feedback(L, eye), inputs, outputs, f"T({signal})")
     return LoopTransfers(
@@ -354,5 +342,12 @@ def loop_transfers(
         t=float(t),
         x=x,
         injected_value=u_inj,
-        info=labels,
+        info={**labels, "model": _model(loop, labels)},
     )
+
+
+def _model(loop, labels: dict) -> str:
+    """How the loop's delays are modelled: ``'pade-<n>'`` or ``'sampled h=<h>'``."""
+    if getattr(loop, "dt", 0):
+        return f"sampled h={loop.dt:g}"
+    return f"pade-{labels['pade_order']}" if labels.get("pade_order") else "state-space"
