@@ -32,5 +32,5 @@ def test_notebook_06_runs_clean():
         for c in code
         for o in c.outputs
     )
-    # The printed delay check: the swing decays below the margin and grows above it.
-    assert "delay margin " in text and "ratio" in text
+    # The printed delay check names the boundary found and both linear margins.
+    assert "smallest destabilizing delay" in text and "sampled" in text
