@@ -248,8 +248,8 @@ def test_rigid_body_loop_trims_and_linearizes(attitude, stable):
     at the paper's reference (φ_d = 1.8 rad, where E(χ₁) turns the pitch and yaw commands by
     ~100° from what the paper's model assumes) the linearized loop is unstable."""
     from ftcblocks.linear import loop_transfers, trim_loop
-    from ftcblocks.studies.paper_linear import steady_scenario
     from ftcblocks.loop import paper_loop
+    from ftcblocks.studies.paper_linear import steady_scenario
 
     sc = steady_scenario("paper", attitude=attitude)
     loop = paper_loop(sc, plant="rigid-body", timebase="continuous", robust="tanh")
