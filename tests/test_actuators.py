@@ -137,3 +137,21 @@ def test_lag_parameters_vary_per_run_in_a_batch():
     col = list(both.output_labels).index("u_lag[0]")
     assert_allclose(both.outputs[:, col, 1], alone.outputs[:, col, 0], atol=1e-14)
     assert np.abs(both.outputs[:, col, 0] - both.outputs[:, col, 1]).max() > 1e-3
+
+
+def test_saturation_and_rate_limit_in_the_loop(engine):
+    from ftcblocks.loop import paper_loop
+    from ftcblocks.simulate import simulate, trajectory_frame
+
+    loop = (
+        paper_loop()
+        .insert(rate_limiter(2000.0), "u", to="fault")
+        .insert(saturation(-8.0, 8.0), "u_rate_limit")
+    )
+    frame = trajectory_frame(simulate(loop, 0.05, engine=engine))
+    u = frame[[f"u[{i}]" for i in range(4)]].to_numpy()
+    limited = frame[[f"u_rate_limit[{i}]" for i in range(4)]].to_numpy()
+    sat = frame[[f"u_rate_limit_saturation[{i}]" for i in range(4)]].to_numpy()
+    assert np.abs(u).max() > 8.0  # the command does exceed the limit early on
+    assert_allclose(sat, np.clip(limited, -8.0, 8.0), atol=1e-12)
+    assert np.all(np.abs(np.diff(limited, axis=0)) <= 2000.0 * H + 1e-9)
