@@ -27,6 +27,7 @@ import numpy as np
 
 from ..loop import loop_roles
 from ..signals import signal_names
+from .response import ss_response
 from .trim import OperatingPoint, require_smooth
 
 __all__ = [
@@ -267,8 +268,6 @@ class LoopTransfers:
         omega : ndarray
             Frequencies [rad/s].
         """
-        from .margins import ss_response
-
         return ss_response(self.L, omega)
 
     def closed_loop_poles(self) -> np.ndarray:
