@@ -423,8 +423,13 @@ def classical_margins(loop, omega: np.ndarray | None = None) -> dict:
     w = frequency_grid() if omega is None else np.asarray(omega, float)
     Sw = Sf(w)
 
+    memo: dict[float, complex] = {}
+
     def S1(x):
-        return complex(Sf(np.array([x]))[0])
+        # brentq's root is one of the points it evaluated: keep them (S costs a solve).
+        if x not in memo:
+            memo[x] = complex(Sf(np.array([x]))[0])
+        return memo[x]
 
     def log_gain(x):
         return float(_log_gain(np.array([S1(x)]))[0])
