@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
-from ..errors import BoundViolationError, SimulationError
-from ..loop import LOOP_OUTPUTS, PLANTS, paper_loop
+from ..errors import BoundViolationError
+from ..loop import LOOP_OUTPUTS, paper_loop
 from ..metrics import tracking_metrics
+from ..overrides import parse_overrides
+from ..scenario_files import resolve_scenario
+from ..scenarios import Scenario
 from ..simulate import ENGINES, simulate, trajectory_frame
 
 __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
@@ -22,14 +26,16 @@ TRAJECTORY_COLUMNS = LOOP_OUTPUTS[: LOOP_OUTPUTS.index("d_l") + 1]
 def run(
     out_dir: str | Path,
     *,
-    scenario: str = "paper",
+    scenario: str | Path | Scenario = "paper",
     observer: str = "ilo",
     controller: str = "ppb",
     timebase: str = "sampled",
     h: float = 1e-3,
     t_final: float | None = None,
-    engine: str = "compiled",
-    plant: str = "paper",
+    engine: str = "fast",
+    robust: str | None = None,
+    epsilon: float | None = None,
+    overrides: Iterable[str] = (),
 ) -> dict:
     """Simulate one loop and write ``trajectory.csv`` and ``metrics.json`` to ``out_dir``.
 
@@ -37,8 +43,9 @@ def run(
     ----------
     out_dir : str or Path
         Output folder (created).
-    scenario : str
-        Scenario preset name.
+    scenario : str, Path or Scenario
+        Scenario preset name, or a ``.toml`` scenario file
+        (:mod:`ftcblocks.scenario_files`).
     observer : {'ilo', 'tlo'}
         Observer variant.
     controller : {'ppb', 'backstepping'}
@@ -49,10 +56,15 @@ def run(
         Sample time of the sampled model [s].
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
-    engine : {'compiled', 'fast', 'control'}
+    engine : {'control', 'fast'}
         Simulation engine.
-    plant : {'paper', 'rigid-body'}
-        Truth plant: the paper's model or the exact rigid body.
+    robust : {'sgn', 'tanh'}, optional
+        Robust term of the controller (default: ``'sgn'`` sampled, ``'tanh'`` continuous).
+    epsilon : float, optional
+        Boundary-layer width of ``'tanh'`` (default: the scenario's).
+    overrides : iterable of str, optional
+        Block parameters as ``'KEY=VALUE'`` (:func:`~ftcblocks.overrides.parse_overrides`),
+        e.g. ``'fault.effectiveness=[1, 1, 1, 0.5]'``.
 
     Returns
     -------
@@ -61,11 +73,19 @@ def run(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    sc = resolve_scenario(scenario)
     loop = paper_loop(
-        scenario, plant=plant, observer=observer, controller=controller, timebase=timebase, h=h
+        sc,
+        observer=observer,
+        controller=controller,
+        timebase=timebase,
+        h=h,
+        robust=robust,
+        epsilon=epsilon,
     )
+    params = parse_overrides(overrides, loop.params)
     start = time.perf_counter()
-    resp = simulate(loop, t_final, engine=engine, on_violation="truncate")
+    resp = simulate(loop, t_final, engine=engine, on_violation="truncate", params=params)
     elapsed = time.perf_counter() - start
     frame = trajectory_frame(resp)
     cols = ["time"] + [
@@ -83,6 +103,8 @@ def run(
     metrics["run"] = {
         **loop.ftc.labels,
         "engine": engine,
+        "scenario_source": str(scenario) if not isinstance(scenario, Scenario) else sc.name,
+        "params": {k: v.tolist() if hasattr(v, "tolist") else v for k, v in params.items()},
         "wall_time_s": elapsed,
         "stopped": None
         if violation is None
@@ -98,21 +120,20 @@ def run(
 
 
 def _main(args: argparse.Namespace) -> int:
-    try:
-        metrics = run(
-            args.out,
-            scenario=args.scenario,
-            observer=args.observer,
-            controller=args.controller,
-            timebase=args.timebase,
-            h=args.h,
-            t_final=args.t_final,
-            engine=args.engine,
-            plant=args.plant,
-        )
-    except (ValueError, SimulationError) as err:
-        print(f"ftcblocks simulate: {err}")
-        return 2
+    # Bad values raise ValueError; ftcblocks.cli.main reports them in one line (exit code 2).
+    metrics = run(
+        args.out,
+        scenario=args.scenario,
+        observer=args.observer,
+        controller=args.controller,
+        timebase=args.timebase,
+        h=args.h,
+        t_final=args.t_final,
+        engine=args.engine,
+        robust=args.robust,
+        epsilon=args.epsilon,
+        overrides=args.set,
+    )
     stopped = metrics["run"]["stopped"]
     print(
         f"wrote {args.out}/trajectory.csv and metrics.json ({metrics['run']['wall_time_s']:.1f} s)"
@@ -131,6 +152,7 @@ def _main(args: argparse.Namespace) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``simulate`` on an argparse sub-parser collection."""
+    from ..controllers import ROBUST_TERMS
     from ..scenarios import scenario_variants
 
     p = subparsers.add_parser(
@@ -139,13 +161,38 @@ def add_parser(subparsers) -> None:
         description="Simulate the paper's loop (or a variant) and write "
         "trajectory.csv and metrics.json.",
     )
-    p.add_argument("--scenario", default="paper", choices=sorted(scenario_variants()))
+    p.add_argument(
+        "--scenario",
+        default="paper",
+        metavar="NAME|FILE.toml",
+        help=f"a preset ({', '.join(sorted(scenario_variants()))}) or a scenario file "
+        "(schema: ftcblocks.scenario_files)",
+    )
     p.add_argument("--observer", default="ilo", choices=["ilo", "tlo"])
     p.add_argument("--controller", default="ppb", choices=["ppb", "backstepping"])
     p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
-    p.add_argument("--engine", default="compiled", choices=list(ENGINES))
-    p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
+    p.add_argument("--engine", default="fast", choices=list(ENGINES))
+    p.add_argument(
+        "--robust",
+        default=None,
+        choices=list(ROBUST_TERMS),
+        help="robust term (default: sgn sampled, tanh continuous)",
+    )
+    p.add_argument(
+        "--epsilon",
+        type=float,
+        default=None,
+        help="boundary-layer width of tanh (default: the scenario's)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a block parameter, e.g. --set fault.effectiveness=[1,1,1,0.5] "
+        "(repeatable; values are Python literals: numbers or lists)",
+    )
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)

@@ -1,0 +1,98 @@
+"""Block-parameter overrides written as text (``ftcblocks simulate --set KEY=VALUE``).
+
+A value is a Python literal (a number or a nested list of numbers), read with
+:func:`ast.literal_eval` — never evaluated as code — and shaped like the parameter it
+replaces (a scalar is broadcast over a vector parameter).  Keys are the loop's python-control
+parameter names (``'fault.effectiveness'``, ``'observer.l1'``, ...); an unknown key is
+rejected by name, with the close matches or the list of known keys.
+"""
+
+from __future__ import annotations
+
+import ast
+import difflib
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+__all__ = ["parse_value", "parse_overrides"]
+
+
+def parse_value(text: str, *, key: str = "value") -> float | np.ndarray:
+    """A number or a float array from its literal text.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``'0.9'``, ``'[0.5, 1, 1, 0.7]'``, ``'[[1, 0], [0, 1]]'``.
+    key : str, optional
+        Name used in error messages.
+
+    Returns
+    -------
+    float or ndarray
+        A float for a number, a float array for a list.
+    """
+    try:
+        value = ast.literal_eval(text.strip())
+    except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
+        raise ValueError(
+            f"{key}: {text!r} is not a number or a list of numbers (e.g. 0.9 or [0.5, 1, 1])"
+        ) from None
+    if isinstance(value, bool) or isinstance(value, (str, bytes, dict, set, complex)):
+        raise ValueError(f"{key}: expected a number or a list of numbers; got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{key}: expected a number or a (nested) list of numbers; got {value!r}"
+        ) from None
+    return float(arr) if arr.ndim == 0 else arr
+
+
+def _unknown_key_message(key: str, known: Iterable[str]) -> str:
+    known = sorted(known)
+    close = difflib.get_close_matches(key, known, n=5, cutoff=0.6)
+    hint = f"did you mean {', '.join(close)}?" if close else f"known keys: {', '.join(known)}"
+    return f"unknown parameter {key!r}; {hint}"
+
+
+def parse_overrides(items: Iterable[str], known: Mapping[str, object]) -> dict:
+    """``KEY=VALUE`` strings as a python-control ``params`` dict, checked against ``known``.
+
+    Parameters
+    ----------
+    items : iterable of str
+        Each ``'block.name=literal'``; a later item for the same key wins.
+    known : mapping
+        The loop's parameters and their current values (``loop.params``): they give the
+        allowed keys and each value's shape.
+
+    Returns
+    -------
+    dict
+        Key → float or array shaped like the known value.
+    """
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--set expects KEY=VALUE (e.g. observer.l1=0.9); got {item!r}")
+        if key not in known:
+            raise ValueError(_unknown_key_message(key, known))
+        value = parse_value(text, key=key)
+        shape = np.shape(known[key])
+        if shape == ():
+            if np.ndim(value) != 0:
+                raise ValueError(f"{key} is a scalar; got shape {np.shape(value)}")
+        else:
+            try:
+                value = np.array(np.broadcast_to(value, shape), dtype=float)
+            except ValueError:
+                raise ValueError(
+                    f"{key} has shape {shape}; got shape {np.shape(value)} "
+                    "(give a scalar or a list of that shape)"
+                ) from None
+        out[key] = value
+    return out

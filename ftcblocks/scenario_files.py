@@ -1,0 +1,212 @@
+"""Scenarios written as TOML files (``ftcblocks simulate --scenario FILE.toml``).
+
+A file starts from a named scenario (``base``, default ``'paper'``) and replaces what it
+lists; every value goes through the same dataclass as in Python, so a bad value gets the
+same ValueError, prefixed with the file and the table it came from.  An unknown key is
+rejected by name, with the keys that are allowed there.  Example (all keys optional)::
+
+    base = "paper"                  # a name of ftcblocks.scenarios.scenario_variants()
+    name = "half-thrust"
+    description = "Thruster 1 at half effectiveness from t = 5 s"
+    chi1_0 = [0.5, 0.15, 1.2]       # initial attitude [rad]
+    chi2_0 = [0.5, 1.0, 0.7]        # initial rates [rad/s]
+    t_final = 20.0                  # horizon [s]
+
+    [fault]                         # ActuatorFault
+    effectiveness = [0.5, 1.0, 1.0, 0.7]
+    bias = [2.0, 3.0, 0.0, 0.0]
+    onset = [5.0, 0.0, 0.0, 0.0]
+    ramp = 0.0
+
+    [plant]                         # PlantModel: inertia, omega0, sigma, J
+    [performance]                   # PerformanceFunction: phi0, phi_inf, delta, lower, upper
+    [observer_gains]                # LearningObserverGains: q, l1, l2, l3, delay
+    [controller_gains]              # ControllerGains: lambda1, lambda2, nu, robust, epsilon
+
+    [reference]                     # kind = "paper" | "constant" (then value = [3 angles])
+    kind = "constant"
+    value = [0.0, 0.0, 0.0]
+
+    [disturbance]                   # kind = "paper" | "zero" | "constant" (then value)
+    kind = "zero"
+
+A table's keys are the fields of its dataclass; fields the file leaves out keep the base
+scenario's values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from .controllers import ControllerGains
+from .faults import ActuatorFault
+from .observers import LearningObserverGains
+from .performance import PerformanceFunction
+from .plant import PlantModel
+from .scenarios import Scenario, get_scenario, scenario_variants
+from .sources import DisturbanceSignal, ReferenceSignal
+
+__all__ = ["load_scenario", "scenario_from_dict", "resolve_scenario", "TOP_LEVEL_KEYS"]
+
+#: Tables holding one parameter dataclass each: table name → dataclass.
+_PARAMETER_TABLES = {
+    "fault": ActuatorFault,
+    "plant": PlantModel,
+    "performance": PerformanceFunction,
+    "observer_gains": LearningObserverGains,
+    "controller_gains": ControllerGains,
+}
+#: Tables naming a signal (functions of time cannot be written in TOML): kind → builder.
+_SIGNAL_KINDS = {
+    "reference": {
+        "paper": lambda value: ReferenceSignal.paper(),
+        "constant": ReferenceSignal.constant,
+    },
+    "disturbance": {
+        "paper": lambda value: DisturbanceSignal.paper(),
+        "zero": lambda value: DisturbanceSignal.zero(),
+        "constant": DisturbanceSignal.constant,
+    },
+}
+_SCALAR_KEYS = ("base", "name", "description", "chi1_0", "chi2_0", "t_final")
+
+#: Every key allowed at the top of a scenario file.
+TOP_LEVEL_KEYS = (*_SCALAR_KEYS, *_PARAMETER_TABLES, *_SIGNAL_KINDS)
+
+
+def _reject_unknown(keys, allowed, where: str) -> None:
+    unknown = sorted(set(keys) - set(allowed))
+    if unknown:
+        raise ValueError(
+            f"{where}: unknown key(s) {unknown}; allowed: {', '.join(sorted(allowed))}"
+        )
+
+
+def _table(data: dict, key: str, where: str) -> dict:
+    table = data[key]
+    if not isinstance(table, dict):
+        raise ValueError(f"{where}: {key} must be a table ([{key}]); got {table!r}")
+    return table
+
+
+def _signal(data: dict, key: str, where: str):
+    table = _table(data, key, where)
+    _reject_unknown(table, ("kind", "value"), f"{where} [{key}]")
+    kinds = _SIGNAL_KINDS[key]
+    kind = table.get("kind")
+    if kind not in kinds:
+        raise ValueError(f"{where} [{key}]: kind must be one of {sorted(kinds)}; got {kind!r}")
+    needs_value = kind == "constant"
+    if needs_value != ("value" in table):
+        raise ValueError(
+            f"{where} [{key}]: kind = {kind!r} "
+            + ("needs value = [3 numbers]" if needs_value else "takes no value")
+        )
+    return kinds[kind](table.get("value"))
+
+
+def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Scenario:
+    """Build a Scenario from the contents of a scenario file (see the module docstring).
+
+    Parameters
+    ----------
+    data : dict
+        Parsed TOML: top-level keys :data:`TOP_LEVEL_KEYS`.
+    source : str, optional
+        Where the data came from, to start error messages with.
+
+    Returns
+    -------
+    Scenario
+        The ``base`` scenario with the listed values replaced.
+    """
+    _reject_unknown(data, TOP_LEVEL_KEYS, source)
+    base_name = data.get("base", "paper")
+    if base_name not in scenario_variants():
+        raise ValueError(
+            f"{source}: base must be one of {sorted(scenario_variants())}; got {base_name!r}"
+        )
+    base = get_scenario(base_name)
+    changes: dict[str, Any] = {}
+    try:
+        for key, cls in _PARAMETER_TABLES.items():
+            if key in data:
+                table = _table(data, key, source)
+                fields = [f.name for f in dataclasses.fields(cls) if f.init]
+                _reject_unknown(table, fields, f"{source} [{key}]")
+                try:
+                    changes[key] = dataclasses.replace(getattr(base, key), **table)
+                except (TypeError, ValueError) as err:
+                    raise ValueError(f"{source} [{key}]: {err}") from None
+        for key in _SIGNAL_KINDS:
+            if key in data:
+                changes[key] = _signal(data, key, source)
+        for key in _SCALAR_KEYS[1:]:
+            if key in data:
+                changes[key] = data[key]
+        if "name" not in data:
+            changes["name"] = Path(source).stem
+        return base.with_(**changes)
+    except (TypeError, ValueError) as err:
+        msg = str(err)
+        raise ValueError(msg if msg.startswith(source) else f"{source}: {msg}") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario from a TOML file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (schema: :mod:`ftcblocks.scenario_files`).
+
+    Returns
+    -------
+    Scenario
+        The scenario it describes.
+    """
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        try:
+            import tomli as tomllib
+        except ModuleNotFoundError:
+            raise ValueError(
+                "reading scenario files needs Python >= 3.11 (tomllib) or the tomli package"
+            ) from None
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: not valid TOML: {err}") from None
+    except FileNotFoundError:
+        raise ValueError(f"scenario file {str(path)!r} does not exist") from None
+    return scenario_from_dict(data, source=str(path))
+
+
+def resolve_scenario(spec: str | Path | Scenario) -> Scenario:
+    """A scenario from a preset name, a ``.toml`` file, or a Scenario (returned unchanged).
+
+    Parameters
+    ----------
+    spec : str, Path or Scenario
+        A name of :func:`~ftcblocks.scenarios.scenario_variants`, or a path ending in
+        ``.toml``.
+
+    Returns
+    -------
+    Scenario
+        The scenario.
+    """
+    if isinstance(spec, Scenario):
+        return spec
+    if isinstance(spec, Path) or str(spec).endswith(".toml"):
+        return load_scenario(spec)
+    if spec not in scenario_variants():
+        raise ValueError(
+            f"unknown scenario {spec!r}; give a file ending in .toml or one of "
+            f"{sorted(scenario_variants())}"
+        )
+    return get_scenario(spec)
