@@ -1,11 +1,24 @@
 """Tests of the ``ftcblocks`` console command."""
 
 import json
+import re
+import subprocess
+import sys
+from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
+from numpy.testing import assert_allclose
 
+import ftcblocks
 from ftcblocks.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _simulate(out, *extra):
+    return main(["simulate", "--t-final", "0.05", "--out", str(out), *extra])
 
 
 def test_simulate_writes_trajectory_and_metrics(tmp_path):
@@ -36,9 +49,114 @@ def test_simulate_as_printed_reports_the_loss(tmp_path, capsys):
 
 def test_bad_step_is_reported(tmp_path, capsys):
     assert main(["simulate", "--h", "0.003", "--t-final", "0.03", "--out", str(tmp_path)]) == 2
-    assert "whole multiple" in capsys.readouterr().out
+    err = capsys.readouterr().err
+    assert "whole multiple" in err and len(err.strip().splitlines()) == 1
 
 
 def test_unknown_option_exits():
     with pytest.raises(SystemExit):
         main(["simulate", "--observer", "kalman"])
+
+
+def _frame(out):
+    return pd.read_csv(out / "trajectory.csv")
+
+
+def test_set_overrides_a_block_parameter(tmp_path):
+    # Independent route to the same loop: the fault's dataclass default versus a --set
+    # override of the block parameter; and both differ from the paper's fault.
+    healthy = "fault.effectiveness=[1, 1, 1, 1]"
+    assert _simulate(tmp_path / "set", "--set", healthy, "--set", "fault.bias=0") == 0
+    toml = tmp_path / "healthy.toml"
+    toml.write_text("[fault]\neffectiveness = [1.0, 1.0, 1.0, 1.0]\nbias = 0.0\n")
+    assert _simulate(tmp_path / "file", "--scenario", str(toml)) == 0
+    assert _simulate(tmp_path / "paper") == 0
+    a, b, paper = (_frame(tmp_path / d) for d in ("set", "file", "paper"))
+    assert_allclose(a["ua[0]"], a["u[0]"], rtol=1e-12, atol=1e-12)  # no fault
+    assert_allclose(a.to_numpy(), b.to_numpy(), rtol=1e-12, atol=1e-12)
+    assert np.max(np.abs(a["ua[0]"] - paper["ua[0]"])) > 1e-3
+    metrics = json.loads((tmp_path / "set" / "metrics.json").read_text())
+    assert metrics["run"]["params"] == {
+        "fault.effectiveness": [1.0, 1.0, 1.0, 1.0],
+        "fault.bias": [0.0, 0.0, 0.0, 0.0],
+    }
+
+
+@pytest.mark.parametrize(
+    "item, match",
+    [
+        ("observer.l11=0.5", "unknown parameter 'observer.l11'; did you mean observer.l1"),
+        ("nothing.here=1", "known keys: controller.delta, "),
+        ("fault.effectiveness=[1, 1]", r"shape \(4,\); got shape \(2,\)"),
+        ("controller.nu=[1, 2]", "controller.nu is a scalar"),
+        ("fault.bias=__import__('os').system('false')", "not a number or a list of numbers"),
+        ("fault.bias='abc'", "expected a number"),
+        ("fault.bias", "expects KEY=VALUE"),
+    ],
+)
+def test_bad_set_is_one_line_exit_2(tmp_path, capsys, item, match):
+    assert _simulate(tmp_path, "--set", item) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert re.search(match, err), err
+
+
+def test_robust_and_epsilon_reach_the_controller(tmp_path):
+    assert _simulate(tmp_path / "tanh", "--robust", "tanh", "--epsilon", "0.2") == 0
+    assert _simulate(tmp_path / "sgn") == 0
+    run = json.loads((tmp_path / "tanh" / "metrics.json").read_text())["run"]
+    assert (run["robust"], run["epsilon"]) == ("tanh", 0.2)
+    tanh, sgn = _frame(tmp_path / "tanh"), _frame(tmp_path / "sgn")
+    assert np.max(np.abs(tanh["u[0]"] - sgn["u[0]"])) > 1e-3
+
+
+def test_bad_robust_is_refused():
+    with pytest.raises(SystemExit):
+        main(["simulate", "--robust", "sign"])
+
+
+def test_scenario_file_bad_key_is_named(tmp_path, capsys):
+    toml = tmp_path / "bad.toml"
+    toml.write_text("[fault]\neffectivness = [1.0, 1.0, 1.0, 1.0]\n")
+    assert _simulate(tmp_path / "out", "--scenario", str(toml)) == 2
+    err = capsys.readouterr().err
+    assert "unknown key(s) ['effectivness']" in err and "allowed: bias, effectiveness" in err
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["simulate"], ["margins"], ["reproduce"], ["observer-gains"]],
+)
+def test_unwritable_output_folder_is_one_line_exit_2(tmp_path, capsys, args):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert main([*args, "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ftcblocks {args[0]}: error: cannot write the output folder")
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_traceback_flag_shows_the_error(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    with pytest.raises(OSError):
+        main(["--traceback", "simulate", "--out", str(blocker / "sub")])
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"ftcblocks {ftcblocks.__version__}"
+
+
+def test_python_dash_m(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "ftcblocks", "--version"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"ftcblocks {ftcblocks.__version__}"

@@ -1,0 +1,81 @@
+"""Tests of the top-level namespace (ftcblocks/__init__.py)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import tomllib
+
+import ftcblocks
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(code: str) -> str:
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.strip()
+
+
+@pytest.mark.parametrize("name", ftcblocks.__all__)
+def test_every_public_name_resolves(name):
+    value = getattr(ftcblocks, name)
+    assert value is not None
+    if name != "__version__":
+        # The table names the module that defines it (a moved name must update the table).
+        module = ftcblocks._NAMES[name]
+        assert getattr(sys.modules[module], name) is value
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "paper_loop",
+        "closed_loop",
+        "simulate",
+        "attitude_plant",
+        "learning_observer",
+        "ppb_controller",
+        "loop_transfers",
+        "disk_margin",
+        "multiloop_disk_margin",
+    ],
+)
+def test_the_main_names_are_public(name):
+    assert name in ftcblocks.__all__ and callable(getattr(ftcblocks, name))
+
+
+def test_import_is_lazy():
+    # Nothing heavy is loaded until a name is used.
+    out = _run(
+        "import sys, ftcblocks; print(sorted(m for m in ('control', 'scipy', 'matplotlib',"
+        " 'pandas', 'numba') if m in sys.modules))"
+    )
+    assert out == "[]"
+
+
+def test_simulate_is_the_function_after_importing_its_module():
+    out = _run(
+        "import ftcblocks\n"
+        "from ftcblocks.simulate import trajectory_frame\n"
+        "import ftcblocks.loop\n"
+        "print(callable(ftcblocks.simulate), type(ftcblocks.simulate).__name__)"
+    )
+    assert out == "True function"
+
+
+def test_version_matches_pyproject():
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert ftcblocks.__version__ == meta["version"]
+
+
+def test_unknown_name_is_an_attribute_error():
+    with pytest.raises(AttributeError, match="no attribute 'paper_lop'"):
+        ftcblocks.paper_lop  # noqa: B018
+
+
+def test_dir_lists_the_lazy_names():
+    assert {"paper_loop", "simulate", "__version__"} <= set(dir(ftcblocks))

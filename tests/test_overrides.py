@@ -1,0 +1,58 @@
+"""Tests of ftcblocks.overrides: KEY=VALUE block-parameter overrides."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from ftcblocks.overrides import parse_overrides, parse_value
+
+KNOWN = {"fault.bias": np.zeros(4), "controller.nu": 0.5, "plant.J": np.zeros((3, 4))}
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [("0.9", 0.9), ("-2", -2.0), ("1e-3", 1e-3), (" 3 ", 3.0)],
+)
+def test_numbers_are_floats(text, expected):
+    value = parse_value(text)
+    assert isinstance(value, float) and value == expected
+
+
+def test_lists_are_float_arrays():
+    value = parse_value("[[1, 0], [0, 1]]")
+    assert value.dtype == float
+    assert_array_equal(value, np.eye(2))
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["True", "'x'", "{1: 2}", "1j", "[1, 'a']", "[[1, 2], [3]]", "open('f')", "1 +", ""],
+)
+def test_non_numbers_are_refused(text):
+    with pytest.raises(ValueError, match="number"):
+        parse_value(text, key="k")
+
+
+def test_overrides_take_the_known_shape():
+    out = parse_overrides(["fault.bias=1", "controller.nu=2", "fault.bias=[0, 1, 2, 3]"], KNOWN)
+    assert_array_equal(out["fault.bias"], [0, 1, 2, 3])  # the later item wins
+    assert out["controller.nu"] == 2.0
+    broadcast = parse_overrides(["plant.J=[1, 2, 3, 4]"], KNOWN)["plant.J"]
+    assert broadcast.shape == (3, 4)
+    assert_array_equal(broadcast[2], [1, 2, 3, 4])
+
+
+@pytest.mark.parametrize(
+    "item, match",
+    [
+        ("fault.bais=1", r"unknown parameter 'fault.bais'; did you mean fault.bias\?"),
+        ("zzz=1", "known keys: controller.nu, fault.bias, plant.J"),
+        ("=1", "expects KEY=VALUE"),
+        ("fault.bias", "expects KEY=VALUE"),
+        ("controller.nu=[1, 2]", "is a scalar"),
+        ("plant.J=[1, 2]", r"shape \(3, 4\); got shape \(2,\)"),
+    ],
+)
+def test_bad_items_are_named(item, match):
+    with pytest.raises(ValueError, match=match):
+        parse_overrides([item], KNOWN)

@@ -1,0 +1,137 @@
+"""Tests of ftcblocks.scenario_files: scenarios written as TOML files."""
+
+import textwrap
+
+import numpy as np
+import pytest
+import tomllib
+from numpy.testing import assert_allclose
+
+from ftcblocks import scenario_files
+from ftcblocks.scenario_files import load_scenario, resolve_scenario, scenario_from_dict
+from ftcblocks.scenarios import get_scenario
+
+
+def _documented_example() -> str:
+    doc = scenario_files.__doc__
+    block = doc.split("Example (all keys optional)::", 1)[1].split("\nA table's keys", 1)[0]
+    return textwrap.dedent(block)
+
+
+def _write(tmp_path, text, name="case.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_documented_example_loads(tmp_path):
+    sc = load_scenario(_write(tmp_path, _documented_example()))
+    assert sc.name == "half-thrust"
+    assert_allclose(sc.fault.onset, [5.0, 0.0, 0.0, 0.0], rtol=0)
+    assert_allclose(sc.fault.effectiveness, [0.5, 1.0, 1.0, 0.7], rtol=0)
+    assert_allclose(sc.reference.value(3.0), [0.0, 0.0, 0.0], atol=0)
+    assert_allclose(sc.disturbance.value(1.0), [0.0, 0.0, 0.0], atol=0)
+    # Fields the file leaves out keep the base scenario's values.
+    paper = get_scenario("paper")
+    assert_allclose(sc.observer_gains.l3, paper.observer_gains.l3, rtol=0)
+    assert_allclose(sc.plant.J, paper.plant.J, rtol=0)
+    assert sc.plant.omega0 == paper.plant.omega0
+
+
+def test_empty_file_is_the_base(tmp_path):
+    sc = load_scenario(_write(tmp_path, 'base = "as-printed"\n'))
+    printed = get_scenario("as-printed")
+    assert_allclose(sc.fault.effectiveness, printed.fault.effectiveness, rtol=0)
+    assert sc.name == "case"  # the file's stem when the file gives no name
+
+
+def test_values_reach_the_dataclasses(tmp_path):
+    sc = load_scenario(
+        _write(
+            tmp_path,
+            """
+            t_final = 7.5
+            chi1_0 = [0.1, 0.2, 0.3]
+            [plant]
+            omega0 = 0.0
+            sigma = 1
+            [controller_gains]
+            robust = "tanh"
+            lambda1 = [[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 3.0]]
+            [disturbance]
+            kind = "constant"
+            value = [0.1, 0.2, 0.3]
+            """,
+        )
+    )
+    assert sc.t_final == 7.5 and sc.plant.sigma == 1.0 and sc.controller_gains.robust == "tanh"
+    assert_allclose(sc.controller_gains.lambda1, [1.0, 2.0, 3.0], rtol=0)
+    assert_allclose(sc.initial_state[:3], [0.1, 0.2, 0.3], rtol=0)
+    assert_allclose(sc.disturbance.value(4.0), [0.1, 0.2, 0.3], rtol=0)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("colour = 1\n", r"unknown key\(s\) \['colour'\]; allowed: base, chi1_0"),
+        ("[fault]\nonsett = 1.0\n", r"\[fault\]: unknown key\(s\) \['onsett'\]; allowed: bias,"),
+        ("[observer_gains]\nT = 0.02\n", r"allowed: delay, l1, l2, l3, q"),
+        ("[reference]\nkind = 'paper'\nvalue = 1\n", "takes no value"),
+        ("[reference]\nkind = 'constant'\n", r"needs value = \[3 numbers\]"),
+        ("[reference]\nkind = 'sine'\n", r"kind must be one of \['constant', 'paper'\]"),
+        ("[disturbance]\nshape = 'x'\n", r"unknown key\(s\) \['shape'\]"),
+        ("fault = 3\n", r"fault must be a table"),
+        ("base = 'kepler'\n", "base must be one of"),
+    ],
+)
+def test_unknown_keys_are_named(tmp_path, text, match):
+    with pytest.raises(ValueError, match=match):
+        load_scenario(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        # The same messages as the dataclasses give in Python, prefixed with file and table.
+        ("[fault]\neffectiveness = [1.5, 1, 1, 1]\n", r"\[fault\]: effectiveness must lie in"),
+        ("[fault]\neffectiveness = [1.0, 1.0]\n", r"bias must be a scalar or have shape \(2,\)"),
+        (
+            "[fault]\neffectiveness = [1.0, 1.0]\nbias = 0.0\nonset = 0.0\nramp = 0.0\n",
+            "the fault has 2 thrusters, the plant's J 4",
+        ),
+        ("[observer_gains]\nl1 = 1.2\n", r"\[observer_gains\]: l1 must satisfy abs\(l1\) < 1"),
+        ("[plant]\nsigma = 0\n", r"\[plant\]: sigma must be -1"),
+        ("[performance]\nphi0 = 0.05\n", "phi0 must be >= phi_inf"),
+        ("[controller_gains]\nrobust = 'sign'\n", "robust must be one of"),
+        ("t_final = -1.0\n", "t_final must be a finite number > 0"),
+        ("chi1_0 = [1, 2]\n", r"chi1_0 must be a scalar or have shape \(3,\)"),
+        ("t_final = 'long'\n", "case.toml: "),
+        ("[fault\n", "not valid TOML"),
+    ],
+)
+def test_bad_values_get_the_dataclass_errors(tmp_path, text, match):
+    with pytest.raises(ValueError, match=match) as exc:
+        load_scenario(_write(tmp_path, text))
+    assert str(exc.value).startswith(str(tmp_path / "case.toml"))
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_resolve_scenario_names_files_and_objects(tmp_path):
+    path = _write(tmp_path, "t_final = 3.0\n")
+    assert resolve_scenario(str(path)).t_final == 3.0
+    sc = get_scenario("alt-bias")
+    assert resolve_scenario(sc) is sc
+    assert resolve_scenario("alt-bias").name == "alt-bias"
+    with pytest.raises(ValueError, match="give a file ending in .toml or one of"):
+        resolve_scenario("papr")
+
+
+def test_from_dict_matches_the_toml_route(tmp_path):
+    text = "[fault]\nbias = [0.0, 1.0, 0.0, 0.0]\n"
+    a = scenario_from_dict(tomllib.loads(text), source="x.toml")
+    b = load_scenario(_write(tmp_path, text))
+    assert np.array_equal(a.fault.bias, b.fault.bias)
