@@ -18,6 +18,9 @@ import tempfile
 from importlib import metadata
 from pathlib import Path
 
+__all__ = ["main", "build_parser", "check_writable", "version", "USAGE_ERROR"]
+
+#: Sub-command → module providing ``add_parser`` (one line per sub-command).
 _COMMANDS = {
     "simulate": "ftcblocks.studies.simulate_cmd",
     "reproduce": "ftcblocks.studies.reproduce",

@@ -30,7 +30,7 @@ __all__ = [
     "theory_bias",
 ]
 
-#: Observer convergence thresholds, as fractions of the axis's peak |d_l| over the run.
+#: Observer convergence thresholds, as fractions of the axis's peak abs(d_l) over the run.
 #: 0.20 is the primary one: it lies above both theoretical steady biases (8.0 % ILO,
 #: 17.6 % TLO), so an observer in steady state meets it and the time measures the
 #: transient, not the bias.  0.10 is reported as a sensitivity check.
