@@ -191,8 +191,8 @@ def add_parser(subparsers) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a block parameter, e.g. --set fault.effectiveness=[1,1,1,0.5] "
-        "(repeatable; values are Python literals: numbers or lists)",
+        help="override a block parameter, e.g. --set 'fault.effectiveness=[1, 1, 1, 0.5]' "
+        "(repeatable; values are Python literals: numbers or lists, checked for shape only)",
     )
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)
