@@ -62,15 +62,17 @@ def _frame(out):
     return pd.read_csv(out / "trajectory.csv")
 
 
-def test_set_overrides_a_block_parameter(tmp_path):
+@pytest.mark.parametrize("engine", ["fast", "control"])
+def test_set_overrides_a_block_parameter(tmp_path, engine):
     # Independent route to the same loop: the fault's dataclass default versus a --set
     # override of the block parameter; and both differ from the paper's fault.
     healthy = "fault.effectiveness=[1, 1, 1, 1]"
-    assert _simulate(tmp_path / "set", "--set", healthy, "--set", "fault.bias=0") == 0
+    eng = ["--engine", engine]
+    assert _simulate(tmp_path / "set", *eng, "--set", healthy, "--set", "fault.bias=0") == 0
     toml = tmp_path / "healthy.toml"
     toml.write_text("[fault]\neffectiveness = [1.0, 1.0, 1.0, 1.0]\nbias = 0.0\n")
-    assert _simulate(tmp_path / "file", "--scenario", str(toml)) == 0
-    assert _simulate(tmp_path / "paper") == 0
+    assert _simulate(tmp_path / "file", *eng, "--scenario", str(toml)) == 0
+    assert _simulate(tmp_path / "paper", *eng) == 0
     a, b, paper = (_frame(tmp_path / d) for d in ("set", "file", "paper"))
     assert_allclose(a["ua[0]"], a["u[0]"], rtol=1e-12, atol=1e-12)  # no fault
     assert_allclose(a.to_numpy(), b.to_numpy(), rtol=1e-12, atol=1e-12)
