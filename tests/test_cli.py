@@ -2,6 +2,7 @@
 
 import json
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +14,8 @@ from numpy.testing import assert_allclose
 
 import ftcblocks
 from ftcblocks.cli import main
+from ftcblocks.loop import paper_loop
+from ftcblocks.overrides import parse_overrides
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -162,3 +165,15 @@ def test_python_dash_m(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"ftcblocks {ftcblocks.__version__}"
+
+
+def test_readme_set_example_is_valid():
+    readme = (ROOT / "README.md").read_text()
+    line = next(ln for ln in readme.splitlines() if ln.startswith("ftcblocks simulate --set"))
+    words = shlex.split(line)
+    items = [words[i + 1] for i, w in enumerate(words) if w == "--set"]
+    assert len(items) == 2
+    assert set(parse_overrides(items, paper_loop().params)) == {
+        "fault.effectiveness",
+        "observer.l1",
+    }

@@ -1,6 +1,7 @@
 """Tests of ftcblocks.scenario_files: scenarios written as TOML files."""
 
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -135,3 +136,11 @@ def test_from_dict_matches_the_toml_route(tmp_path):
     a = scenario_from_dict(tomllib.loads(text), source="x.toml")
     b = load_scenario(_write(tmp_path, text))
     assert np.array_equal(a.fault.bias, b.fault.bias)
+
+
+def test_readme_example_loads(tmp_path):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = readme.split("```toml\n", 1)[1].split("```", 1)[0]
+    sc = load_scenario(_write(tmp_path, block))
+    assert sc.t_final == 10.0
+    assert_allclose(sc.fault.onset, [5.0, 0.0, 0.0, 0.0], rtol=0)
