@@ -97,6 +97,11 @@ def test_set_overrides_a_block_parameter(tmp_path, engine):
         ("fault.bias=__import__('os').system('false')", "not a number or a list of numbers"),
         ("fault.bias='abc'", "expected a number"),
         ("fault.bias", "expects KEY=VALUE"),
+        # Parameters a scenario class owns get its checks, as in a scenario file.
+        ("observer.l1=1.2", r"--set observer.l1: l1 must satisfy abs\(l1\) < 1"),
+        ("fault.effectiveness=2", r"effectiveness must lie in \[0, 1\]"),
+        ("controller.phi_inf=5", "phi0 must be >= phi_inf"),
+        ("controller.nu=-1", "nu must be a finite number > 0"),
     ],
 )
 def test_bad_set_is_one_line_exit_2(tmp_path, capsys, item, match):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from collections.abc import Iterable
@@ -21,6 +22,28 @@ __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
 #: Signal bases written to trajectory.csv, in order: the loop's outputs up to the true
 #: lumped disturbance (the observer's rates and the sources are left out).
 TRAJECTORY_COLUMNS = LOOP_OUTPUTS[: LOOP_OUTPUTS.index("d_l") + 1]
+
+#: Block name → the scenario's parameter objects whose fields share the block's parameter
+#: names: an override of such a parameter is checked by that class, as in a scenario file.
+_CHECKED_BY = {
+    "plant": ("plant",),
+    "fault": ("fault",),
+    "observer": ("observer_gains",),
+    "controller": ("controller_gains", "performance"),
+}
+
+
+def _check_overrides(sc: Scenario, params: dict) -> None:
+    """Raise the parameter class's ValueError for an override it would refuse."""
+    for key, value in params.items():
+        block, _, name = key.partition(".")
+        for attr in _CHECKED_BY.get(block, ()):
+            obj = getattr(sc, attr)
+            if name in {f.name for f in dataclasses.fields(obj)}:
+                try:
+                    dataclasses.replace(obj, **{name: value})
+                except ValueError as err:
+                    raise ValueError(f"--set {key}: {err}") from None
 
 
 def run(
@@ -64,7 +87,8 @@ def run(
         Boundary-layer width of ``'tanh'`` (default: the scenario's).
     overrides : iterable of str, optional
         Block parameters as ``'KEY=VALUE'`` (:func:`~ftcblocks.overrides.parse_overrides`),
-        e.g. ``'fault.effectiveness=[1, 1, 1, 0.5]'``.
+        e.g. ``'fault.effectiveness=[1, 1, 1, 0.5]'``; a parameter the scenario's parameter
+        classes own is checked by that class.
 
     Returns
     -------
@@ -84,6 +108,7 @@ def run(
         epsilon=epsilon,
     )
     params = parse_overrides(overrides, loop.params)
+    _check_overrides(sc, params)
     start = time.perf_counter()
     resp = simulate(loop, t_final, engine=engine, on_violation="truncate", params=params)
     elapsed = time.perf_counter() - start
@@ -192,7 +217,7 @@ def add_parser(subparsers) -> None:
         default=[],
         metavar="KEY=VALUE",
         help="override a block parameter, e.g. --set 'fault.effectiveness=[1, 1, 1, 0.5]' "
-        "(repeatable; values are Python literals: numbers or lists, checked for shape only)",
+        "(repeatable; values are Python literals: numbers or lists)",
     )
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)
