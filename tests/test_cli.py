@@ -111,6 +111,13 @@ def test_bad_set_is_one_line_exit_2(tmp_path, capsys, item, match):
     assert re.search(match, err), err
 
 
+def test_set_bound_reaches_controller_and_monitor(tmp_path):
+    assert _simulate(tmp_path, "--set", "controller.phi0=[2.5, 2.6, 2.7]") == 0
+    first = _frame(tmp_path).iloc[0]
+    assert_allclose([first[f"bound[{i}]"] for i in range(3)], [2.5, 2.6, 2.7], rtol=1e-12)
+    assert_allclose([first[f"bound_hi[{i}]"] for i in range(3)], [2.5, 2.6, 2.7], rtol=1e-12)
+
+
 def test_robust_and_epsilon_reach_the_controller(tmp_path):
     assert _simulate(tmp_path / "tanh", "--robust", "tanh", "--epsilon", "0.2") == 0
     assert _simulate(tmp_path / "sgn") == 0

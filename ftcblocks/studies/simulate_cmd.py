@@ -46,6 +46,17 @@ def _check_overrides(sc: Scenario, params: dict) -> None:
                     raise ValueError(f"--set {key}: {err}") from None
 
 
+def _bound_overrides(sc: Scenario, params: dict) -> dict:
+    """The overrides of the controller's prescribed bound, by PerformanceFunction field."""
+    fields = {f.name for f in dataclasses.fields(sc.performance)}
+    return {
+        name: value
+        for key, value in params.items()
+        for block, _, name in [key.partition(".")]
+        if block == "controller" and name in fields
+    }
+
+
 def run(
     out_dir: str | Path,
     *,
@@ -98,17 +109,27 @@ def run(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sc = resolve_scenario(scenario)
-    loop = paper_loop(
-        sc,
-        observer=observer,
-        controller=controller,
-        timebase=timebase,
-        h=h,
-        robust=robust,
-        epsilon=epsilon,
-    )
+
+    def build(sc):
+        return paper_loop(
+            sc,
+            observer=observer,
+            controller=controller,
+            timebase=timebase,
+            h=h,
+            robust=robust,
+            epsilon=epsilon,
+        )
+
+    loop = build(sc)
     params = parse_overrides(overrides, loop.params)
     _check_overrides(sc, params)
+    bound = _bound_overrides(sc, params)
+    if bound:
+        # The monitor reports the band from the scenario, not from parameters: rebuild so
+        # that the controller and the monitor (and the metrics) use the same bound.
+        sc = sc.with_(performance=dataclasses.replace(sc.performance, **bound))
+        loop = build(sc)
     start = time.perf_counter()
     resp = simulate(loop, t_final, engine=engine, on_violation="truncate", params=params)
     elapsed = time.perf_counter() - start
