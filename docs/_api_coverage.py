@@ -123,13 +123,32 @@ def documented_in_rst(paths: Iterable[Path]) -> set[str]:
                     break
             if "members" not in options:
                 continue
-            listed = _names(options["members"])
-            if not listed:
-                mod = importlib.import_module(target)
-                listed = list(getattr(mod, "__all__", []))
+            mod = importlib.import_module(target)
+            listed = _names(options["members"]) or list(getattr(mod, "__all__", []))
             excluded = set(_names(options.get("exclude-members", "")))
-            out.update(f"{target}.{n}" for n in listed if n not in excluded)
+            out.update(
+                f"{target}.{n}"
+                for n in listed
+                if n not in excluded and _autodoc_shows(mod, n, "undoc-members" in options)
+            )
     return out
+
+
+def _autodoc_shows(mod, name: str, undoc: bool) -> bool:
+    """Whether ``automodule :members:`` shows ``mod.name`` (autodoc's rule, simplified).
+
+    An object with a docstring of its own is shown; plain data (a tuple, a dict) only with a
+    ``#:`` comment, even with ``:undoc-members:``.
+    """
+    from sphinx.pycode import ModuleAnalyzer
+
+    obj = getattr(mod, name, None)
+    doc = getattr(obj, "__doc__", None)
+    if doc and doc != getattr(type(obj), "__doc__", None):
+        return True
+    if undoc and callable(obj):
+        return True
+    return ("", name) in ModuleAnalyzer.for_module(mod.__name__).find_attr_docs()
 
 
 def _names(option: str) -> list[str]:

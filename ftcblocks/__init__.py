@@ -25,7 +25,7 @@ _NAMES: dict[str, str] = {
     # assembly
     "paper_loop": "ftcblocks.loop",
     "closed_loop": "ftcblocks.loop",
-    "tracking_monitor": "ftcblocks.loop",
+    "tracking_monitor": "ftcblocks.monitor",
     "loop_initial_state": "ftcblocks.loop",
     "LoopInfo": "ftcblocks.loop",
     # engines and results
@@ -52,6 +52,7 @@ _NAMES: dict[str, str] = {
     "disturbance_source": "ftcblocks.sources",
     "ReferenceSignal": "ftcblocks.sources",
     "DisturbanceSignal": "ftcblocks.sources",
+    "Harmonic": "ftcblocks.sources",
     # scenarios
     "Scenario": "ftcblocks.scenarios",
     "get_scenario": "ftcblocks.scenarios",

@@ -15,7 +15,37 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["parse_value", "parse_overrides"]
+from .kernels import kernel_of
+
+__all__ = ["parse_value", "parse_overrides", "loop_parameters"]
+
+
+def loop_parameters(loop) -> dict:
+    """Every parameter key a loop reads, with its current value (the keys ``--set`` accepts).
+
+    The loop's python-control ``params``, plus the keys its blocks' kernels read only when
+    given (``model.J``, which falls back to ``plant.J``), with their fallback's value.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        An assembled loop.
+
+    Returns
+    -------
+    dict
+        Key → value.
+    """
+    out = dict(loop.params)
+    for sys in loop.syslist:
+        kern = kernel_of(sys)
+        if kern is None:
+            continue
+        for p in kern.layout.params:
+            if p.is_parameter and p.key not in out:
+                fallback = out.get(p.fallback) if p.fallback else None
+                out[p.key] = np.zeros(p.shape) if fallback is None else fallback
+    return out
 
 
 def parse_value(text: str, *, key: str = "value") -> float | np.ndarray:

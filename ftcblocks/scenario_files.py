@@ -23,15 +23,18 @@ rejected by name, with the keys that are allowed there.  Example (all keys optio
     [observer_gains]                # LearningObserverGains: q, l1, l2, l3, delay
     [controller_gains]              # ControllerGains: lambda1, lambda2, nu, robust, epsilon
 
-    [reference]                     # kind = "paper" | "constant" (then value = [3 angles])
+    [reference]                     # kind = "paper" | "constant" | "harmonic"
     kind = "constant"
-    value = [0.0, 0.0, 0.0]
+    value = [0.0, 0.0, 0.0]         # constant: the attitude [rad]
 
-    [disturbance]                   # kind = "paper" | "zero" | "constant" (then value)
-    kind = "zero"
+    [disturbance]                   # kind = "paper" | "zero" | "constant" | "harmonic"
+    kind = "harmonic"               # offset + cos·cos(ωt + phase) + sin·sin(ωt + phase)
+    offset = [0.0, 0.0, 1.0]        # harmonic: the fields of ftcblocks.sources.Harmonic,
+    sin = [1.5, 0.0, 0.0]           # each a scalar or 3 values (0 if left out)
+    frequency = [1.0, 0.5, 0.0]
 
 A table's keys are the fields of its dataclass; fields the file leaves out keep the base
-scenario's values.
+scenario's values.  A ``reference`` or ``disturbance`` table replaces the whole signal.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ from .observers import LearningObserverGains
 from .performance import PerformanceFunction
 from .plant import PlantModel
 from .scenarios import Scenario, get_scenario, scenario_variants
-from .sources import DisturbanceSignal, ReferenceSignal
+from .sources import DisturbanceSignal, Harmonic, ReferenceSignal
 
 __all__ = ["load_scenario", "scenario_from_dict", "resolve_scenario", "TOP_LEVEL_KEYS"]
 
@@ -61,15 +64,20 @@ _PARAMETER_TABLES = {
 #: Tables naming a signal (functions of time cannot be written in TOML): kind → builder.
 _SIGNAL_KINDS = {
     "reference": {
-        "paper": lambda value: ReferenceSignal.paper(),
+        "paper": ReferenceSignal.paper,
         "constant": ReferenceSignal.constant,
+        "harmonic": ReferenceSignal.from_harmonic,
     },
     "disturbance": {
-        "paper": lambda value: DisturbanceSignal.paper(),
-        "zero": lambda value: DisturbanceSignal.zero(),
+        "paper": DisturbanceSignal.paper,
+        "zero": DisturbanceSignal.zero,
         "constant": DisturbanceSignal.constant,
+        "harmonic": DisturbanceSignal.from_harmonic,
     },
 }
+_HARMONIC_FIELDS = tuple(f.name for f in dataclasses.fields(Harmonic))
+#: Keys a signal table takes besides ``kind``, by kind.
+_SIGNAL_KEYS = {"paper": (), "zero": (), "constant": ("value",), "harmonic": _HARMONIC_FIELDS}
 _SCALAR_KEYS = ("base", "name", "description", "chi1_0", "chi2_0", "t_final")
 
 #: Every key allowed at the top of a scenario file.
@@ -93,18 +101,22 @@ def _table(data: dict, key: str, where: str) -> dict:
 
 def _signal(data: dict, key: str, where: str):
     table = _table(data, key, where)
-    _reject_unknown(table, ("kind", "value"), f"{where} [{key}]")
     kinds = _SIGNAL_KINDS[key]
     kind = table.get("kind")
     if kind not in kinds:
         raise ValueError(f"{where} [{key}]: kind must be one of {sorted(kinds)}; got {kind!r}")
-    needs_value = kind == "constant"
-    if needs_value != ("value" in table):
-        raise ValueError(
-            f"{where} [{key}]: kind = {kind!r} "
-            + ("needs value = [3 numbers]" if needs_value else "takes no value")
-        )
-    return kinds[kind](table.get("value"))
+    _reject_unknown(table, ("kind", *_SIGNAL_KEYS[kind]), f"{where} [{key}] (kind = {kind!r})")
+    try:
+        if kind == "constant":
+            if "value" not in table:
+                raise ValueError("kind = 'constant' needs value = [3 numbers]")
+            return kinds[kind](table["value"])
+        if kind == "harmonic":
+            harmonic = Harmonic(**{k: v for k, v in table.items() if k != "kind"})
+            return kinds[kind](harmonic, f"harmonic {key} from {where}")
+        return kinds[kind]()
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{where} [{key}]: {err}") from None
 
 
 def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Scenario:

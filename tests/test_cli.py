@@ -91,7 +91,7 @@ def test_set_overrides_a_block_parameter(tmp_path, engine):
     "item, match",
     [
         ("observer.l11=0.5", "unknown parameter 'observer.l11'; did you mean observer.l1"),
-        ("nothing.here=1", "known keys: controller.delta, "),
+        ("nothing.here=1", "known keys: controller."),
         ("fault.effectiveness=[1, 1]", r"shape \(4,\); got shape \(2,\)"),
         ("controller.nu=[1, 2]", "controller.nu is a scalar"),
         ("fault.bias=__import__('os').system('false')", "not a number or a list of numbers"),
@@ -100,7 +100,8 @@ def test_set_overrides_a_block_parameter(tmp_path, engine):
         # Parameters a scenario class owns get its checks, as in a scenario file.
         ("observer.l1=1.2", r"--set observer.l1: l1 must satisfy abs\(l1\) < 1"),
         ("fault.effectiveness=2", r"effectiveness must lie in \[0, 1\]"),
-        ("controller.phi_inf=5", "phi0 must be >= phi_inf"),
+        ("performance.phi_inf=5", "phi0 must be >= phi_inf"),
+        ("model.sigma=0", "sigma must be -1"),
         ("controller.nu=-1", "nu must be a finite number > 0"),
     ],
 )
@@ -111,8 +112,17 @@ def test_bad_set_is_one_line_exit_2(tmp_path, capsys, item, match):
     assert re.search(match, err), err
 
 
+def test_set_a_fallback_key_makes_a_model_mismatch(tmp_path):
+    # model.* is read by the observer and the controller only when given (else plant.*).
+    assert _simulate(tmp_path / "mismatch", "--set", "model.omega0=0") == 0
+    assert _simulate(tmp_path / "paper") == 0
+    mismatch, paper = _frame(tmp_path / "mismatch"), _frame(tmp_path / "paper")
+    assert np.max(np.abs(mismatch["u[0]"] - paper["u[0]"])) > 1e-6
+    assert_allclose(mismatch["chi1[0]"].iloc[0], paper["chi1[0]"].iloc[0], rtol=0)
+
+
 def test_set_bound_reaches_controller_and_monitor(tmp_path):
-    assert _simulate(tmp_path, "--set", "controller.phi0=[2.5, 2.6, 2.7]") == 0
+    assert _simulate(tmp_path, "--set", "performance.phi0=[2.5, 2.6, 2.7]") == 0
     first = _frame(tmp_path).iloc[0]
     assert_allclose([first[f"bound[{i}]"] for i in range(3)], [2.5, 2.6, 2.7], rtol=1e-12)
     assert_allclose([first[f"bound_hi[{i}]"] for i in range(3)], [2.5, 2.6, 2.7], rtol=1e-12)
@@ -137,7 +147,8 @@ def test_scenario_file_bad_key_is_named(tmp_path, capsys):
     toml.write_text("[fault]\neffectivness = [1.0, 1.0, 1.0, 1.0]\n")
     assert _simulate(tmp_path / "out", "--scenario", str(toml)) == 2
     err = capsys.readouterr().err
-    assert "unknown key(s) ['effectivness']" in err and "allowed: bias, effectiveness" in err
+    assert "unknown key(s) ['effectivness']" in err
+    assert "allowed: bias, " in err and ", effectiveness, " in err
 
 
 @pytest.mark.parametrize(

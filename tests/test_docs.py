@@ -41,6 +41,15 @@ def test_the_check_sees_a_missing_name():
     assert "ftcblocks.loop.paper_loop" in COVERAGE.missing_names(documented)
 
 
+def test_undocumented_data_is_not_counted(tmp_path):
+    # autodoc skips module data without a #: comment even when :members: lists it.
+    page = tmp_path / "p.rst"
+    page.write_text(".. automodule:: ftcblocks.controllers\n   :members: ROBUST_TERMS\n")
+    assert "ftcblocks.controllers.ROBUST_TERMS" not in COVERAGE.documented_in_rst([page])
+    page.write_text(".. automodule:: ftcblocks.loop\n   :members: LOOP_OUTPUTS\n")
+    assert "ftcblocks.loop.LOOP_OUTPUTS" in COVERAGE.documented_in_rst([page])  # has #:
+
+
 def test_rst_parser_reads_member_lists(tmp_path):
     page = tmp_path / "p.rst"
     page.write_text(

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from ftcblocks.overrides import parse_overrides, parse_value
+from ftcblocks.loop import paper_loop
+from ftcblocks.overrides import loop_parameters, parse_overrides, parse_value
 
 KNOWN = {"fault.bias": np.zeros(4), "controller.nu": 0.5, "plant.J": np.zeros((3, 4))}
 
@@ -56,3 +57,12 @@ def test_overrides_take_the_known_shape():
 def test_bad_items_are_named(item, match):
     with pytest.raises(ValueError, match=match):
         parse_overrides([item], KNOWN)
+
+
+def test_loop_parameters_include_the_fallback_keys():
+    loop = paper_loop()
+    known = loop_parameters(loop)
+    assert set(loop.params) <= set(known)
+    # The nominal model is read by the observer and the controller, falling back to the plant.
+    assert "model.J" in known and "model.J" not in loop.params
+    assert_array_equal(known["model.J"], loop.params["plant.J"])

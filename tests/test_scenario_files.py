@@ -31,7 +31,10 @@ def test_documented_example_loads(tmp_path):
     assert_allclose(sc.fault.onset, [5.0, 0.0, 0.0, 0.0], rtol=0)
     assert_allclose(sc.fault.effectiveness, [0.5, 1.0, 1.0, 0.7], rtol=0)
     assert_allclose(sc.reference.value(3.0), [0.0, 0.0, 0.0], atol=0)
-    assert_allclose(sc.disturbance.value(1.0), [0.0, 0.0, 0.0], atol=0)
+    # The documented harmonic disturbance, against its formula written out.
+    t = 0.7
+    expected = [1.5 * np.sin(t), 0.0, 1.0]
+    assert_allclose(sc.disturbance.value(t), expected, rtol=1e-12, atol=1e-15)
     # Fields the file leaves out keep the base scenario's values.
     paper = get_scenario("paper")
     assert_allclose(sc.observer_gains.l3, paper.observer_gains.l3, rtol=0)
@@ -71,16 +74,40 @@ def test_values_reach_the_dataclasses(tmp_path):
     assert_allclose(sc.disturbance.value(4.0), [0.1, 0.2, 0.3], rtol=0)
 
 
+def test_harmonic_reference_has_consistent_derivatives(tmp_path):
+    sc = load_scenario(
+        _write(
+            tmp_path,
+            """
+            [reference]
+            kind = "harmonic"
+            offset = [1.8, 0.1, 0.0]
+            cos = [0.0, 0.0, 0.6]
+            frequency = 1.5
+            """,
+        )
+    )
+    t, h = 1.3, 1e-6
+    assert_allclose(sc.reference.value(t), [1.8, 0.1, 0.6 * np.cos(1.5 * t)], rtol=1e-12)
+    fd = (sc.reference.value(t + h) - sc.reference.value(t - h)) / (2 * h)
+    assert_allclose(sc.reference.rate(t), fd, rtol=1e-6, atol=1e-8)
+
+
 @pytest.mark.parametrize(
     "text, match",
     [
         ("colour = 1\n", r"unknown key\(s\) \['colour'\]; allowed: base, chi1_0"),
         ("[fault]\nonsett = 1.0\n", r"\[fault\]: unknown key\(s\) \['onsett'\]; allowed: bias,"),
         ("[observer_gains]\nT = 0.02\n", r"allowed: delay, l1, l2, l3, q"),
-        ("[reference]\nkind = 'paper'\nvalue = 1\n", "takes no value"),
+        ("[reference]\nkind = 'paper'\nvalue = 1\n", r"\(kind = 'paper'\): unknown key"),
         ("[reference]\nkind = 'constant'\n", r"needs value = \[3 numbers\]"),
-        ("[reference]\nkind = 'sine'\n", r"kind must be one of \['constant', 'paper'\]"),
-        ("[disturbance]\nshape = 'x'\n", r"unknown key\(s\) \['shape'\]"),
+        ("[reference]\nkind = 'harmonic'\nvalue = 1\n", r"allowed: cos, frequency, kind"),
+        (
+            "[reference]\nkind = 'sine'\n",
+            r"kind must be one of \['constant', 'harmonic', 'paper'\]",
+        ),
+        ("[disturbance]\nkind = 'zero'\nshape = 'x'\n", r"unknown key\(s\) \['shape'\]"),
+        ("[disturbance]\nvalue = 1\n", r"kind must be one of .*; got None"),
         ("fault = 3\n", r"fault must be a table"),
         ("base = 'kepler'\n", "base must be one of"),
     ],
@@ -96,10 +123,7 @@ def test_unknown_keys_are_named(tmp_path, text, match):
         # The same messages as the dataclasses give in Python, prefixed with file and table.
         ("[fault]\neffectiveness = [1.5, 1, 1, 1]\n", r"\[fault\]: effectiveness must lie in"),
         ("[fault]\neffectiveness = [1.0, 1.0]\n", r"bias must be a scalar or have shape \(2,\)"),
-        (
-            "[fault]\neffectiveness = [1.0, 1.0]\nbias = 0.0\nonset = 0.0\nramp = 0.0\n",
-            "the fault has 2 thrusters, the plant's J 4",
-        ),
+        ("[disturbance]\nkind = 'harmonic'\nsin = [1, 2]\n", r"\[disturbance\]: sin must be"),
         ("[observer_gains]\nl1 = 1.2\n", r"\[observer_gains\]: l1 must satisfy abs\(l1\) < 1"),
         ("[plant]\nsigma = 0\n", r"\[plant\]: sigma must be -1"),
         ("[performance]\nphi0 = 0.05\n", "phi0 must be >= phi_inf"),

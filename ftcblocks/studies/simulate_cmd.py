@@ -12,7 +12,7 @@ from pathlib import Path
 from ..errors import BoundViolationError
 from ..loop import LOOP_OUTPUTS, paper_loop
 from ..metrics import tracking_metrics
-from ..overrides import parse_overrides
+from ..overrides import loop_parameters, parse_overrides
 from ..scenario_files import resolve_scenario
 from ..scenarios import Scenario
 from ..simulate import ENGINES, simulate, trajectory_frame
@@ -23,38 +23,35 @@ __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
 #: lumped disturbance (the observer's rates and the sources are left out).
 TRAJECTORY_COLUMNS = LOOP_OUTPUTS[: LOOP_OUTPUTS.index("d_l") + 1]
 
-#: Block name → the scenario's parameter objects whose fields share the block's parameter
+#: Parameter prefix → the scenario's parameter objects whose fields share the parameters'
 #: names: an override of such a parameter is checked by that class, as in a scenario file.
 _CHECKED_BY = {
     "plant": ("plant",),
+    "model": ("plant",),
     "fault": ("fault",),
     "observer": ("observer_gains",),
-    "controller": ("controller_gains", "performance"),
+    "controller": ("controller_gains",),
+    "performance": ("performance",),
+    "reference": ("reference.harmonic",),
+    "disturbance": ("disturbance.harmonic",),
 }
 
 
 def _check_overrides(sc: Scenario, params: dict) -> None:
     """Raise the parameter class's ValueError for an override it would refuse."""
     for key, value in params.items():
-        block, _, name = key.partition(".")
-        for attr in _CHECKED_BY.get(block, ()):
-            obj = getattr(sc, attr)
+        prefix, _, name = key.partition(".")
+        for path in _CHECKED_BY.get(prefix, ()):
+            obj = sc
+            for attr in path.split("."):
+                obj = getattr(obj, attr, None)
+            if not dataclasses.is_dataclass(obj):
+                continue
             if name in {f.name for f in dataclasses.fields(obj)}:
                 try:
                     dataclasses.replace(obj, **{name: value})
                 except ValueError as err:
                     raise ValueError(f"--set {key}: {err}") from None
-
-
-def _bound_overrides(sc: Scenario, params: dict) -> dict:
-    """The overrides of the controller's prescribed bound, by PerformanceFunction field."""
-    fields = {f.name for f in dataclasses.fields(sc.performance)}
-    return {
-        name: value
-        for key, value in params.items()
-        for block, _, name in [key.partition(".")]
-        if block == "controller" and name in fields
-    }
 
 
 def run(
@@ -109,27 +106,17 @@ def run(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sc = resolve_scenario(scenario)
-
-    def build(sc):
-        return paper_loop(
-            sc,
-            observer=observer,
-            controller=controller,
-            timebase=timebase,
-            h=h,
-            robust=robust,
-            epsilon=epsilon,
-        )
-
-    loop = build(sc)
-    params = parse_overrides(overrides, loop.params)
+    loop = paper_loop(
+        sc,
+        observer=observer,
+        controller=controller,
+        timebase=timebase,
+        h=h,
+        robust=robust,
+        epsilon=epsilon,
+    )
+    params = parse_overrides(overrides, loop_parameters(loop))
     _check_overrides(sc, params)
-    bound = _bound_overrides(sc, params)
-    if bound:
-        # The monitor reports the band from the scenario, not from parameters: rebuild so
-        # that the controller and the monitor (and the metrics) use the same bound.
-        sc = sc.with_(performance=dataclasses.replace(sc.performance, **bound))
-        loop = build(sc)
     start = time.perf_counter()
     resp = simulate(loop, t_final, engine=engine, on_violation="truncate", params=params)
     elapsed = time.perf_counter() - start
