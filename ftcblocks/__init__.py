@@ -76,8 +76,9 @@ _NAMES: dict[str, str] = {
     "snapshot_margins": "ftcblocks.linear",
     "exact_delay_response": "ftcblocks.linear",
     "pade_response": "ftcblocks.linear",
-    "compare_delay_models": "ftcblocks.linear",
     "DelayResponse": "ftcblocks.linear",
+    "delay_margins": "ftcblocks.linear",
+    "closed_loop_map": "ftcblocks.linear",
 }
 
 __all__ = ["__version__", *_NAMES]

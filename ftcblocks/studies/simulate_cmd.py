@@ -10,7 +10,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import BoundViolationError
-from ..loop import LOOP_OUTPUTS, paper_loop
+from ..loop import LOOP_OUTPUTS, PLANTS, paper_loop
 from ..metrics import tracking_metrics
 from ..overrides import loop_parameters, parse_overrides
 from ..scenario_files import resolve_scenario
@@ -64,6 +64,7 @@ def run(
     h: float = 1e-3,
     t_final: float | None = None,
     engine: str = "fast",
+    plant: str = "paper",
     robust: str | None = None,
     epsilon: float | None = None,
     overrides: Iterable[str] = (),
@@ -89,6 +90,8 @@ def run(
         Horizon [s] (the scenario's if omitted).
     engine : {'control', 'fast'}
         Simulation engine.
+    plant : {'paper', 'rigid-body'}
+        Truth plant: the paper's model or the exact rigid body.
     robust : {'sgn', 'tanh'}, optional
         Robust term of the controller (default: ``'sgn'`` sampled, ``'tanh'`` continuous).
     epsilon : float, optional
@@ -108,6 +111,7 @@ def run(
     sc = resolve_scenario(scenario)
     loop = paper_loop(
         sc,
+        plant=plant,
         observer=observer,
         controller=controller,
         timebase=timebase,
@@ -163,6 +167,7 @@ def _main(args: argparse.Namespace) -> int:
         h=args.h,
         t_final=args.t_final,
         engine=args.engine,
+        plant=args.plant,
         robust=args.robust,
         epsilon=args.epsilon,
         overrides=args.set,
@@ -207,6 +212,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
     p.add_argument("--engine", default="fast", choices=list(ENGINES))
+    p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
     p.add_argument(
         "--robust",
         default=None,
