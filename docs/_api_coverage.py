@@ -58,10 +58,12 @@ def missing_names(documented: Iterable[str], package: str = "ftcblocks") -> list
     """
     documented = set(documented)
     by_id: dict[int, object] = {}
+    by_name: set[tuple[str, int]] = set()
     for full in documented:
         obj = _resolve(full)
         if obj is not None:
             by_id[id(obj)] = obj
+            by_name.add((full.rpartition(".")[2], id(obj)))
     missing = []
     for module, names in public_names(package).items():
         mod = importlib.import_module(module)
@@ -70,9 +72,10 @@ def missing_names(documented: Iterable[str], package: str = "ftcblocks") -> list
             if full in documented:
                 continue
             obj = getattr(mod, name, None)
-            # Small ints and interned strings share identity by accident: only objects
-            # with an identity of their own (functions, classes, containers) count.
-            if obj is not None and not isinstance(obj, (int, float, str)) and id(obj) in by_id:
+            # Small ints and interned strings share identity by accident: a number or a
+            # string re-exported counts only under the same name.
+            plain = isinstance(obj, (int, float, str))
+            if obj is not None and ((name, id(obj)) in by_name if plain else id(obj) in by_id):
                 continue
             missing.append(full)
     return missing

@@ -31,7 +31,7 @@ _NAMES: dict[str, str] = {
     # engines and results
     "simulate": "ftcblocks.simulate",
     "trajectory_frame": "ftcblocks.simulate",
-    "simulate_batch": "ftcblocks.fastsim",
+    "simulate_batch": "ftcblocks.simulate",
     "BatchResult": "ftcblocks.fastsim",
     "tracking_metrics": "ftcblocks.metrics",
     "SimulationError": "ftcblocks.errors",

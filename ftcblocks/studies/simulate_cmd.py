@@ -63,7 +63,7 @@ def run(
     timebase: str = "sampled",
     h: float = 1e-3,
     t_final: float | None = None,
-    engine: str = "fast",
+    engine: str = "compiled",
     plant: str = "paper",
     robust: str | None = None,
     epsilon: float | None = None,
@@ -88,7 +88,7 @@ def run(
         Sample time of the sampled model [s].
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
-    engine : {'control', 'fast'}
+    engine : {'compiled', 'fast', 'control'}
         Simulation engine.
     plant : {'paper', 'rigid-body'}
         Truth plant: the paper's model or the exact rigid body.
@@ -211,7 +211,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
-    p.add_argument("--engine", default="fast", choices=list(ENGINES))
+    p.add_argument("--engine", default="compiled", choices=list(ENGINES))
     p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
     p.add_argument(
         "--robust",
