@@ -38,12 +38,17 @@ def public_names(package: str = "ftcblocks") -> dict[str, list[str]]:
 
 def _resolve(full: str):
     module, _, name = full.rpartition(".")
-    if not module.startswith("ftcblocks"):
-        return None
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError, ValueError):
-        return None
+    if module.startswith("ftcblocks"):
+        try:
+            return getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError, ValueError):
+            pass
+    if full.startswith("ftcblocks"):
+        try:
+            return importlib.import_module(full)  # a module
+        except ImportError:
+            pass
+    return None
 
 
 def missing_names(documented: Iterable[str], package: str = "ftcblocks") -> list[str]:
@@ -113,6 +118,7 @@ def documented_in_rst(paths: Iterable[Path]) -> set[str]:
                 out.add(target)
                 continue
             current = target
+            out.add(target)  # the module itself
             options: dict[str, str] = {}
             last = None
             for opt in lines[i + 1 :]:

@@ -14,6 +14,7 @@ load python-control, SciPy or matplotlib until a name that needs them is touched
 from __future__ import annotations
 
 import importlib
+import inspect
 import sys
 import types
 
@@ -84,21 +85,38 @@ _NAMES: dict[str, str] = {
 __all__ = ["__version__", *_NAMES]
 
 
-#: Names that are both a function and the submodule defining it.  Importing the submodule
-#: (``from ftcblocks.simulate import trajectory_frame``, or any module doing so) binds it as
-#: an attribute of the package; the function is the public name, so it is kept there.  The
-#: module stays reachable with ``from ftcblocks.simulate import ...``.
-_FUNCTION_OVER_MODULE = frozenset({"simulate"})
+#: Submodules named after their main function: ``ftcblocks.simulate`` is the module
+#: ``ftcblocks/simulate.py`` (so ``from ftcblocks import simulate as sim; sim.ENGINES`` and
+#: ``from ftcblocks.simulate import trajectory_frame`` work as usual), made callable as its
+#: function: ``ftcblocks.simulate(loop, 20.0)`` is ``ftcblocks.simulate.simulate(loop, 20.0)``.
+#: Importing the submodule binds it on the package whichever way it is imported, so a plain
+#: function there could not stay: the module is what the name has to be.
+_CALLABLE_MODULES = frozenset({"simulate"})
+
+
+class _CallableModule(types.ModuleType):
+    """A module that calls its function of the same name."""
+
+    def __call__(self, *args, **kwargs):
+        return getattr(self, self.__name__.rpartition(".")[2])(*args, **kwargs)
+
+
+def _make_callable(module: types.ModuleType) -> types.ModuleType:
+    if not isinstance(module, _CallableModule):
+        module.__class__ = _CallableModule
+        fn = getattr(module, module.__name__.rpartition(".")[2])
+        module.__signature__ = inspect.signature(fn)
+    return module
 
 
 class _Package(types.ModuleType):
     def __setattr__(self, name: str, value) -> None:
         if (
-            name in _FUNCTION_OVER_MODULE
+            name in _CALLABLE_MODULES
             and isinstance(value, types.ModuleType)
             and value.__name__ == f"{__name__}.{name}"
         ):
-            value = getattr(value, name)
+            value = _make_callable(value)
         super().__setattr__(name, value)
 
 
@@ -109,7 +127,10 @@ def __getattr__(name: str):
     module = _NAMES.get(name)
     if module is None:
         raise AttributeError(f"module 'ftcblocks' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    mod = importlib.import_module(module)
+    if name in _CALLABLE_MODULES:
+        return _make_callable(mod)
+    value = getattr(mod, name)
     globals()[name] = value  # later look-ups skip this function
     return value
 

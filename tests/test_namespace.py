@@ -24,10 +24,14 @@ def _run(code: str) -> str:
 def test_every_public_name_resolves(name):
     value = getattr(ftcblocks, name)
     assert value is not None
-    if name != "__version__":
+    if name == "__version__":
+        return
+    module = sys.modules[ftcblocks._NAMES[name]]
+    if name in ftcblocks._CALLABLE_MODULES:
+        assert value is module and callable(value)
+    else:
         # The table names the module that defines it (a moved name must update the table).
-        module = ftcblocks._NAMES[name]
-        assert getattr(sys.modules[module], name) is value
+        assert getattr(module, name) is value
 
 
 @pytest.mark.parametrize(
@@ -57,14 +61,28 @@ def test_import_is_lazy():
     assert out == "[]"
 
 
-def test_simulate_is_the_function_after_importing_its_module():
+@pytest.mark.parametrize(
+    "imports",
+    [
+        "import ftcblocks\nfrom ftcblocks.simulate import trajectory_frame\n",
+        "import ftcblocks\nimport ftcblocks.simulate as sim\n",
+        "import ftcblocks\nfrom ftcblocks import simulate as sim\n",
+        "import ftcblocks\nftcblocks.simulate\n",
+    ],
+)
+def test_simulate_is_the_module_and_calls_the_function(imports):
+    # However it is reached first, ftcblocks.simulate is the module (its names work) and
+    # calling it runs the function.
     out = _run(
-        "import ftcblocks\n"
-        "from ftcblocks.simulate import trajectory_frame\n"
-        "import ftcblocks.loop\n"
-        "print(callable(ftcblocks.simulate), type(ftcblocks.simulate).__name__)"
+        imports + "import inspect\n"
+        "from ftcblocks.simulate import time_grid\n"
+        "m = ftcblocks.simulate\n"
+        "assert m.time_grid is time_grid\n"
+        "assert inspect.signature(m) == inspect.signature(m.simulate)\n"
+        "m.simulate = lambda *a, **k: ('called', a, k)\n"
+        "print(m(1, engine='x'))"
     )
-    assert out == "True function"
+    assert out == "('called', (1,), {'engine': 'x'})"
 
 
 def test_version_matches_pyproject():
