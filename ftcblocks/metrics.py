@@ -15,6 +15,9 @@ __all__ = [
     "rmse",
     "convergence_time",
     "bound_margin",
+    "control_energy",
+    "thrust_integral",
+    "estimation_bias",
     "DEFINITIONS",
     "tracking_metrics",
     "signal_block",
@@ -36,6 +39,11 @@ DEFINITIONS = {
     ),
     "max_abs_u": "largest |u_i(t)| over samples and thrusters [thrust units]",
     "control_energy": "integral of sum_i u_i(t)^2 dt by the trapezoidal rule",
+    "thrust_integral": "integral of sum_i |u_i(t)| dt by the trapezoidal rule [thrust units s]",
+    "estimation_bias": (
+        "1 - g per axis, g = sum(d_hat * d_l) / sum(d_l^2) over the window (least-squares "
+        "gain of the estimate d_hat on the true d_l)"
+    ),
 }
 
 
@@ -96,6 +104,54 @@ def bound_margin(e: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> np.ndarray:
     """
     e, lo, hi = np.atleast_2d(e), np.atleast_2d(lo), np.atleast_2d(hi)
     return np.min(np.minimum(e - lo, hi - e), axis=1)
+
+
+def control_energy(t: ArrayLike, u: ArrayLike) -> float:
+    """Integral of the summed squared thrust (see :data:`DEFINITIONS`).
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times [s].
+    u : array_like, shape (m, N)
+        Thrust.
+    """
+    return float(np.trapezoid(np.sum(np.atleast_2d(u) ** 2, axis=0), np.asarray(t)))
+
+
+def thrust_integral(t: ArrayLike, u: ArrayLike) -> float:
+    """Integral of the summed absolute thrust, a fuel proxy (see :data:`DEFINITIONS`).
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times [s].
+    u : array_like, shape (m, N)
+        Thrust.
+    """
+    return float(np.trapezoid(np.sum(np.abs(np.atleast_2d(u)), axis=0), np.asarray(t)))
+
+
+def estimation_bias(
+    t: ArrayLike, truth: ArrayLike, estimate: ArrayLike, *, window: tuple[float, float]
+) -> np.ndarray:
+    """Relative bias 1 − g of an estimate, g its least-squares gain on the truth per row.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times [s].
+    truth, estimate : array_like, shape (k, N)
+        True signal (d_l) and its estimate (d_hat).
+    window : (float, float)
+        Closed interval of times used.
+    """
+    t, truth, estimate = np.asarray(t), np.atleast_2d(truth), np.atleast_2d(estimate)
+    mask = (t >= window[0]) & (t <= window[1])
+    if not mask.any():
+        raise ValueError(f"the window {window} contains no sample (run spans [{t[0]}, {t[-1]}] s)")
+    num = np.sum(estimate[:, mask] * truth[:, mask], axis=1)
+    return 1.0 - num / np.sum(truth[:, mask] ** 2, axis=1)
 
 
 def signal_block(frame: pd.DataFrame, base: str) -> np.ndarray:
@@ -159,8 +215,6 @@ def tracking_metrics(
         "bound_held": entry(bool(np.all(margin > 0)), DEFINITIONS["bound_held"]),
         "min_margin": entry(margin.tolist(), DEFINITIONS["min_margin"]),
         "max_abs_u": entry(float(np.max(np.abs(u))), DEFINITIONS["max_abs_u"]),
-        "control_energy": entry(
-            float(np.trapezoid(np.sum(u**2, axis=0), t)), DEFINITIONS["control_energy"]
-        ),
+        "control_energy": entry(control_energy(t, u), DEFINITIONS["control_energy"]),
         "t_final": entry(float(t[-1]), "last simulated time [s]"),
     }

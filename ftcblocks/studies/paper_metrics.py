@@ -15,7 +15,9 @@ from ..metrics import (
     DEFINITIONS,
     TRACKING_TOLERANCE,
     bound_margin,
+    control_energy,
     convergence_time,
+    estimation_bias,
     rmse,
     signal_block,
 )
@@ -121,7 +123,7 @@ def tracking_summary(frame: pd.DataFrame, *, t_final: float, stopped: bool) -> d
         "bound_held": bool(np.all(margin > 0)) and not stopped,
         "min_margin": margin,
         "max_abs_u": float(np.max(np.abs(u))),
-        "control_energy": float(np.trapezoid(np.sum(u**2, axis=0), t)),
+        "control_energy": control_energy(t, u),
         "t_end": float(t[-1]),
     }
 
@@ -153,9 +155,7 @@ def observer_summary(frame: pd.DataFrame, *, t_final: float, stopped: bool) -> d
     }
     window = post_transient_window(t_final)
     if _covers(t, window):
-        mask = (t >= window[0]) & (t <= window[1])
-        gain = np.sum(dhat[:, mask] * d_l[:, mask], axis=1) / np.sum(d_l[:, mask] ** 2, axis=1)
-        bias = 1.0 - gain
+        bias = estimation_bias(t, d_l, dhat, window=window)
     else:
         bias = _nan3()
     return {"convergence": conv, "rmse": rmse(t, err) if not stopped else _nan3(), "bias": bias}

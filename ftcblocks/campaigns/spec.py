@@ -1,0 +1,339 @@
+"""What a campaign is: a loop (or a function that builds one), its variants, dispersions,
+a number of runs, the metrics to keep and the trajectories to retain."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from .dispersions import Dispersions, parse_key
+
+__all__ = ["Campaign", "Variant", "MetricOptions", "Retention", "RETENTION_MODES"]
+
+RETENTION_MODES = ("none", "signals", "failures", "worst")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One loop of the campaign: a name and the factory's keyword arguments for it.
+
+    Parameters
+    ----------
+    name : str
+        Label in the run table (``variant`` column).
+    kwargs : dict
+        Keyword arguments added to the campaign's ``factory_kwargs``.
+    """
+
+    name: str
+    kwargs: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MetricOptions:
+    """Definitions of the summary metrics (see :mod:`ftcblocks.campaigns.summary`).
+
+    Parameters
+    ----------
+    rmse_windows : tuple of (float, float), optional
+        Windows [s] of the tracking RMSE; ``None`` entries mean the whole run and the
+        second half [T/2, T] (the default).
+    tracking_tol : float, optional
+        Threshold of the tracking convergence time [rad].
+    observer_rho : float, optional
+        Observer convergence threshold as a fraction of the axis's peak abs(d_l).
+    """
+
+    rmse_windows: tuple | None = None
+    tracking_tol: float = 0.01
+    observer_rho: float = 0.20
+
+    def windows(self, t_final: float) -> tuple[tuple[float, float], ...]:
+        """The RMSE windows for a horizon ``t_final`` [s].
+
+        Parameters
+        ----------
+        t_final : float
+            Horizon [s].
+        """
+        if self.rmse_windows is None:
+            return ((0.0, float(t_final)), (0.5 * t_final, float(t_final)))
+        out = []
+        for w in self.rmse_windows:
+            lo, hi = map(float, w)
+            if not 0 <= lo < hi <= t_final:
+                raise ValueError(
+                    f"rmse window {w} must satisfy 0 <= start < end <= t_final = {t_final}"
+                )
+            out.append((lo, hi))
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class Retention:
+    """Which trajectories a campaign keeps besides its run table.
+
+    Parameters
+    ----------
+    mode : {'none', 'signals', 'failures', 'worst'}
+        Nothing; the chosen signals of every run, decimated; those of the runs that did
+        not reach the horizon; or the ``worst_k`` runs by ``worst_metric`` per variant,
+        re-run at full resolution once the campaign is done.
+    signals : tuple of str, optional
+        Signals to keep (base names or labels).
+    decimate : int, optional
+        Keep every ``decimate``-th sample of the campaign's output grid.
+    worst_k : int, optional
+        How many worst runs per variant (mode ``'worst'``; the figures use it too).
+    worst_metric : str, optional
+        Run-table column that ranks the runs.
+    worst_order : {'smallest', 'largest'}, optional
+        Whether the smallest or largest value is the worst.
+    """
+
+    mode: str = "none"
+    signals: tuple = ("e", "bound_lo", "bound_hi")
+    decimate: int = 1
+    worst_k: int = 3
+    worst_metric: str = "min_margin"
+    worst_order: str = "smallest"
+
+    def __post_init__(self):
+        if self.mode not in RETENTION_MODES:
+            raise ValueError(
+                f"[retention] mode {self.mode!r} is not known; allowed: {list(RETENTION_MODES)}"
+            )
+        sig = (self.signals,) if isinstance(self.signals, str) else tuple(self.signals)
+        if not sig or not all(isinstance(s, str) for s in sig):
+            raise ValueError(f"[retention] signals must be a list of names; got {self.signals!r}")
+        object.__setattr__(self, "signals", sig)
+        for name in ("decimate", "worst_k"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
+                raise ValueError(f"[retention] {name} must be an integer >= 1; got {v!r}")
+        if self.worst_order not in ("smallest", "largest"):
+            raise ValueError(
+                f"[retention] worst_order must be 'smallest' or 'largest'; got {self.worst_order!r}"
+            )
+
+
+def resolve_factory(factory: str | Callable) -> Callable:
+    """The loop factory: a callable, or ``'module:function'`` imported (never evaluated).
+
+    Parameters
+    ----------
+    factory : str or callable
+        The factory.
+    """
+    if callable(factory):
+        return factory
+    if not isinstance(factory, str) or factory.count(":") != 1:
+        raise ValueError(
+            f"[loop] factory must be 'module:function' (e.g. 'ftcblocks.loop:paper_loop'); "
+            f"got {factory!r}"
+        )
+    module, name = factory.split(":")
+    try:
+        fn = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"[loop] factory {factory!r} cannot be imported: {err}") from None
+    if not callable(fn):
+        raise ValueError(f"[loop] factory {factory!r} is not callable")
+    return fn
+
+
+def _jsonable(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if callable(value):
+        return f"{getattr(value, '__module__', '?')}:{getattr(value, '__qualname__', '?')}"
+    if isinstance(value, float) and not np.isfinite(value):
+        return str(value)
+    return value
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A Monte Carlo campaign over one loop (or a loop factory) and its variants.
+
+    Parameters
+    ----------
+    factory : str or callable
+        Builds the loop: ``factory(**factory_kwargs, **variant.kwargs)`` must return an
+        interconnected diagram (e.g. :func:`~ftcblocks.loop.paper_loop`).  A string is
+        ``'module:function'``.
+    factory_kwargs : dict, optional
+        Keyword arguments common to every variant.
+    variants : tuple of Variant, optional
+        The loops compared; every variant runs the same draws (run i is the same fault
+        under each), so their differences are paired.
+    params : dict, optional
+        Fixed parameter values for every run (``'key'`` or ``'key[i]'`` → value).
+    dispersions : Dispersions, optional
+        What varies between runs, and the seed.
+    runs : int, optional
+        Runs per variant.
+    t_final : float, optional
+        Horizon [s].
+    chunk_size : int, optional
+        Runs per batch handed to the engine (results never depend on it).
+    engine : str, optional
+        Engine name passed to :func:`~ftcblocks.campaigns.runner.simulate_runs`.
+    output_step : float or None, optional
+        Spacing of the recorded outputs the metrics are computed on [s] (a whole multiple
+        of the loop's sample time; None: every step).
+    metrics : MetricOptions, optional
+        Metric definitions.
+    retention : Retention, optional
+        Trajectories to keep.
+    name : str, optional
+        Campaign name.
+    """
+
+    factory: str | Callable = "ftcblocks.loop:paper_loop"
+    factory_kwargs: dict = field(default_factory=dict)
+    variants: tuple = (Variant("base"),)
+    params: dict = field(default_factory=dict)
+    dispersions: Dispersions = field(default_factory=Dispersions)
+    runs: int = 100
+    t_final: float = 20.0
+    chunk_size: int = 100
+    engine: str = "fast"
+    output_step: float | None = 0.01
+    metrics: MetricOptions = field(default_factory=MetricOptions)
+    retention: Retention = field(default_factory=Retention)
+    name: str = "campaign"
+
+    def __post_init__(self):
+        for key in ("runs", "chunk_size"):
+            v = getattr(self, key)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
+                raise ValueError(f"[campaign] {key} must be an integer >= 1; got {v!r}")
+        if not (isinstance(self.t_final, (int, float)) and self.t_final > 0):
+            raise ValueError(f"[campaign] t_final must be a number > 0 [s]; got {self.t_final!r}")
+        if self.output_step is not None and not self.output_step > 0:
+            raise ValueError(f"[campaign] output_step must be > 0 [s]; got {self.output_step!r}")
+        if not isinstance(self.engine, str):
+            raise ValueError(f"[campaign] engine must be a name; got {self.engine!r}")
+        names = [v.name for v in self.variants]
+        if not names or len(set(names)) != len(names):
+            raise ValueError(f"variant names must be present and distinct; got {names}")
+        grid = self.dispersions.grid
+        if grid.axes and self.runs % grid.n_cells:
+            raise ValueError(
+                f"runs = {self.runs} is not a multiple of the grid's {grid.n_cells} cells "
+                f"(shape {grid.shape}); give runs = r * {grid.n_cells}"
+            )
+        for key in self.params:
+            parse_key(key)
+        self.metrics.windows(self.t_final)
+
+    def with_(self, **changes) -> Campaign:
+        """A copy with fields replaced (e.g. ``runs``, ``dispersions``)."""
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+    def with_seed(self, seed: int) -> Campaign:
+        """A copy with another seed.
+
+        Parameters
+        ----------
+        seed : int
+            The new seed (>= 0).
+        """
+        from dataclasses import replace
+
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
+        return replace(self, dispersions=replace(self.dispersions, seed=int(seed)))
+
+    def build_loop(self, variant: Variant) -> ct.InterconnectedSystem:
+        """The loop of ``variant``.
+
+        Parameters
+        ----------
+        variant : Variant
+            One of :attr:`variants`.
+        """
+        loop = resolve_factory(self.factory)(**{**self.factory_kwargs, **variant.kwargs})
+        if not isinstance(loop, ct.InterconnectedSystem):
+            raise ValueError(
+                f"the loop factory returned {type(loop).__name__}, not an interconnected diagram"
+            )
+        return loop
+
+    def base_params(self, loop: ct.InterconnectedSystem) -> dict[str, np.ndarray]:
+        """The loop's parameters with the campaign's fixed ``params`` written in, checked.
+
+        Parameters
+        ----------
+        loop : InterconnectedSystem
+            A loop built by :meth:`build_loop`.
+        """
+        base = {k: np.array(v, dtype=float) for k, v in loop.params.items()}
+        fixed = Dispersions(random={}, seed=0)
+        for text, value in self.params.items():
+            key = parse_key(text)
+            if key.base not in base:
+                raise ValueError(
+                    f"[params] key {text!r} is not a parameter of the loop; "
+                    f"its parameters are {sorted(base)}"
+                )
+            shape = np.shape(base[key.base]) if key.index is None else ()
+            try:
+                np.broadcast_to(value, shape)
+            except ValueError:
+                raise ValueError(
+                    f"[params] {text!r} has shape {np.shape(value)}; expected {shape}"
+                ) from None
+        base.update(fixed.apply(self.params, base))
+        self.dispersions.check(base)
+        return base
+
+    def describe(self) -> dict:
+        """A JSON-ready description (the manifest a resumed campaign is checked against)."""
+        d = self.dispersions
+        return _jsonable(
+            {
+                "name": self.name,
+                "factory": self.factory,
+                "factory_kwargs": self.factory_kwargs,
+                "variants": [{"name": v.name, **v.kwargs} for v in self.variants],
+                "params": self.params,
+                "dispersions": {k: {"dist": dist.name, **dist.args()} for k, (_, dist) in d.random.items()},
+                "grid": {
+                    name: {"keys": [k.text for k in keys], "values": vals}
+                    for name, (keys, vals) in d.grid.axes.items()
+                },
+                "seed": d.seed,
+                "t_final": self.t_final,
+                "engine": self.engine,
+                "output_step": self.output_step,
+                "metrics": {
+                    "rmse_windows": self.metrics.windows(self.t_final),
+                    "tracking_tol": self.metrics.tracking_tol,
+                    "observer_rho": self.metrics.observer_rho,
+                },
+                "retention": {
+                    "mode": self.retention.mode,
+                    "signals": self.retention.signals,
+                    "decimate": self.retention.decimate,
+                },
+            }
+        )
+
+    def fingerprint(self) -> str:
+        """Hash of everything that decides a run's result (not ``runs``, ``chunk_size``)."""
+        text = json.dumps(self.describe(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
