@@ -1,0 +1,137 @@
+"""A finished campaign's summary (``summary.json``) and figures, written to its folder."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from .spec import Campaign
+from .stats import bound_probability, failure_map, metric_quantiles
+from .summary import metric_definitions
+
+__all__ = ["grid_columns", "summarize", "write_report"]
+
+
+def grid_columns(campaign: Campaign) -> list[str]:
+    """One run-table column per grid axis (its first key, e.g. ``'fault.effectiveness[3]'``).
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign.
+    """
+    return [keys[0].text for keys, _ in campaign.dispersions.grid.axes.values()]
+
+
+def _clean(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_clean(v) for v in value]
+    return value
+
+
+def _timing(out: Path) -> dict:
+    path = out / "timing.jsonl"
+    if not path.exists():
+        return {}
+    lines = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+    runs = sum(x["runs"] for x in lines)
+    wall = sum(x["wall_time"] for x in lines)
+    return {
+        "chunks": len(lines),
+        "runs": runs,
+        "worker_seconds": wall,
+        "seconds_per_run": wall / runs if runs else None,
+    }
+
+
+def summarize(table: pd.DataFrame, campaign: Campaign, *, out_dir=None) -> dict:
+    """The campaign's headline numbers, JSON-ready.
+
+    Parameters
+    ----------
+    table : DataFrame
+        The run table.
+    campaign : Campaign
+        The campaign.
+    out_dir : str or Path, optional
+        Its folder (for the timing of its chunks).
+    """
+    prob = bound_probability(table)
+    status = table.groupby(["variant", "status"], sort=False).size().unstack(fill_value=0)
+    quant = metric_quantiles(table)
+    out = {
+        "campaign": campaign.describe(),
+        "runs_per_variant": campaign.runs,
+        "bound_probability": prob.to_dict(orient="records"),
+        "status_counts": {v: {k: int(n) for k, n in row.items()} for v, row in status.iterrows()},
+        "quantiles": quant.to_dict(orient="records"),
+        "definitions": {
+            **metric_definitions(campaign.metrics, campaign.t_final),
+            "p": "fraction of the simulated runs (status not 'error') with bound_held",
+            "p_lo, p_hi": "Wilson score 95 % interval of p",
+        },
+    }
+    cols = grid_columns(campaign)
+    if cols:
+        out["grid"] = {
+            col: bound_probability(table, by=["variant", col]).to_dict(orient="records")
+            for col in cols
+        }
+    if out_dir is not None:
+        out["timing"] = _timing(Path(out_dir))
+    return _clean(out)
+
+
+def write_report(
+    table: pd.DataFrame, campaign: Campaign, out_dir, *, worst: bool = True
+) -> list[Path]:
+    """Write ``summary.json`` and the figures (PNG) to ``out_dir``; returns the files.
+
+    Parameters
+    ----------
+    table : DataFrame
+        The run table.
+    campaign : Campaign
+        The campaign.
+    out_dir : str or Path
+        Its folder.
+    worst : bool, optional
+        Also re-run the worst cases at full resolution and plot them.
+    """
+    import matplotlib.pyplot as plt
+
+    from . import figures
+    from .runner import read_trajectories
+
+    out = Path(out_dir)
+    written = []
+    path = out / "summary.json"
+    path.write_text(json.dumps(summarize(table, campaign, out_dir=out), indent=2))
+    written.append(path)
+
+    def save(fig, name):
+        p = out / name
+        fig.savefig(p, dpi=120, bbox_inches="tight")
+        plt.close(fig)
+        written.append(p)
+
+    cols = grid_columns(campaign)
+    for i, col in enumerate(cols):
+        prob = bound_probability(table, by=["variant", col])
+        save(figures.probability_figure(prob, col), f"probability_axis{i}.png")
+    if len(cols) >= 2:
+        cells = failure_map(table, cols[0], cols[1])
+        save(figures.failure_map_figure(cells, cols[0], cols[1]), "failure_map.png")
+    traj = read_trajectories(out)
+    if traj is not None and all(f"{b}[0]" in traj for b in ("e", "bound_lo", "bound_hi")):
+        save(figures.envelope_figure(traj), "envelopes.png")
+    if worst:
+        save(figures.worst_cases_figure(campaign, table), "worst_cases.png")
+    return written

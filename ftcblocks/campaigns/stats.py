@@ -1,0 +1,218 @@
+"""Statistics of a campaign's run table: how often the bound holds, metric quantiles, and
+failure maps over a severity grid.
+
+Runs whose status is ``'error'`` (they raised; nothing was simulated) are left out of every
+probability and counted apart; runs stopped by a bound loss or a divergence count as not
+holding the bound.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from scipy import stats as sps
+
+__all__ = [
+    "wilson_interval",
+    "bound_probability",
+    "metric_quantiles",
+    "failure_map",
+    "metric_names",
+    "ID_COLUMNS",
+]
+
+#: Run-table columns that identify a run or describe it in words.
+ID_COLUMNS = ("variant", "run", "cell", "status", "message")
+
+#: Columns that are metrics (the rest, besides ID_COLUMNS, are drawn parameter values).
+_METRIC_PREFIXES = (
+    "t_end",
+    "bound_held",
+    "loss_time",
+    "loss_axis",
+    "min_margin",
+    "rmse_",
+    "conv_time",
+    "obs_",
+    "max_abs_u",
+    "control_energy",
+    "thrust_integral",
+)
+
+
+def wilson_interval(k: int, n: int, *, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n.
+
+    Parameters
+    ----------
+    k : int
+        Successes, 0 <= k <= n.
+    n : int
+        Trials, >= 1.
+    confidence : float, optional
+        Two-sided confidence level in (0, 1).
+    """
+    if not (isinstance(n, (int, np.integer)) and n >= 1):
+        raise ValueError(f"n must be an integer >= 1; got {n!r}")
+    if not (isinstance(k, (int, np.integer)) and 0 <= k <= n):
+        raise ValueError(f"k must be an integer in [0, n = {n}]; got {k!r}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must lie in (0, 1); got {confidence!r}")
+    z = sps.norm.ppf(0.5 + confidence / 2)
+    p = k / n
+    denom = 1 + z**2 / n
+    centre = (p + z**2 / (2 * n)) / denom
+    half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def metric_names(table: pd.DataFrame) -> list[str]:
+    """The metric columns of a run table.
+
+    Parameters
+    ----------
+    table : DataFrame
+        A run table.
+    """
+    return [c for c in table.columns if c.startswith(_METRIC_PREFIXES)]
+
+
+def _groups(table: pd.DataFrame, by: Sequence[str] | str):
+    by = [by] if isinstance(by, str) else list(by)
+    missing = [c for c in by if c not in table.columns]
+    if missing:
+        raise ValueError(f"no column(s) {missing} in the run table; columns: {list(table.columns)}")
+    return by, table.groupby(by, sort=False) if by else [((), table)]
+
+
+def bound_probability(
+    table: pd.DataFrame, *, by: Sequence[str] | str = ("variant",), confidence: float = 0.95
+) -> pd.DataFrame:
+    """Probability that the bound holds per group, with its Wilson interval.
+
+    Parameters
+    ----------
+    table : DataFrame
+        A run table.
+    by : str or sequence of str, optional
+        Grouping columns (e.g. ``'variant'`` and the grid's keys).
+    confidence : float, optional
+        Confidence level of the interval.
+
+    Returns
+    -------
+    DataFrame
+        The ``by`` columns, then ``n`` (runs simulated), ``held``, ``p``, ``p_lo``,
+        ``p_hi``, ``n_error`` (runs that raised, not in ``n``), and ``loss_time_median``.
+    """
+    by, groups = _groups(table, by)
+    rows = []
+    for key, sub in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        sim = sub[sub["status"] != "error"]
+        n, held = len(sim), int(sim["bound_held"].sum())
+        lo, hi = wilson_interval(held, n, confidence=confidence) if n else (np.nan, np.nan)
+        lost = sim["loss_time"].dropna()
+        rows.append(
+            {
+                **dict(zip(by, key)),
+                "n": n,
+                "held": held,
+                "p": held / n if n else np.nan,
+                "p_lo": lo,
+                "p_hi": hi,
+                "n_error": int(len(sub) - n),
+                "loss_time_median": float(lost.median()) if len(lost) else np.nan,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def metric_quantiles(
+    table: pd.DataFrame,
+    *,
+    q: Sequence[float] = (0.05, 0.5, 0.95),
+    by: Sequence[str] | str = ("variant",),
+    metrics: Sequence[str] | None = None,
+) -> pd.DataFrame:
+    """Quantiles of every metric per group (runs that raised left out).
+
+    Quantiles are sample values (``method='inverted_cdf'``), so that an infinite
+    convergence time (never converged) is a well-defined quantile, not NaN.
+
+    Parameters
+    ----------
+    table : DataFrame
+        A run table.
+    q : sequence of float, optional
+        Probabilities in [0, 1].
+    by : str or sequence of str, optional
+        Grouping columns.
+    metrics : sequence of str, optional
+        Metric columns (all of :func:`metric_names` if omitted).
+
+    Returns
+    -------
+    DataFrame
+        Long format: the ``by`` columns, ``metric``, ``n`` (finite or infinite values
+        used), then one column per quantile (``q0.05``, ...).
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 1 or np.any((q < 0) | (q > 1)):
+        raise ValueError(f"q must be probabilities in [0, 1]; got {q}")
+    metrics = metric_names(table) if metrics is None else list(metrics)
+    by, groups = _groups(table, by)
+    rows = []
+    for key, sub in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        sub = sub[sub["status"] != "error"]
+        for m in metrics:
+            vals = sub[m].to_numpy(dtype=float)
+            vals = vals[~np.isnan(vals)]
+            row = {**dict(zip(by, key)), "metric": m, "n": int(vals.size)}
+            qs = np.quantile(vals, q, method="inverted_cdf") if vals.size else np.full(q.size, np.nan)
+            row.update({f"q{p:g}": float(v) for p, v in zip(q, qs)})
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def failure_map(
+    table: pd.DataFrame,
+    x: str,
+    y: str,
+    *,
+    by: Sequence[str] | str = ("variant",),
+    value: str = "min_margin",
+    confidence: float = 0.95,
+) -> pd.DataFrame:
+    """Per cell of a 2-D severity grid: probability the bound holds and the worst margin.
+
+    Parameters
+    ----------
+    table : DataFrame
+        A run table.
+    x, y : str
+        The two grid columns (parameter keys, e.g. ``'fault.effectiveness[3]'``).
+    by : str or sequence of str, optional
+        Further grouping (one map per variant).
+    value : str, optional
+        Metric summarised by its smallest value per cell (``value_min``) and its median.
+    confidence : float, optional
+        Confidence level of the interval on ``p``.
+
+    Returns
+    -------
+    DataFrame
+        The ``by`` columns, ``x``, ``y``, then as :func:`bound_probability`, and
+        ``value_min``, ``value_median``.
+    """
+    by = [by] if isinstance(by, str) else list(by)
+    if value not in table.columns:
+        raise ValueError(f"no metric {value!r} in the run table; metrics: {metric_names(table)}")
+    prob = bound_probability(table, by=by + [x, y], confidence=confidence)
+    sim = table[table["status"] != "error"]
+    agg = sim.groupby(by + [x, y], sort=False)[value].agg(["min", "median"]).reset_index()
+    agg = agg.rename(columns={"min": "value_min", "median": "value_median"})
+    return prob.merge(agg, on=by + [x, y], how="left")
