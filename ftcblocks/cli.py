@@ -26,6 +26,7 @@ _COMMANDS = {
     "reproduce": "ftcblocks.studies.reproduce",
     "margins": "ftcblocks.studies.margins",
     "observer-gains": "ftcblocks.studies.observer_gains",
+    "campaign": "ftcblocks.studies.campaign_cmd",
 }
 
 #: Exit code of a usage error (argparse uses the same).

@@ -46,28 +46,40 @@ def failure_map_figure(cells: pd.DataFrame, x: str, y: str, *, variant_col: str 
     fig, axes = plt.subplots(
         1, len(variants), figsize=(4.2 * len(variants), 3.8), squeeze=False, sharey=True
     )
-    lim = np.nanmax(np.abs(cells["value_min"].to_numpy(dtype=float)))
+    values = cells["value_min"].to_numpy(dtype=float)
+    # Colours span the safe margins; deeper losses are clipped (the colour bar says so).
+    pos = values[values > 0]
+    lim = float(np.nanmax(pos)) if pos.size else float(np.nanmax(np.abs(values)))
     lim = lim if np.isfinite(lim) and lim > 0 else 1.0
     for ax, name in zip(axes[0], variants):
         sub = cells[cells[variant_col] == name]
         vmap = sub.pivot_table(index=y, columns=x, values="value_min", aggfunc="min")
         pmap = sub.pivot_table(index=y, columns=x, values="p", aggfunc="mean")
         xs, ys = vmap.columns.to_numpy(float), vmap.index.to_numpy(float)
+        z = vmap.to_numpy(float)
+        # Cells on their grid indices: severity grids are rarely evenly spaced.
+        ix, iy = np.arange(xs.size), np.arange(ys.size)
         mesh = ax.pcolormesh(
-            xs, ys, vmap.to_numpy(float), cmap="RdBu", vmin=-lim, vmax=lim, shading="nearest"
+            ix, iy, np.clip(z, -lim, lim), cmap="RdBu", vmin=-lim, vmax=lim, shading="nearest"
         )
-        if xs.size > 1 and ys.size > 1:
-            z = vmap.to_numpy(float)
-            if np.nanmin(z) < 0 < np.nanmax(z):
-                ax.contour(xs, ys, z, levels=[0.0], colors="k", linewidths=1.5)
+        if xs.size > 1 and ys.size > 1 and np.nanmin(z) < 0 < np.nanmax(z):
+            ax.contour(ix, iy, z, levels=[0.0], colors="k", linewidths=1.5)
         for (yy, xx), p in np.ndenumerate(pmap.to_numpy(float)):
             if np.isfinite(p):
-                ax.text(xs[xx], ys[yy], f"{100 * p:.0f}", ha="center", va="center", fontsize=7)
+                ax.text(ix[xx], iy[yy], f"{100 * p:.0f}", ha="center", va="center", fontsize=7)
+        ax.set_xticks(ix, [f"{v:g}" for v in xs], rotation=90, fontsize=7)
+        ax.set_yticks(iy, [f"{v:g}" for v in ys], fontsize=7)
         ax.set_title(name)
         ax.set_xlabel(x)
     axes[0][0].set_ylabel(y)
-    fig.colorbar(mesh, ax=axes[0].tolist(), label="smallest bound margin [rad]")
-    fig.suptitle("Smallest margin to the prescribed bound (labels: % of runs keeping it)")
+    fig.colorbar(
+        mesh, ax=axes[0].tolist(), label="smallest bound margin [rad]", extend="both"
+    )
+    fig.suptitle(
+        "Smallest margin to the prescribed bound; black: zero-margin contour; "
+        "labels: % of runs keeping it",
+        fontsize=10,
+    )
     return fig
 
 
@@ -141,6 +153,9 @@ def envelope_figure(
             ax.set_title(f"{name}: {_AXIS_NAMES[i]}", fontsize=9)
             if r == len(variants) - 1:
                 ax.set_xlabel("t [s]")
+            # Diverging runs would squash the band: show it, with some room.
+            edge = float(np.nanmax(np.abs(band.to_numpy())))
+            ax.set_ylim(-1.5 * edge, 1.5 * edge)
         axes[r][0].set_ylabel("e [rad]")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()

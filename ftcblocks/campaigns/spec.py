@@ -225,6 +225,10 @@ class Campaign:
             raise ValueError(f"[campaign] output_step must be > 0 [s]; got {self.output_step!r}")
         if not isinstance(self.engine, str):
             raise ValueError(f"[campaign] engine must be a name; got {self.engine!r}")
+        if not callable(self.factory) and (
+            not isinstance(self.factory, str) or self.factory.count(":") != 1
+        ):
+            resolve_factory(self.factory)  # raises with the expected form
         names = [v.name for v in self.variants]
         if not names or len(set(names)) != len(names):
             raise ValueError(f"variant names must be present and distinct; got {names}")

@@ -75,7 +75,9 @@ def metric_definitions(opts: MetricOptions, t_final: float) -> dict[str, str]:
         "bound_held": DEFINITIONS["bound_held"] + ", over the whole horizon (False if stopped)",
         "loss_time": "time the error first left the bound [s] (NaN if it never did)",
         "loss_axis": "axis that left it first (-1 if none)",
-        "min_margin": DEFINITIONS["min_margin"] + "; smallest over the three axes",
+        "min_margin": DEFINITIONS["min_margin"]
+        + "; smallest over the three axes; a run stopped by a bound loss counts the excess "
+        "beyond the edge at the loss (negative)",
         "min_margin[i]": DEFINITIONS["min_margin"] + "; per axis",
         "conv_time[i]": DEFINITIONS["convergence_time"]
         + f"; x = e_1, tol = {opts.tracking_tol:g} rad (inf if stopped)",
@@ -155,6 +157,9 @@ def run_metrics(
     d_l = _block(labels, outputs, "d_l")[:, keep]
     dhat = _block(labels, outputs, "dhat")[:, keep]
     margin = bound_margin(e, lo, hi)
+    if isinstance(err, BoundViolationError) and 0 <= err.axis < _AXES:
+        # The kept samples end inside the band; the loss itself is the (negative) margin.
+        margin[err.axis] = min(margin[err.axis], -abs(err.excess))
     row["min_margin"] = float(margin.min())
     row.update(zip(_vec("min_margin"), margin.tolist()))
     inside = np.minimum(e - lo, hi - e) > 0
