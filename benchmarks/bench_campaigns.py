@@ -11,8 +11,8 @@ Prints, measured in one run:
 
 Usage::
 
-    python benchmarks/bench_campaigns.py                     # 100 runs/variant, scaling on 50
-    python benchmarks/bench_campaigns.py --runs 50 --scaling-runs 50 --t-final 5
+    PYTHONPATH=. python benchmarks/bench_campaigns.py        # 100 runs/variant, scaling on 50
+    PYTHONPATH=. python benchmarks/bench_campaigns.py --runs 50 --scaling-runs 50 --t-final 5
 
 The machine may be shared: read the medians, and rerun when in doubt.
 """
