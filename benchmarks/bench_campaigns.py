@@ -31,10 +31,12 @@ from ftcblocks.campaigns import load_campaign, run_campaign
 CONFIG = Path(__file__).resolve().parents[1] / "analysis" / "campaigns" / "paper_faults.toml"
 
 
-def _timed(campaign, **kw) -> float:
+def _timed(campaign, *, cpu: list | None = None, **kw) -> float:
     with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
+        start, cpu0 = time.perf_counter(), time.process_time()
         run_campaign(campaign, out, progress=False, **kw)
+        if cpu is not None:
+            cpu.append(time.process_time() - cpu0)
         return time.perf_counter() - start
 
 
@@ -47,7 +49,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--target", type=int, default=10000, help="runs per variant to estimate")
     args = ap.parse_args()
-    camp = load_campaign(CONFIG).with_(retention=load_campaign(CONFIG).retention)
+    camp = load_campaign(CONFIG)
     changes = {}
     if args.t_final is not None:
         changes["t_final"] = args.t_final
@@ -62,11 +64,12 @@ def main() -> None:
     one = camp.with_(runs=args.runs)
     wall = _timed(one)
     per_run = wall / (args.runs * nv)
-    print(f"1. in-process, {args.runs * nv} runs ({nv} variants, T = {camp.t_final:g} s, "
-          f"chunks of {camp.chunk_size}): {wall:.1f} s, {per_run * 1e3:.0f} ms per run")
+    print(
+        f"1. in-process, {args.runs * nv} runs ({nv} variants, T = {camp.t_final:g} s, "
+        f"chunks of {camp.chunk_size}): {wall:.1f} s, {per_run * 1e3:.0f} ms per run"
+    )
     est = per_run * args.target * nv
-    print(f"   estimate for {args.target} runs x {nv} variants on one core: "
-          f"{est / 60:.0f} min")
+    print(f"   estimate for {args.target} runs x {nv} variants on one core: {est / 60:.0f} min")
 
     small = camp.with_(runs=args.scaling_runs, chunk_size=max(1, args.scaling_runs // 2))
     times = {}
@@ -75,9 +78,11 @@ def main() -> None:
             _timed(small, scheduler="dask", workers=workers) for _ in range(args.repeats)
         )
     n = args.scaling_runs * nv
-    print(f"2. Dask LocalCluster, {n} runs in chunks of {small.chunk_size}: "
-          f"1 worker {times[1]:.1f} s | 2 workers {times[2]:.1f} s | "
-          f"speed-up {times[1] / times[2]:.2f}x (cluster start-up included)")
+    print(
+        f"2. Dask LocalCluster, {n} runs in chunks of {small.chunk_size}: "
+        f"1 worker {times[1]:.1f} s | 2 workers {times[2]:.1f} s | "
+        f"speed-up {times[1] / times[2]:.2f}x (cluster start-up included)"
+    )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"3. peak memory of this process: {peak:.0f} MiB (workers not included)")
 

@@ -8,7 +8,6 @@ import pandas as pd
 
 from ftcblocks.cli import main
 
-
 CAMPAIGN_TOML = """
 [campaign]
 runs = 4

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from ftcblocks.campaigns import load_campaign
 from ftcblocks.campaigns.config import campaign_from_dict
@@ -73,7 +73,7 @@ def test_paper_campaign_file_loads():
         ("[bogus]\nx = 1\n", r"unknown key\(s\) \['bogus'\] in the campaign file.*allowed"),
         ("[metrics]\nrmse = 1\n", r"unknown key\(s\) \['rmse'\] in \[metrics\]; allowed"),
         ('[retention]\nmode = "all"\n', r"mode 'all' is not known; allowed"),
-        ('[retention]\nkeep = 1\n', r"unknown key\(s\) \['keep'\] in \[retention\]"),
+        ("[retention]\nkeep = 1\n", r"unknown key\(s\) \['keep'\] in \[retention\]"),
     ],
 )
 def test_unknown_sections_and_keys(extra, match):
@@ -101,8 +101,12 @@ def test_unknown_campaign_key():
 )
 def test_bad_distribution(spec, match):
     with pytest.raises(ValueError, match=match):
-        campaign_from_dict(_doc(f'"fault.bias[1]" = {spec}\n', base=GOOD.replace(
-            "[grid]", "[grid_]").split("[grid_]")[0]))
+        campaign_from_dict(
+            _doc(
+                f'"fault.bias[1]" = {spec}\n',
+                base=GOOD.replace("[grid]", "[grid_]").split("[grid_]")[0],
+            )
+        )
 
 
 def test_unknown_parameter_key_is_named_with_the_known_ones():

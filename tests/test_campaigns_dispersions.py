@@ -55,7 +55,7 @@ def test_sample_moments(dist, truth):
 def test_choice_frequencies():
     values, p = [0.0, 1.0, 5.0], [0.2, 0.5, 0.3]
     x = _sample(Choice(values, p))
-    for v, pv in zip(values, p):
+    for v, pv in zip(values, p, strict=True):
         freq = np.mean(x == v)
         # 5 binomial standard errors.
         assert abs(freq - pv) < 5 * np.sqrt(pv * (1 - pv) / N)
@@ -84,14 +84,12 @@ def test_a_runs_draw_depends_on_nothing_but_seed_run_and_key():
     )
     forward = [disp.draw(i, BASE) for i in range(20)]
     backward = [disp.draw(i, BASE) for i in reversed(range(20))][::-1]
-    for f, b in zip(forward, backward):
+    for f, b in zip(forward, backward, strict=True):
         assert f.keys() == b.keys()
         for k in f:
             assert np.array_equal(f[k], b[k])
     # Adding a dispersion leaves the other keys' draws unchanged.
-    more = Dispersions(
-        {**disp.random, "a.v[0]": (parse_key("a.v[0]"), Normal(0, 1))}, seed=42
-    )
+    more = Dispersions({**disp.random, "a.v[0]": (parse_key("a.v[0]"), Normal(0, 1))}, seed=42)
     assert all(more.draw(i, BASE)["a.x"] == forward[i]["a.x"] for i in range(20))
     # The stream is the run's child of SeedSequence(seed), split by key.
     ss = np.random.SeedSequence(42).spawn(8)[7]

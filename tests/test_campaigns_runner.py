@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import replace
 
 import control as ct
 import numpy as np
@@ -26,7 +25,6 @@ from ftcblocks.campaigns import (
     rerun,
     run_campaign,
 )
-from ftcblocks.campaigns.dispersions import Grid
 from ftcblocks.campaigns.runner import run_chunk
 from ftcblocks.campaigns.summary import run_metrics
 from ftcblocks.fastsim import simulate_batch
@@ -128,8 +126,11 @@ def _same(table, ref, *, exact):
     # are bit-identical whatever the executor; with other chunks the batched arithmetic
     # (numpy's matmul over a batch of another width, e.g. one column) may round the last
     # bit differently, so metrics agree to 1e-12 relative.
-    pd.testing.assert_frame_equal(table[DRAWN + ["variant", "run", "status"]],
-                                  ref[DRAWN + ["variant", "run", "status"]], check_exact=True)
+    pd.testing.assert_frame_equal(
+        table[DRAWN + ["variant", "run", "status"]],
+        ref[DRAWN + ["variant", "run", "status"]],
+        check_exact=True,
+    )
     if exact:
         pd.testing.assert_frame_equal(table, ref, check_exact=True)
     else:
@@ -138,14 +139,22 @@ def _same(table, ref, *, exact):
 
 @pytest.mark.parametrize(
     "chunk, scheduler, kw",
-    [(1, "inproc", {}), (5, "inproc", {}), (3, "processes", {}),
-     (3, "dask", {"dask_processes": False})],
+    [
+        (1, "inproc", {}),
+        (5, "inproc", {}),
+        (3, "processes", {}),
+        (3, "dask", {"dask_processes": False}),
+    ],
 )
 def test_same_table_for_any_chunk_size_and_executor(reference, tmp_path, chunk, scheduler, kw):
     camp, ref, _ = reference
     assert len(ref) == 12 and list(ref["variant"].unique()) == ["ppb", "bs"]
     table = run_campaign(
-        camp.with_(chunk_size=chunk), tmp_path, scheduler=scheduler, workers=2, progress=False,
+        camp.with_(chunk_size=chunk),
+        tmp_path,
+        scheduler=scheduler,
+        workers=2,
+        progress=False,
         **kw,
     )
     _same(table, ref, exact=chunk == camp.chunk_size)
@@ -252,8 +261,11 @@ def test_bound_loss_is_recorded_with_time_and_axis(tmp_path):
     row = run_campaign(camp, tmp_path, progress=False).iloc[0]
     loop = paper_loop()
     direct = simulate_batch(
-        loop, 1.6, params={"fault.effectiveness": lam, "fault.bias": np.r_[2, 3, 0, row["fault.bias[3]"]]},
-        n_runs=1, progress=False,
+        loop,
+        1.6,
+        params={"fault.effectiveness": lam, "fault.bias": np.r_[2, 3, 0, row["fault.bias[3]"]]},
+        n_runs=1,
+        progress=False,
     ).errors[0]
     assert row["status"] == "bound_violation" and not row["bound_held"]
     assert row["loss_time"] == direct.time and row["loss_axis"] == direct.axis
@@ -266,8 +278,12 @@ def test_rerun_reproduces_the_row(reference):
     res = rerun(camp, "bs", [4, 1], output_step=camp.output_step)
     for b, run in enumerate([4, 1]):
         row = run_metrics(
-            res.time, res.output_labels, res.outputs[:, :, b], res.errors[b],
-            opts=camp.metrics, t_final=camp.t_final,
+            res.time,
+            res.output_labels,
+            res.outputs[:, :, b],
+            res.errors[b],
+            opts=camp.metrics,
+            t_final=camp.t_final,
         )
         ref_row = ref[(ref["variant"] == "bs") & (ref["run"] == run)].iloc[0]
         for k, v in row.items():
@@ -304,8 +320,9 @@ def test_thruster_matrix_dispersion_runs_one_at_a_time(tmp_path):
         res = simulate_batch(
             loop, 0.2, params={"plant.J": J}, n_runs=1, output_step=0.01, progress=False
         )
-        m = run_metrics(res.time, res.output_labels, res.outputs[:, :, 0], None,
-                        opts=camp.metrics, t_final=0.2)
+        m = run_metrics(
+            res.time, res.output_labels, res.outputs[:, :, 0], None, opts=camp.metrics, t_final=0.2
+        )
         assert m["control_energy"] == row["control_energy"]
     assert table["control_energy"].nunique() == 2
 

@@ -21,11 +21,11 @@ what is allowed.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+import tomllib
 
 from .dispersions import DISTRIBUTIONS, Dispersions, Grid, parse_key
 from .spec import Campaign, MetricOptions, Retention, Variant
@@ -48,9 +48,7 @@ SECTIONS: dict[str, tuple[str, ...] | None] = {
 def _check_keys(table: Mapping, allowed, where: str) -> None:
     unknown = sorted(set(table) - set(allowed))
     if unknown:
-        raise ValueError(
-            f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}"
-        )
+        raise ValueError(f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}")
 
 
 def _table(doc: Mapping, name: str) -> dict:
@@ -64,7 +62,7 @@ def _distribution(key: str, spec) -> object:
     where = f"[dispersions] {key!r}"
     if not isinstance(spec, Mapping):
         raise ValueError(
-            f"{where} must be a table such as {{ dist = \"uniform\", low = 0, high = 1 }}; "
+            f'{where} must be a table such as {{ dist = "uniform", low = 0, high = 1 }}; '
             f"got {spec!r}"
         )
     spec = dict(spec)
@@ -147,7 +145,7 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
         v = dict(v)
         name = v.pop("name", None)
         if not isinstance(name, str) or not name:
-            raise ValueError(f"[[variants]] number {i + 1} needs a name = \"...\"")
+            raise ValueError(f'[[variants]] number {i + 1} needs a name = "..."')
         variants.append(Variant(name, v))
     if not variants:
         variants = [Variant("base", {})]
@@ -164,8 +162,11 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     disp = Dispersions(random, _grid(_table(doc, "grid")), seed)
     ret = _table(doc, "retention")
     _check_keys(ret, SECTIONS["retention"], "[retention]")
-    kw = {k: camp[k] for k in ("name", "runs", "t_final", "chunk_size", "engine", "output_step")
-          if k in camp}
+    kw = {
+        k: camp[k]
+        for k in ("name", "runs", "t_final", "chunk_size", "engine", "output_step")
+        if k in camp
+    }
     return Campaign(
         factory=factory,
         factory_kwargs=loop,

@@ -377,7 +377,7 @@ class Grid:
             Run index.
         """
         idx = np.unravel_index(int(run) % self.n_cells, self.shape) if self.axes else ()
-        return {name: float(v[i]) for (name, (_, v)), i in zip(self.axes.items(), idx)}
+        return {name: float(v[i]) for (name, (_, v)), i in zip(self.axes.items(), idx, strict=True)}
 
 
 @dataclass(frozen=True)
@@ -423,7 +423,7 @@ class Dispersions:
             shape = np.shape(base[key.base])
             if key.index is not None:
                 if len(key.index) != len(shape) or any(
-                    not 0 <= i < n for i, n in zip(key.index, shape)
+                    not 0 <= i < n for i, n in zip(key.index, shape, strict=True)
                 ):
                     raise ValueError(
                         f"dispersed key {key.text!r}: index out of range for "
@@ -495,5 +495,5 @@ class Dispersions:
         for text, val in values.items():
             val = np.asarray(val, float)
             names = column_names(parse_key(text), val.shape)
-            row.update(zip(names, map(float, val.reshape(-1))))
+            row.update(zip(names, map(float, val.reshape(-1)), strict=True))
         return row

@@ -51,7 +51,7 @@ def failure_map_figure(cells: pd.DataFrame, x: str, y: str, *, variant_col: str 
     pos = values[values > 0]
     lim = float(np.nanmax(pos)) if pos.size else float(np.nanmax(np.abs(values)))
     lim = lim if np.isfinite(lim) and lim > 0 else 1.0
-    for ax, name in zip(axes[0], variants):
+    for ax, name in zip(axes[0], variants, strict=True):
         sub = cells[cells[variant_col] == name]
         vmap = sub.pivot_table(index=y, columns=x, values="value_min", aggfunc="min")
         pmap = sub.pivot_table(index=y, columns=x, values="p", aggfunc="mean")
@@ -72,9 +72,7 @@ def failure_map_figure(cells: pd.DataFrame, x: str, y: str, *, variant_col: str 
         ax.set_title(name)
         ax.set_xlabel(x)
     axes[0][0].set_ylabel(y)
-    fig.colorbar(
-        mesh, ax=axes[0].tolist(), label="smallest bound margin [rad]", extend="both"
-    )
+    fig.colorbar(mesh, ax=axes[0].tolist(), label="smallest bound margin [rad]", extend="both")
     fig.suptitle(
         "Smallest margin to the prescribed bound; black: zero-margin contour; "
         "labels: % of runs keeping it",

@@ -48,6 +48,7 @@ __all__ = [
     "read_trajectories",
     "rerun",
     "chunk_plan",
+    "worst_runs",
 ]
 
 #: Whether an engine batches matrix parameters (the thruster matrix J, the inertia).  For
@@ -165,7 +166,7 @@ def _id_columns(campaign: Campaign, vi: int, run: int) -> dict:
 
 def _error_rows(campaign, vi, runs, draws, message) -> pd.DataFrame:
     rows = []
-    for run, draw in zip(runs, draws):
+    for run, draw in zip(runs, draws, strict=True):
         row = _id_columns(campaign, vi, run)
         row.update(campaign.dispersions.columns(draw) if draw is not None else {})
         metrics = dict.fromkeys(metric_columns(campaign.metrics, campaign.t_final), np.nan)
@@ -274,7 +275,7 @@ def run_chunk(campaign: Campaign, vi: int, runs: Sequence[int]) -> ChunkResult:
         )
     rows, trajs = [], []
     mode = campaign.retention.mode
-    for run, draw, (res, b) in zip(runs, draws, sims):
+    for run, draw, (res, b) in zip(runs, draws, sims, strict=True):
         row = _id_columns(campaign, vi, run)
         row.update(campaign.dispersions.columns(draw))
         row.update(
@@ -333,7 +334,7 @@ def _done_runs(folder: Path) -> set[tuple[str, int]]:
     done: set[tuple[str, int]] = set()
     for f in sorted(folder.glob("*.parquet")):
         t = pq.read_table(f, columns=["variant", "run"]).to_pydict()
-        pairs = set(zip(t["variant"], t["run"]))
+        pairs = set(zip(t["variant"], t["run"], strict=True))
         if pairs & done:
             raise ValueError(f"{f} repeats runs already in another chunk of {folder}")
         done |= pairs
@@ -483,7 +484,9 @@ def run_campaign(
 def _lost_chunk(campaign, vi, runs, err) -> ChunkResult:
     loop, base = _loop_and_base(campaign, vi)
     draws = [campaign.dispersions.draw(r, base) for r in runs]
-    return ChunkResult(vi, list(runs), _error_rows(campaign, vi, runs, draws, _message(err)), None, 0.0)
+    return ChunkResult(
+        vi, list(runs), _error_rows(campaign, vi, runs, draws, _message(err)), None, 0.0
+    )
 
 
 def read_runs(out_dir: str | Path) -> pd.DataFrame:
@@ -617,4 +620,6 @@ def _retain_worst(campaign: Campaign, out: Path) -> None:
             frames.append(frame)
     if frames:
         (out / "trajectories").mkdir(exist_ok=True)
-        _atomic_parquet(pd.concat(frames, ignore_index=True), out / "trajectories" / "worst.parquet")
+        _atomic_parquet(
+            pd.concat(frames, ignore_index=True), out / "trajectories" / "worst.parquet"
+        )

@@ -315,7 +315,9 @@ class Campaign:
                 "factory_kwargs": self.factory_kwargs,
                 "variants": [{"name": v.name, **v.kwargs} for v in self.variants],
                 "params": self.params,
-                "dispersions": {k: {"dist": dist.name, **dist.args()} for k, (_, dist) in d.random.items()},
+                "dispersions": {
+                    k: {"dist": dist.name, **dist.args()} for k, (_, dist) in d.random.items()
+                },
                 "grid": {
                     name: {"keys": [k.text for k in keys], "values": vals}
                     for name, (keys, vals) in d.grid.axes.items()

@@ -117,7 +117,7 @@ def bound_probability(
         lost = sim["loss_time"].dropna()
         rows.append(
             {
-                **dict(zip(by, key)),
+                **dict(zip(by, key, strict=True)),
                 "n": n,
                 "held": held,
                 "p": held / n if n else np.nan,
@@ -171,9 +171,13 @@ def metric_quantiles(
         for m in metrics:
             vals = sub[m].to_numpy(dtype=float)
             vals = vals[~np.isnan(vals)]
-            row = {**dict(zip(by, key)), "metric": m, "n": int(vals.size)}
-            qs = np.quantile(vals, q, method="inverted_cdf") if vals.size else np.full(q.size, np.nan)
-            row.update({f"q{p:g}": float(v) for p, v in zip(q, qs)})
+            row = {**dict(zip(by, key, strict=True)), "metric": m, "n": int(vals.size)}
+            qs = (
+                np.quantile(vals, q, method="inverted_cdf")
+                if vals.size
+                else np.full(q.size, np.nan)
+            )
+            row.update({f"q{p:g}": float(v) for p, v in zip(q, qs, strict=True)})
             rows.append(row)
     return pd.DataFrame(rows)
 

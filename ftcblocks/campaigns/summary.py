@@ -161,7 +161,7 @@ def run_metrics(
         # The kept samples end inside the band; the loss itself is the (negative) margin.
         margin[err.axis] = min(margin[err.axis], -abs(err.excess))
     row["min_margin"] = float(margin.min())
-    row.update(zip(_vec("min_margin"), margin.tolist()))
+    row.update(zip(_vec("min_margin"), margin.tolist(), strict=True))
     inside = np.minimum(e - lo, hi - e) > 0
     if not inside.all() and np.isnan(row["loss_time"]):
         k = int(np.argmax(~inside.all(axis=0)))
@@ -170,20 +170,20 @@ def run_metrics(
     covered = t[-1] >= t_final - 1e-9 and not stopped
     for w in opts.windows(t_final):
         if t[-1] >= w[1] - 1e-9:
-            row.update(zip(_vec(_win_name(w)), rmse(t, e, window=w).tolist()))
+            row.update(zip(_vec(_win_name(w)), rmse(t, e, window=w).tolist(), strict=True))
     conv = np.full(_AXES, np.inf) if stopped else convergence_time(t, e, opts.tracking_tol)
-    row.update(zip(_vec("conv_time"), conv.tolist()))
+    row.update(zip(_vec("conv_time"), conv.tolist(), strict=True))
     peak = np.max(np.abs(d_l), axis=1)
     if stopped or np.any(peak == 0):
         oconv = np.full(_AXES, np.inf)
     else:
         oconv = convergence_time(t, d_l - dhat, opts.observer_rho * peak)
-    row.update(zip(_vec("obs_conv_time"), oconv.tolist()))
+    row.update(zip(_vec("obs_conv_time"), oconv.tolist(), strict=True))
     if covered:
-        row.update(zip(_vec("obs_rmse"), rmse(t, d_l - dhat).tolist()))
+        row.update(zip(_vec("obs_rmse"), rmse(t, d_l - dhat).tolist(), strict=True))
         with np.errstate(invalid="ignore", divide="ignore"):
             bias = estimation_bias(t, d_l, dhat, window=(0.5 * t_final, float(t_final)))
-        row.update(zip(_vec("obs_bias"), bias.tolist()))
+        row.update(zip(_vec("obs_bias"), bias.tolist(), strict=True))
     row["max_abs_u"] = float(np.max(np.abs(u)))
     row["control_energy"] = control_energy(t, u)
     row["thrust_integral"] = thrust_integral(t, u)

@@ -56,9 +56,7 @@ def run(
     if seed is not None:
         campaign = campaign.with_seed(seed)
     start = time.perf_counter()
-    table = run_campaign(
-        campaign, out_dir, scheduler=scheduler, workers=workers, progress=progress
-    )
+    table = run_campaign(campaign, out_dir, scheduler=scheduler, workers=workers, progress=progress)
     wall = time.perf_counter() - start
     files = write_report(table, campaign, out_dir, worst=worst)
     return {"table": table, "files": files, "wall_time": wall}
