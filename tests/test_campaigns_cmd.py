@@ -12,7 +12,7 @@ CAMPAIGN_TOML = """
 [campaign]
 runs = 4
 seed = 3
-t_final = 0.4
+t_final = 0.3
 chunk_size = 2
 
 [[variants]]

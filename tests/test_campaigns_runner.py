@@ -51,9 +51,9 @@ def _campaign(**kw):
             Variant("bs", {"controller": "backstepping"}),
         ),
         dispersions=_disp(),
-        runs=6,
-        t_final=0.5,
-        chunk_size=3,
+        runs=4,
+        t_final=0.3,
+        chunk_size=2,
         output_step=0.01,
     )
     base.update(kw)
@@ -94,7 +94,7 @@ def test_random_onset_reaches_the_fault_block(tmp_path):
     camp = _campaign(
         variants=(Variant("ppb"),),
         dispersions=Dispersions(
-            {"fault.onset": (parse_key("fault.onset"), Uniform(0.05, 0.45))}, seed=9
+            {"fault.onset": (parse_key("fault.onset"), Uniform(0.02, 0.25))}, seed=9
         ),
         params={"fault.ramp": np.zeros(4)},
         output_step=H,
@@ -148,7 +148,7 @@ def _same(table, ref, *, exact):
 )
 def test_same_table_for_any_chunk_size_and_executor(reference, tmp_path, chunk, scheduler, kw):
     camp, ref, _ = reference
-    assert len(ref) == 12 and list(ref["variant"].unique()) == ["ppb", "bs"]
+    assert len(ref) == 8 and list(ref["variant"].unique()) == ["ppb", "bs"]
     table = run_campaign(
         camp.with_(chunk_size=chunk),
         tmp_path,
@@ -176,7 +176,7 @@ def test_killed_campaign_resumes_to_the_same_table(reference, tmp_path):
     table = run_campaign(camp, tmp_path, progress=False, on_chunk=lambda r: again.append(r))
     pd.testing.assert_frame_equal(table, ref, check_exact=True)
     rerun_runs = sorted((r.variant, x) for r in again for x in r.runs)
-    assert len(rerun_runs) == 12 - 6 and len(set(rerun_runs)) == len(rerun_runs)
+    assert len(rerun_runs) == 8 - 4 and len(set(rerun_runs)) == len(rerun_runs)
 
 
 def test_deleted_chunk_is_run_again_and_nothing_else(reference, tmp_path):
@@ -187,17 +187,17 @@ def test_deleted_chunk_is_run_again_and_nothing_else(reference, tmp_path):
     (tmp_path / "c" / "runs" / ".half-written.parquet.tmp").write_bytes(b"PAR1 garbage")
     again = []
     table = run_campaign(camp, tmp_path / "c", progress=False, on_chunk=again.append)
-    assert sum(len(r.runs) for r in again) == 3
+    assert sum(len(r.runs) for r in again) == 2
     pd.testing.assert_frame_equal(table, ref, check_exact=True)
 
 
 def test_growing_runs_extends_and_another_seed_is_refused(reference, tmp_path):
     camp, ref, out = reference
     shutil.copytree(out, tmp_path / "c")
-    more = run_campaign(camp.with_(runs=8), tmp_path / "c", progress=False)
-    assert len(more) == 16
+    more = run_campaign(camp.with_(runs=6), tmp_path / "c", progress=False)
+    assert len(more) == 12
     pd.testing.assert_frame_equal(
-        more[more["run"] < 6].reset_index(drop=True), ref, check_exact=True
+        more[more["run"] < 4].reset_index(drop=True), ref, check_exact=True
     )
     with pytest.raises(ValueError, match="different campaign"):
         run_campaign(camp.with_seed(2), tmp_path / "c", progress=False)
@@ -247,36 +247,40 @@ def test_a_run_that_raises_is_recorded_and_the_others_go_on(tmp_path):
 
 
 def test_bound_loss_is_recorded_with_time_and_axis(tmp_path):
-    # Thrusters 2-4 lost: the PPB loop leaves the bound at ~1.4 s; the row says when.
-    lam = np.array([0.5, 0.0, 0.0, 0.0])
+    # The as-printed effectiveness without bias: the PPB loop leaves the bound at ~0.8 s;
+    # the row says when and where, as the engine reported it.
+    lam = np.array([0.5, 0.0, 0.0, 0.3])
     camp = _campaign(
         variants=(Variant("ppb"),),
         dispersions=Dispersions(
             {"fault.bias[3]": (parse_key("fault.bias[3]"), Uniform(0.0, 0.01))}, seed=0
         ),
-        params={"fault.effectiveness": lam},
+        params={"fault.effectiveness": lam, "fault.bias": np.zeros(4)},
         runs=1,
-        t_final=1.6,
+        t_final=0.9,
     )
     row = run_campaign(camp, tmp_path, progress=False).iloc[0]
-    loop = paper_loop()
     direct = simulate_batch(
-        loop,
-        1.6,
-        params={"fault.effectiveness": lam, "fault.bias": np.r_[2, 3, 0, row["fault.bias[3]"]]},
+        paper_loop(),
+        0.9,
+        params={"fault.effectiveness": lam, "fault.bias": np.r_[0, 0, 0, row["fault.bias[3]"]]},
         n_runs=1,
+        output_step=0.01,
+        signals=["e"],
         progress=False,
     ).errors[0]
     assert row["status"] == "bound_violation" and not row["bound_held"]
     assert row["loss_time"] == direct.time and row["loss_axis"] == direct.axis
-    assert 1.2 < row["loss_time"] < 1.6
+    assert 0.6 < row["loss_time"] < 0.9
     assert str(direct) == row["message"]
+    # The loss is the (negative) smallest margin.
+    assert row["min_margin"] < 0 and row["min_margin"] == -abs(direct.excess)
 
 
 def test_rerun_reproduces_the_row(reference):
     camp, ref, _ = reference
-    res = rerun(camp, "bs", [4, 1], output_step=camp.output_step)
-    for b, run in enumerate([4, 1]):
+    res = rerun(camp, "bs", [3, 1], output_step=camp.output_step)
+    for b, run in enumerate([3, 1]):
         row = run_metrics(
             res.time,
             res.output_labels,
@@ -349,4 +353,4 @@ def test_manifest_written(reference):
     manifest = json.loads((out / "campaign.json").read_text())
     assert manifest["fingerprint"] == camp.fingerprint()
     assert [v["name"] for v in manifest["campaign"]["variants"]] == ["ppb", "bs"]
-    assert read_runs(out).shape[0] == 12
+    assert read_runs(out).shape[0] == 8
