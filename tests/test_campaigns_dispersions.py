@@ -180,3 +180,16 @@ def test_shape_mismatch_is_reported():
     disp = Dispersions({"a.v": (parse_key("a.v"), Uniform([0, 0], [1, 1]))})
     with pytest.raises(ValueError, match="does not broadcast"):
         disp.draw(0, BASE)
+
+
+def test_tied_keys_get_one_draw():
+    tied = (parse_key("a.v[0]"), parse_key("a.x"))
+    disp = Dispersions({"both": (tied, Uniform(0, 1))}, seed=5)
+    disp.check(BASE)
+    for i in range(5):
+        d = disp.draw(i, BASE)
+        assert float(d["a.v[0]"]) == float(d["a.x"])
+    assert disp.draw(0, BASE)["a.x"] != disp.draw(1, BASE)["a.x"]
+    bad = Dispersions({"b": ((parse_key("a.v"), parse_key("a.x")), Uniform(0, 1))})
+    with pytest.raises(ValueError, match="different shapes"):
+        bad.check(BASE)

@@ -258,8 +258,11 @@ def test_bound_loss_is_recorded_with_time_and_axis(tmp_path):
         params={"fault.effectiveness": lam, "fault.bias": np.zeros(4)},
         runs=1,
         t_final=0.9,
+        retention=Retention(mode="failures", signals=("e",)),
     )
     row = run_campaign(camp, tmp_path, progress=False).iloc[0]
+    kept = read_trajectories(tmp_path)  # a failed run's signals are retained
+    assert list(kept["run"].unique()) == [0] and "e[1]" in kept
     direct = simulate_batch(
         paper_loop(),
         0.9,
@@ -329,6 +332,26 @@ def test_thruster_matrix_dispersion_runs_one_at_a_time(tmp_path):
         )
         assert m["control_energy"] == row["control_energy"]
     assert table["control_energy"].nunique() == 2
+
+
+def test_initial_state_dispersion_reaches_the_plant(tmp_path):
+    # x0[i] is state i of the loop: the plant's attitude at t = 0 is the drawn one.
+    loop = paper_loop()
+    phi = loop.state_labels.index("plant_phi")
+    camp = _campaign(
+        variants=(Variant("ppb"),),
+        dispersions=Dispersions(
+            {f"x0[{phi}]": (parse_key(f"x0[{phi}]"), Uniform(0.3, 0.7))}, seed=2
+        ),
+        runs=3,
+        t_final=0.05,
+        retention=Retention(mode="signals", signals=("chi1",)),
+    )
+    table = run_campaign(camp, tmp_path, progress=False)
+    traj = read_trajectories(tmp_path)
+    first = traj[traj["time"] == 0].set_index("run")["chi1[0]"]
+    assert_allclose(first.to_numpy(), table[f"x0[{phi}]"].to_numpy(), rtol=1e-15)
+    assert table[f"x0[{phi}]"].nunique() == 3
 
 
 def test_bad_scheduler_and_workers(tmp_path):

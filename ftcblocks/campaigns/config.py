@@ -155,7 +155,14 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
         params[key] = np.asarray(value, dtype=float)
     random = {}
     for key, spec in _table(doc, "dispersions").items():
-        random[key] = (parse_key(key), _distribution(key, spec))
+        if isinstance(spec, Mapping) and "keys" in spec:
+            spec = dict(spec)
+            keys = spec.pop("keys")
+            if isinstance(keys, str) or not isinstance(keys, list) or not keys:
+                raise ValueError(f"[dispersions] {key!r}: keys must be a non-empty list of keys")
+            random[key] = (tuple(parse_key(k) for k in keys), _distribution(key, spec))
+        else:
+            random[key] = (parse_key(key), _distribution(key, spec))
     seed = camp.get("seed", 0)
     if not isinstance(seed, int) or seed < 0:
         raise ValueError(f"[campaign] seed must be an integer >= 0; got {seed!r}")

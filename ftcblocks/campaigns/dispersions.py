@@ -387,20 +387,33 @@ class Dispersions:
     Parameters
     ----------
     random : dict
-        Key text → (ParamKey, Distribution).
+        Name → (ParamKey or tuple of ParamKey, Distribution).  The name is the key's text
+        for one key; several keys (of one shape) get one draw, the same for each — e.g.
+        a misalignment of the true J seen by the plant and the fault block alike.
     grid : Grid
         The full-factorial grid (may be empty).
     seed : int
         Campaign seed.
     """
 
-    random: dict[str, tuple[ParamKey, Distribution]] = field(default_factory=dict)
+    random: dict[str, tuple] = field(default_factory=dict)
     grid: Grid = field(default_factory=Grid)
     seed: int = 0
 
+    def __post_init__(self):
+        norm = {}
+        for name, (keys, dist) in self.random.items():
+            keys = (keys,) if isinstance(keys, ParamKey) else tuple(keys)
+            if not keys or not all(isinstance(k, ParamKey) for k in keys):
+                raise ValueError(f"dispersion {name!r} needs one or more parameter keys")
+            if not isinstance(dist, Distribution):
+                raise ValueError(f"dispersion {name!r}: {dist!r} is not a distribution")
+            norm[name] = (keys, dist)
+        object.__setattr__(self, "random", norm)
+
     def keys(self) -> list[ParamKey]:
         """Every key that varies (random ones, then the grid's)."""
-        out = [k for k, _ in self.random.values()]
+        out = [k for keys, _ in self.random.values() for k in keys]
         for keys, _ in self.grid.axes.values():
             out += list(keys)
         return out
@@ -413,6 +426,13 @@ class Dispersions:
         base : mapping
             The loop's parameters (key → value).
         """
+        for name, (keys, _) in self.random.items():
+            shapes = {k.text: self._shape(k, base) for k in keys if k.base in base}
+            if len(set(shapes.values())) > 1:
+                raise ValueError(
+                    f"dispersion {name!r} ties keys of different shapes {shapes}; "
+                    "tie entries of one shape"
+                )
         seen: dict[tuple, str] = {}
         for key in self.keys():
             if key.base not in base:
@@ -454,14 +474,18 @@ class Dispersions:
             The loop's parameters (for the shapes of whole-parameter keys).
         """
         out: dict[str, np.ndarray] = {}
-        for text, (key, dist) in self.random.items():
-            shape = () if key.index is not None else np.shape(base[key.base])
-            out[text] = np.asarray(dist.sample(run_stream(self.seed, run, text), shape))
+        for name, (keys, dist) in self.random.items():
+            value = dist.sample(run_stream(self.seed, run, name), self._shape(keys[0], base))
+            for key in keys:
+                out[key.text] = np.asarray(value)
         for name, value in self.grid.cell(run).items():
             for key in self.grid.axes[name][0]:
-                shape = () if key.index is not None else np.shape(base[key.base])
-                out[key.text] = np.full(shape, value)
+                out[key.text] = np.full(self._shape(key, base), value)
         return out
+
+    @staticmethod
+    def _shape(key: ParamKey, base: Mapping) -> tuple[int, ...]:
+        return () if key.index is not None else np.shape(base[key.base])
 
     def apply(self, values: Mapping[str, np.ndarray], base: Mapping) -> dict[str, np.ndarray]:
         """Full parameter values (key → array) with one run's drawn entries written in.

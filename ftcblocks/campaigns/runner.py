@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from ..fastsim import BatchResult, simulate_batch
-from .spec import Campaign
+from .spec import INITIAL_STATE, Campaign
 from .summary import METRIC_SIGNALS, metric_columns, run_metrics
 
 __all__ = [
@@ -65,6 +65,7 @@ def simulate_runs(
     *,
     params_batch: dict | None = None,
     params: dict | None = None,
+    x0_batch: np.ndarray | None = None,
     n_runs: int | None = None,
     engine: str = "fast",
     signals: Sequence[str] | None = None,
@@ -83,6 +84,8 @@ def simulate_runs(
         :func:`~ftcblocks.fastsim.simulate_batch`).
     params : dict, optional
         Overrides common to the batch.
+    x0_batch : ndarray, shape (nstates, B), optional
+        Initial states (the loop's default if omitted).
     n_runs : int, optional
         Batch size when ``params_batch`` does not set it.
     engine : str, optional
@@ -96,6 +99,7 @@ def simulate_runs(
     kw = dict(
         params_batch=params_batch or None,
         params=params or None,
+        x0_batch=x0_batch,
         n_runs=n_runs,
         signals=None if signals is None else list(signals),
         output_step=output_step,
@@ -197,19 +201,35 @@ def _simulate(campaign, loop, base, vi, runs, draws, output_step, signals):
     """Simulate the runs of one chunk as a batch; the BatchResult(s) per run."""
     fixed = {parse.base: base[parse.base] for parse in map(_parse, campaign.params)}
     full = [_merge_params(base, d, campaign) for d in draws]
+    x0_fixed = fixed.pop(INITIAL_STATE, None)
+    x0s = [f.pop(INITIAL_STATE, x0_fixed) for f in full]
+    x0_batch = None if x0s[0] is None else np.stack(x0s, axis=-1)
     keys = sorted(set().union(*(f.keys() for f in full))) if full else []
     matrix = any(np.ndim(base[k]) >= 2 for k in keys)
     kw = dict(engine=campaign.engine, signals=signals, output_step=output_step)
     if matrix and not ENGINE_BATCHES_MATRICES.get(campaign.engine, False):
         # The engine cannot broadcast a matrix over the batch: one run at a time.
         out = []
-        for f in full:
-            res = simulate_runs(loop, campaign.t_final, params={**fixed, **f}, n_runs=1, **kw)
+        for j, f in enumerate(full):
+            res = simulate_runs(
+                loop,
+                campaign.t_final,
+                params={**fixed, **f},
+                x0_batch=None if x0_batch is None else x0_batch[:, j : j + 1],
+                n_runs=1,
+                **kw,
+            )
             out.append((res, 0))
         return out
     batch = {k: np.stack([f[k] for f in full], axis=-1) for k in keys}
     res = simulate_runs(
-        loop, campaign.t_final, params_batch=batch, params=fixed, n_runs=len(runs), **kw
+        loop,
+        campaign.t_final,
+        params_batch=batch,
+        params=fixed,
+        x0_batch=x0_batch,
+        n_runs=len(runs),
+        **kw,
     )
     return [(res, b) for b in range(len(runs))]
 

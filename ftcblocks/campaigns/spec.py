@@ -14,9 +14,19 @@ import numpy as np
 
 from .dispersions import Dispersions, parse_key
 
-__all__ = ["Campaign", "Variant", "MetricOptions", "Retention", "RETENTION_MODES"]
+__all__ = [
+    "Campaign",
+    "Variant",
+    "MetricOptions",
+    "Retention",
+    "RETENTION_MODES",
+    "INITIAL_STATE",
+]
 
 RETENTION_MODES = ("none", "signals", "failures", "worst")
+
+#: Pseudo-parameter key of the loop's initial state (entries ``x0[i]``).
+INITIAL_STATE = "x0"
 
 
 @dataclass(frozen=True)
@@ -286,6 +296,10 @@ class Campaign:
             A loop built by :meth:`build_loop`.
         """
         base = {k: np.array(v, dtype=float) for k, v in loop.params.items()}
+        # The initial state is dispersed as 'x0[i]' (state i of loop.state_labels).
+        info = getattr(loop, "ftc", None)
+        x0 = None if info is None else info.x0
+        base[INITIAL_STATE] = np.array(np.zeros(loop.nstates) if x0 is None else x0, float)
         fixed = Dispersions(random={}, seed=0)
         for text, value in self.params.items():
             key = parse_key(text)
@@ -316,7 +330,8 @@ class Campaign:
                 "variants": [{"name": v.name, **v.kwargs} for v in self.variants],
                 "params": self.params,
                 "dispersions": {
-                    k: {"dist": dist.name, **dist.args()} for k, (_, dist) in d.random.items()
+                    k: {"keys": [key.text for key in keys], "dist": dist.name, **dist.args()}
+                    for k, (keys, dist) in d.random.items()
                 },
                 "grid": {
                     name: {"keys": [k.text for k in keys], "values": vals}
