@@ -49,6 +49,8 @@ def test_campaign_command_writes_table_summary_and_figures(tmp_path, capsys):
     assert probs["ILO-PPB"]["n"] == 4
     for name in ("failure_map", "envelopes", "worst_cases", "probability_axis0"):
         assert (out / f"{name}.png").stat().st_size > 0
+    report = (out / "report.md").read_text()
+    assert "## Probability that the bound holds" in report and "![failure_map.png]" in report
     assert "bound held in" in capsys.readouterr().out
 
 

@@ -12,7 +12,7 @@ from .spec import Campaign
 from .stats import bound_probability, failure_map, metric_quantiles
 from .summary import metric_definitions
 
-__all__ = ["grid_columns", "summarize", "write_report"]
+__all__ = ["grid_columns", "summarize", "markdown_report", "write_report"]
 
 
 def grid_columns(campaign: Campaign) -> list[str]:
@@ -89,10 +89,62 @@ def summarize(table: pd.DataFrame, campaign: Campaign, *, out_dir=None) -> dict:
     return _clean(out)
 
 
+def _fmt(frame: pd.DataFrame) -> str:
+    """A DataFrame as a Markdown table (no extra dependency)."""
+    cols = list(frame.columns)
+    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
+    for _, row in frame.iterrows():
+        cells = [f"{v:.3g}" if isinstance(v, float) else str(v) for v in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def markdown_report(table: pd.DataFrame, campaign: Campaign, figures: list[str]) -> str:
+    """The campaign report: how often each variant keeps its bound, overall and along each
+    grid axis, where it fails, and the figures.
+
+    Parameters
+    ----------
+    table : DataFrame
+        The run table.
+    campaign : Campaign
+        The campaign.
+    figures : list of str
+        File names of the figures (linked at the end).
+    """
+    prob = bound_probability(table)
+    keep = ["variant", "n", "held", "p", "p_lo", "p_hi", "n_error", "loss_time_median"]
+    parts = [
+        f"# Campaign {campaign.name}",
+        "",
+        f"{campaign.runs} runs per variant, horizon {campaign.t_final:g} s, seed "
+        f"{campaign.dispersions.seed}, engine {campaign.engine!r}; every variant runs the same "
+        "draws.  p: fraction of the simulated runs that kept the prescribed bound over the "
+        "whole horizon, with its Wilson 95 % interval [p_lo, p_hi]; runs that raised "
+        "(n_error) are left out.",
+        "",
+        "## Probability that the bound holds",
+        "",
+        _fmt(prob[keep]),
+    ]
+    for col in grid_columns(campaign):
+        by = bound_probability(table, by=["variant", col])
+        wide = by.pivot_table(index=col, columns="variant", values="p", sort=False)
+        wide = wide[[v for v in dict.fromkeys(table["variant"]) if v in wide.columns]]
+        parts += ["", f"## P(bound held) against {col}", "", _fmt(wide.reset_index())]
+    sim = table[table["status"] != "error"]
+    status = sim.groupby(["variant", "status"], sort=False).size().unstack(fill_value=0)
+    parts += ["", "## Outcomes", "", _fmt(status.reset_index())]
+    q = metric_quantiles(table, metrics=["min_margin", "loss_time", "max_abs_u"])
+    parts += ["", "## Quantiles", "", _fmt(q)]
+    parts += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
+    return "\n".join(parts) + "\n"
+
+
 def write_report(
     table: pd.DataFrame, campaign: Campaign, out_dir, *, worst: bool = True
 ) -> list[Path]:
-    """Write ``summary.json`` and the figures (PNG) to ``out_dir``; returns the files.
+    """Write ``summary.json``, the figures (PNG) and ``report.md``; returns the files.
 
     Parameters
     ----------
@@ -134,4 +186,7 @@ def write_report(
         save(figures.envelope_figure(traj), "envelopes.png")
     if worst:
         save(figures.worst_cases_figure(campaign, table), "worst_cases.png")
+    md = out / "report.md"
+    md.write_text(markdown_report(table, campaign, [p.name for p in written if p.suffix == ".png"]))
+    written.append(md)
     return written
