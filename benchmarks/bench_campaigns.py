@@ -43,7 +43,9 @@ def _timed(campaign, *, cpu: list | None = None, **kw) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=100, help="runs per variant, part 1")
-    ap.add_argument("--scaling-runs", type=int, default=50, help="runs per variant, part 2")
+    ap.add_argument(
+        "--scaling-runs", type=int, default=50, help="runs per variant, part 2 (0: skip it)"
+    )
     ap.add_argument("--t-final", type=float, default=None, help="horizon [s] (file's: 20)")
     ap.add_argument("--chunk-size", type=int, default=None, help="runs per chunk")
     ap.add_argument("--repeats", type=int, default=1)
@@ -71,6 +73,8 @@ def main() -> None:
     est = per_run * args.target * nv
     print(f"   estimate for {args.target} runs x {nv} variants on one core: {est / 60:.0f} min")
 
+    if args.scaling_runs < 1:
+        return
     small = camp.with_(runs=args.scaling_runs, chunk_size=max(1, args.scaling_runs // 2))
     times = {}
     for workers in (1, 2):
