@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from ..fastsim import BatchResult, simulate_batch
+from .dispersions import parse_key
 from .spec import INITIAL_STATE, Campaign
 from .summary import METRIC_SIGNALS, metric_columns, run_metrics
 
@@ -176,10 +177,10 @@ def _error_rows(campaign, vi, runs, draws, message) -> pd.DataFrame:
         metrics = dict.fromkeys(metric_columns(campaign.metrics, campaign.t_final), np.nan)
         metrics.update(status="error", message=message, bound_held=False, loss_axis=-1)
         rows.append({**row, **metrics})
-    return _tidy(pd.DataFrame(rows), campaign)
+    return _tidy(pd.DataFrame(rows))
 
 
-def _tidy(frame: pd.DataFrame, campaign: Campaign) -> pd.DataFrame:
+def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
     """Fixed column types, so that every chunk file has the same schema."""
     for col in frame.columns:
         if col in ("variant", "status", "message"):
@@ -193,14 +194,10 @@ def _tidy(frame: pd.DataFrame, campaign: Campaign) -> pd.DataFrame:
     return frame
 
 
-def _merge_params(base: dict, draw: dict, campaign: Campaign) -> dict:
-    return campaign.dispersions.apply(draw, base)
-
-
 def _simulate(campaign, loop, base, vi, runs, draws, output_step, signals):
     """Simulate the runs of one chunk as a batch; the BatchResult(s) per run."""
-    fixed = {parse.base: base[parse.base] for parse in map(_parse, campaign.params)}
-    full = [_merge_params(base, d, campaign) for d in draws]
+    fixed = {key.base: base[key.base] for key in map(parse_key, campaign.params)}
+    full = [campaign.dispersions.apply(d, base) for d in draws]
     x0_fixed = fixed.pop(INITIAL_STATE, None)
     x0s = [f.pop(INITIAL_STATE, x0_fixed) for f in full]
     x0_batch = None if x0s[0] is None else np.stack(x0s, axis=-1)
@@ -232,12 +229,6 @@ def _simulate(campaign, loop, base, vi, runs, draws, output_step, signals):
         **kw,
     )
     return [(res, b) for b in range(len(runs))]
-
-
-def _parse(text):
-    from .dispersions import parse_key
-
-    return parse_key(text)
 
 
 def _trajectory(campaign, vi, run, res: BatchResult, b: int) -> pd.DataFrame:
@@ -311,7 +302,7 @@ def run_chunk(campaign: Campaign, vi: int, runs: Sequence[int]) -> ChunkResult:
         rows.append(row)
         if mode == "signals" or (mode == "failures" and row["status"] != "ok"):
             trajs.append(_trajectory(campaign, vi, run, res, b))
-    table = _tidy(pd.DataFrame(rows), campaign)
+    table = _tidy(pd.DataFrame(rows))
     traj = pd.concat(trajs, ignore_index=True) if trajs else None
     return ChunkResult(vi, runs, table, traj, time.perf_counter() - start)
 

@@ -7,7 +7,7 @@ import hashlib
 import importlib
 import json
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import control as ct
 import numpy as np
@@ -254,8 +254,6 @@ class Campaign:
 
     def with_(self, **changes) -> Campaign:
         """A copy with fields replaced (e.g. ``runs``, ``dispersions``)."""
-        from dataclasses import replace
-
         return replace(self, **changes)
 
     def with_seed(self, seed: int) -> Campaign:
@@ -266,8 +264,6 @@ class Campaign:
         seed : int
             The new seed (>= 0).
         """
-        from dataclasses import replace
-
         if not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
         return replace(self, dispersions=replace(self.dispersions, seed=int(seed)))
