@@ -141,9 +141,9 @@ def _same(table, ref, *, exact):
     "chunk, scheduler, kw",
     [
         (1, "inproc", {}),
-        (5, "inproc", {}),
-        (3, "processes", {}),
-        (3, "dask", {"dask_processes": False}),
+        (3, "inproc", {}),
+        (2, "processes", {}),
+        (2, "dask", {"dask_processes": False}),
     ],
 )
 def test_same_table_for_any_chunk_size_and_executor(reference, tmp_path, chunk, scheduler, kw):
