@@ -157,15 +157,15 @@ def test_file_errors(tmp_path):
 def test_tied_dispersion_and_initial_state_keys():
     doc = _doc()
     doc["dispersions"]["misalign"] = tomllib.loads(
-        'x = { keys = ["plant.J[0, 0]", "fault.J[0, 0]"], dist = "normal", mean = 1.0, std = 0.01 }'
+        'x = { keys = ["fault.onset[0]", "fault.onset[3]"], dist = "uniform", low = 0, high = 1 }'
     )["x"]
     doc["dispersions"]["x0[0]"] = {"dist": "uniform", "low": 0.4, "high": 0.6}
     camp = campaign_from_dict(doc)
     keys, _ = camp.dispersions.random["misalign"]
-    assert [k.text for k in keys] == ["plant.J[0, 0]", "fault.J[0, 0]"]
+    assert [k.text for k in keys] == ["fault.onset[0]", "fault.onset[3]"]
     base = camp.base_params(camp.build_loop(camp.variants[0]))
     d = camp.dispersions.draw(0, base)
-    assert float(d["plant.J[0, 0]"]) == float(d["fault.J[0, 0]"])
+    assert float(d["fault.onset[0]"]) == float(d["fault.onset[3]"])
     assert base["x0"].shape == (camp.build_loop(camp.variants[0]).nstates,)
     doc["dispersions"]["bad"] = {"keys": "plant.J", "dist": "normal", "mean": 0, "std": 1}
     with pytest.raises(ValueError, match="keys must be a non-empty list"):

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import shutil
 
-import control as ct
 import numpy as np
 import pandas as pd
 import pytest
@@ -28,9 +27,7 @@ from ftcblocks.campaigns import (
 from ftcblocks.campaigns.runner import run_chunk
 from ftcblocks.campaigns.summary import run_metrics
 from ftcblocks.fastsim import simulate_batch
-from ftcblocks.faults import delivered_thrust, fault_state
 from ftcblocks.loop import paper_loop
-from ftcblocks.signals import signal_names
 
 H = 1e-3
 
@@ -203,44 +200,23 @@ def test_growing_runs_extends_and_another_seed_is_refused(reference, tmp_path):
         run_campaign(camp.with_seed(2), tmp_path / "c", progress=False)
 
 
-def _fragile_fault(threshold):
-    # The paper's fault block, which raises for a first-thruster bias above threshold.
-    m = 4
-    keys = [f"fault.{k}" for k in ("effectiveness", "bias", "onset", "ramp")]
-
-    def out(t, x, inp, params):
-        lam_f, bias_f, onset, ramp = (params[k] for k in keys)
-        if np.any(np.asarray(bias_f)[0] > threshold):
-            raise ValueError(f"injected: bias[0] above {threshold}")
-        lam, bias = fault_state(t, lam_f, bias_f, onset, ramp)
-        ua = delivered_thrust(inp[:m], lam, bias)
-        J = params["fault.J"]
-        return np.concatenate([ua, J @ (ua - inp[:m]) + inp[m:]])
-
-    base = paper_loop().ftc.blocks["fault"]
-    return ct.nlsys(
-        None,
-        out,
-        inputs=signal_names("u", m) + signal_names("d", 3),
-        outputs=signal_names("ua", m) + signal_names("d_l", 3),
-        name="fault",
-        params={k: base.params[k] for k in keys + ["fault.J"]},
-        dt=H,
-    )
-
-
-def fragile_loop(**kw):
-    """A paper loop whose fault block raises for some draws (module level: picklable)."""
-    return paper_loop(fault=_fragile_fault(2.0), **kw)
-
-
 def test_a_run_that_raises_is_recorded_and_the_others_go_on(tmp_path):
-    camp = _campaign(factory=fragile_loop, variants=(Variant("ppb"),), runs=8, chunk_size=4)
+    # Effectiveness above 1 is refused by the fault block (ValueError): the batch raises,
+    # is retried run by run, and only the runs with a bad draw are recorded as failed.
+    camp = _campaign(
+        variants=(Variant("ppb"),),
+        dispersions=Dispersions(
+            {"fault.effectiveness[0]": (parse_key("fault.effectiveness[0]"), Uniform(0.5, 1.4))},
+            seed=3,
+        ),
+        runs=8,
+        chunk_size=4,
+    )
     table = run_campaign(camp, tmp_path, progress=False)
-    bad = table["fault.bias[0]"] > 2.0
+    bad = table["fault.effectiveness[0]"] > 1.0
     assert 0 < bad.sum() < 8  # the seed gives both kinds
     assert (table.loc[bad, "status"] == "error").all()
-    assert table.loc[bad, "message"].str.contains("ValueError: injected: bias").all()
+    assert table.loc[bad, "message"].str.contains("ValueError: fault.effectiveness").all()
     assert table.loc[bad, "min_margin"].isna().all()
     assert (table.loc[~bad, "status"] == "ok").all()
     assert table.loc[~bad, "min_margin"].notna().all()
@@ -308,8 +284,13 @@ def test_worst_retention_keeps_the_k_smallest_margins(tmp_path):
     assert_allclose(np.diff(worst["time"].unique()[:3]), H, rtol=1e-9)
 
 
-def test_thruster_matrix_dispersion_runs_one_at_a_time(tmp_path):
-    # The fast engine cannot batch J: such runs go one by one, with their own J.
+@pytest.mark.parametrize("batched", [True, False])
+def test_thruster_matrix_dispersion_reaches_the_plant(tmp_path, monkeypatch, batched):
+    # J entries are dispersed like any key: batched by an engine that can, else run by run;
+    # either way each run is the single simulation with its own J.
+    from ftcblocks.campaigns import runner
+
+    monkeypatch.setitem(runner.ENGINE_BATCHES_MATRICES, "fast", batched)
     camp = _campaign(
         variants=(Variant("ppb"),),
         dispersions=Dispersions(
@@ -328,9 +309,14 @@ def test_thruster_matrix_dispersion_runs_one_at_a_time(tmp_path):
             loop, 0.2, params={"plant.J": J}, n_runs=1, output_step=0.01, progress=False
         )
         m = run_metrics(
-            res.time, res.output_labels, res.outputs[:, :, 0], None, opts=camp.metrics, t_final=0.2
+            res.time,
+            res.output_labels,
+            res.outputs[:, :, 0],
+            None,
+            opts=camp.metrics,
+            t_final=0.2,
         )
-        assert m["control_energy"] == row["control_energy"]
+        assert_allclose(m["control_energy"], row["control_energy"], rtol=1e-12)
     assert table["control_energy"].nunique() == 2
 
 

@@ -54,7 +54,7 @@ __all__ = [
 
 #: Whether an engine batches matrix parameters (the thruster matrix J, the inertia).  For
 #: one that does not, a campaign dispersing a matrix runs those runs one at a time.
-ENGINE_BATCHES_MATRICES = {"fast": False, "compiled": True}
+ENGINE_BATCHES_MATRICES = {"fast": True, "compiled": True}
 
 #: Named executors (anything else is taken as a Dask scheduler address).
 SCHEDULERS = ("inproc", "processes", "dask")
