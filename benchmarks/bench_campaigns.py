@@ -64,14 +64,20 @@ def main() -> None:
     nv = len(camp.variants)
 
     one = camp.with_(runs=args.runs)
-    wall = _timed(one)
-    per_run = wall / (args.runs * nv)
+    cpu: list = []
+    wall = _timed(one, cpu=cpu)
+    n = args.runs * nv
+    per_run, cpu_run = wall / n, cpu[0] / n
     print(
-        f"1. in-process, {args.runs * nv} runs ({nv} variants, T = {camp.t_final:g} s, "
-        f"chunks of {camp.chunk_size}): {wall:.1f} s, {per_run * 1e3:.0f} ms per run"
+        f"1. in-process, {n} runs ({nv} variants, T = {camp.t_final:g} s, chunks of "
+        f"{camp.chunk_size}): wall {wall:.1f} s = {per_run * 1e3:.0f} ms per run; "
+        f"CPU {cpu[0]:.1f} s = {cpu_run * 1e3:.0f} ms per run"
     )
-    est = per_run * args.target * nv
-    print(f"   estimate for {args.target} runs x {nv} variants on one core: {est / 60:.0f} min")
+    est = cpu_run * args.target * nv
+    print(
+        f"   estimate for {args.target} runs x {nv} variants on one free core (CPU time): "
+        f"{est / 60:.0f} min"
+    )
 
     if args.scaling_runs < 1:
         return
