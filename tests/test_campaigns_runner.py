@@ -157,6 +157,17 @@ def test_same_table_for_any_chunk_size_and_executor(reference, tmp_path, chunk, 
     _same(table, ref, exact=chunk == camp.chunk_size)
 
 
+def test_compiled_engine_gives_the_fast_engines_table(reference, tmp_path):
+    camp, ref, _ = reference
+    table = run_campaign(camp.with_(engine="compiled"), tmp_path, progress=False)
+    _same(table, ref, exact=False)
+
+
+def test_unknown_engine_is_named():
+    with pytest.raises(ValueError, match=r"engine 'warp' is not known; allowed: \['fast'"):
+        _campaign(engine="warp")
+
+
 def test_killed_campaign_resumes_to_the_same_table(reference, tmp_path):
     camp, ref, _ = reference
     seen = []

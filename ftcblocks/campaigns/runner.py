@@ -17,7 +17,6 @@ the executor or the number of workers.
 
 from __future__ import annotations
 
-import inspect
 import json
 import multiprocessing
 import os
@@ -90,8 +89,9 @@ def simulate_runs(
     n_runs : int, optional
         Batch size when ``params_batch`` does not set it.
     engine : str, optional
-        Engine name; ``'fast'`` is :func:`~ftcblocks.fastsim.simulate_batch` itself, any
-        other is handed to it as ``engine=`` when it accepts one.
+        ``'fast'`` (:func:`ftcblocks.fastsim.simulate_batch`) or ``'compiled'``
+        (:func:`ftcblocks.compiled.simulate_batch`, parallel over the cores: set
+        ``FTCBLOCKS_THREADS=1`` when several worker processes share the machine).
     signals : sequence of str, optional
         Outputs to record.
     output_step : float, optional
@@ -106,13 +106,13 @@ def simulate_runs(
         output_step=output_step,
         progress=False,
     )
-    if "engine" in inspect.signature(simulate_batch).parameters:
-        kw["engine"] = engine
-    elif engine != "fast":
-        raise ValueError(
-            f"engine {engine!r} is not available: this simulate_batch has only the 'fast' engine"
-        )
-    return simulate_batch(loop, t_final, **kw)
+    if engine == "fast":
+        return simulate_batch(loop, t_final, **kw)
+    if engine == "compiled":
+        from ..compiled import simulate_batch as compiled_batch
+
+        return compiled_batch(loop, t_final, **kw)
+    raise ValueError(f"engine {engine!r} is not known; campaigns run on 'fast' or 'compiled'")
 
 
 @dataclass

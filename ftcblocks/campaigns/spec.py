@@ -25,6 +25,9 @@ __all__ = [
 
 RETENTION_MODES = ("none", "signals", "failures", "worst")
 
+#: Engines a campaign runs on (see :func:`~ftcblocks.campaigns.runner.simulate_runs`).
+ENGINES = ("fast", "compiled")
+
 #: Pseudo-parameter key of the loop's initial state (entries ``x0[i]``).
 INITIAL_STATE = "x0"
 
@@ -233,8 +236,10 @@ class Campaign:
             raise ValueError(f"[campaign] t_final must be a number > 0 [s]; got {self.t_final!r}")
         if self.output_step is not None and not self.output_step > 0:
             raise ValueError(f"[campaign] output_step must be > 0 [s]; got {self.output_step!r}")
-        if not isinstance(self.engine, str):
-            raise ValueError(f"[campaign] engine must be a name; got {self.engine!r}")
+        if self.engine not in ENGINES:
+            raise ValueError(
+                f"[campaign] engine {self.engine!r} is not known; allowed: {list(ENGINES)}"
+            )
         if not callable(self.factory) and (
             not isinstance(self.factory, str) or self.factory.count(":") != 1
         ):
