@@ -21,8 +21,10 @@ __all__ = [
     "Retention",
     "RETENTION_MODES",
     "INITIAL_STATE",
+    "ENGINES",
 ]
 
+#: Trajectory retention modes (see :class:`Retention`).
 RETENTION_MODES = ("none", "signals", "failures", "worst")
 
 #: Engines a campaign runs on (see :func:`~ftcblocks.campaigns.runner.simulate_runs`).
