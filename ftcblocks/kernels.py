@@ -351,6 +351,14 @@ class KernelBlock(ct.NonlinearIOSystem):
         self.kernel = kernel
         packer = _Packer(kernel.layout)
         ny, nx = kernel.noutputs, kernel.nstates
+        # The batched engine keeps one list of per-run dicts until a run stops: pack (and
+        # validate) each run once per list, not at every call.
+        batch_cache: list = [None, None]
+
+        def per_run_vectors(per_run):
+            if batch_cache[0] is not per_run:
+                batch_cache[:] = [per_run, [kernel.layout.pack(d) for d in per_run]]
+            return batch_cache[1]
 
         def call(fn, n, t, x, u, params):
             x = np.asarray(x, dtype=float)
@@ -371,9 +379,10 @@ class KernelBlock(ct.NonlinearIOSystem):
             per_run = getattr(params, "per_run", None)
             out = np.empty((n, batch))
             col = np.empty(n)
+            vectors = None if per_run is None else per_run_vectors(per_run)
             p_all = packer(params) if per_run is None else None
             for b in range(batch):
-                p = p_all if per_run is None else kernel.layout.pack(per_run[b])
+                p = p_all if vectors is None else vectors[b]
                 code = fn(float(t), np.ascontiguousarray(X[:, b]),
                           np.ascontiguousarray(U[:, b]), p, col, info)  # fmt: skip
                 if code:

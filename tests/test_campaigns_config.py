@@ -11,6 +11,7 @@ import tomllib
 from ftcblocks.campaigns import load_campaign
 from ftcblocks.campaigns.config import campaign_from_dict
 from ftcblocks.campaigns.dispersions import Choice, TruncatedNormal
+from ftcblocks.campaigns.spec import resolve_factory
 
 PAPER = Path(__file__).resolve().parents[1] / "analysis" / "campaigns" / "paper_faults.toml"
 
@@ -135,6 +136,13 @@ def test_bad_values(mutate, match):
     mutate(doc)
     with pytest.raises(ValueError, match=match):
         campaign_from_dict(doc)
+
+
+def test_factory_outside_the_package_is_refused():
+    """A file's factory name never imports (runs) a module outside the library."""
+    with pytest.raises(ValueError, match="only name a builder of the ftcblocks package"):
+        resolve_factory("os:system")
+    assert resolve_factory("ftcblocks.loop:paper_loop").__name__ == "paper_loop"
 
 
 def test_factory_that_cannot_be_imported():

@@ -139,7 +139,11 @@ class Retention:
 
 
 def resolve_factory(factory: str | Callable) -> Callable:
-    """The loop factory: a callable, or ``'module:function'`` imported (never evaluated).
+    """The loop factory: a callable, or ``'module:function'`` of the ftcblocks package.
+
+    A name read from a configuration file only ever selects one of the library's own
+    builders (``ftcblocks.*``): importing a module a file names would run its code.  A
+    user's own factory is passed as a callable from Python.
 
     Parameters
     ----------
@@ -154,6 +158,12 @@ def resolve_factory(factory: str | Callable) -> Callable:
             f"got {factory!r}"
         )
     module, name = factory.split(":")
+    if module != "ftcblocks" and not module.startswith("ftcblocks."):
+        raise ValueError(
+            f"[loop] factory {factory!r}: a configuration file may only name a builder of the "
+            "ftcblocks package (e.g. 'ftcblocks.loop:paper_loop'); pass your own factory as a "
+            "callable from Python (Campaign(factory=my_builder, ...))"
+        )
     try:
         fn = getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError) as err:
