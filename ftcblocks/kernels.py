@@ -43,6 +43,7 @@ __all__ = [
     "DIVERGED",
     "INFO_SIZE",
     "kernel",
+    "inline_kernel",
     "Param",
     "ParamLayout",
     "Kernel",
@@ -69,6 +70,21 @@ def kernel(fn: Callable) -> Callable:
         A module-level function in numba's nopython subset.
     """
     return numba.njit(cache=True, nogil=True)(fn)
+
+
+def inline_kernel(fn: Callable) -> Callable:
+    """Compile a helper that kernels call as :func:`kernel` does, inlined into its callers.
+
+    A kernel whose body still calls another compiled function keeps the reference counts
+    of its array arguments (atomic operations at every call, which dominate small per-step
+    kernels); inlined helpers leave only arithmetic, so numba prunes them.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function in numba's nopython subset.
+    """
+    return numba.njit(cache=True, nogil=True, inline="always")(fn)
 
 
 @dataclass(frozen=True)

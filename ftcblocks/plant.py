@@ -21,7 +21,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_integer, as_positive_scalar, as_vector
-from .kernels import DIVERGED, OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .kernels import (
+    DIVERGED,
+    OK,
+    Kernel,
+    Param,
+    ParamLayout,
+    inline_kernel,
+    kernel,
+    kernel_system,
+)
 from .signals import signal_names
 
 __all__ = [
@@ -148,7 +157,7 @@ class PlantModel:
         }
 
 
-@kernel
+@inline_kernel
 def attitude_f_terms(ph, th, ps, dph, dth, dps, k1, k2, k3, w, sigma):
     """f(χ) of spec §1 on scalars: the one place the equation is written (compiled).
 
@@ -305,7 +314,7 @@ def rk4_step(fun, x: np.ndarray, h: float, substeps: int = 1) -> np.ndarray:
 _P_K, _P_W, _P_SIGMA, _P_J = 0, 3, 4, 5
 
 
-@kernel
+@inline_kernel
 def check_state(x, limit, info):
     """DIVERGED (with index, value, limit in ``info``) if x is non-finite or beyond limit.
 
@@ -327,6 +336,28 @@ def check_state(x, limit, info):
     return OK
 
 
+@inline_kernel
+def _input_axis(u, p, m, i):
+    acc = 0.0
+    for j in range(m):
+        acc += p[_P_J + i * m + j] * u[j]
+    return acc + u[m + i]
+
+
+@inline_kernel
+def _input_acceleration(u, p):
+    """(J u_a + d) per axis, with u = (u_a, d): held over a sample, so formed once per step."""
+    m = u.size - 3
+    return _input_axis(u, p, m, 0), _input_axis(u, p, m, 1), _input_axis(u, p, m, 2)
+
+
+@inline_kernel
+def _rates_terms(x0, x1, x2, x3, x4, x5, g0, g1, g2, k1, k2, k3, w, sigma):
+    """(χ₂, f(χ) + g) on scalars, g = J u_a + d (the plant's state equation)."""
+    f1, f2, f3 = attitude_f_terms(x0, x1, x2, x3, x4, x5, k1, k2, k3, w, sigma)
+    return x3, x4, x5, f1 + g0, f2 + g1, f3 + g2
+
+
 @kernel
 def plant_rates(x, u, p, dx):
     """dx = (χ₂, f(χ) + J u_a + d) with u = (u_a, d) and p the plant's parameter vector.
@@ -342,14 +373,10 @@ def plant_rates(x, u, p, dx):
     dx : ndarray, shape (6,)
         Written with the derivative.
     """
-    m = u.size - 3
-    attitude_f_into(x[0:3], x[3:6], p[_P_K : _P_K + 3], p[_P_W], p[_P_SIGMA], dx[3:6])
-    for i in range(3):
-        acc = 0.0
-        for j in range(m):
-            acc += p[_P_J + i * m + j] * u[j]
-        dx[3 + i] += acc + u[m + i]
-        dx[i] = x[3 + i]
+    g0, g1, g2 = _input_acceleration(u, p)
+    d = _rates_terms(x[0], x[1], x[2], x[3], x[4], x[5], g0, g1, g2,
+                     p[_P_K], p[_P_K + 1], p[_P_K + 2], p[_P_W], p[_P_SIGMA])  # fmt: skip
+    dx[0], dx[1], dx[2], dx[3], dx[4], dx[5] = d
 
 
 @kernel
@@ -365,7 +392,11 @@ def plant_derivative(t, x, u, p, dx, info):
 
 @kernel
 def plant_update(t, x, u, p, xn, info):
-    """Sampled plant kernel: RK4 over one step h with inputs held (ZOH), in substeps."""
+    """Sampled plant kernel: RK4 over one step h with inputs held (ZOH), in substeps.
+
+    On scalars (no arrays made or sliced per step: this runs at every sample), with the
+    held input's acceleration J u_a + d formed once.
+    """
     m = u.size - 3
     base = _P_J + 3 * m
     code = check_state(x, p[base], info)
@@ -373,21 +404,33 @@ def plant_update(t, x, u, p, xn, info):
         return code
     substeps = int(p[base + 2])
     dt = p[base + 1] / substeps
-    k1, k2, k3, k4, tmp = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-    xn[:] = x
+    g0, g1, g2 = _input_acceleration(u, p)
+    k1, k2, k3, w, sigma = p[_P_K], p[_P_K + 1], p[_P_K + 2], p[_P_W], p[_P_SIGMA]
+    s0, s1, s2, s3, s4, s5 = x[0], x[1], x[2], x[3], x[4], x[5]
     for _ in range(substeps):
-        plant_rates(xn, u, p, k1)
-        for i in range(6):
-            tmp[i] = xn[i] + 0.5 * dt * k1[i]
-        plant_rates(tmp, u, p, k2)
-        for i in range(6):
-            tmp[i] = xn[i] + 0.5 * dt * k2[i]
-        plant_rates(tmp, u, p, k3)
-        for i in range(6):
-            tmp[i] = xn[i] + dt * k3[i]
-        plant_rates(tmp, u, p, k4)
-        for i in range(6):
-            xn[i] = xn[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+        a0, a1, a2, a3, a4, a5 = _rates_terms(s0, s1, s2, s3, s4, s5, g0, g1, g2,
+                                              k1, k2, k3, w, sigma)  # fmt: skip
+        b0, b1, b2, b3, b4, b5 = _rates_terms(
+            s0 + 0.5 * dt * a0, s1 + 0.5 * dt * a1, s2 + 0.5 * dt * a2,
+            s3 + 0.5 * dt * a3, s4 + 0.5 * dt * a4, s5 + 0.5 * dt * a5,
+            g0, g1, g2, k1, k2, k3, w, sigma,
+        )  # fmt: skip
+        c0, c1, c2, c3, c4, c5 = _rates_terms(
+            s0 + 0.5 * dt * b0, s1 + 0.5 * dt * b1, s2 + 0.5 * dt * b2,
+            s3 + 0.5 * dt * b3, s4 + 0.5 * dt * b4, s5 + 0.5 * dt * b5,
+            g0, g1, g2, k1, k2, k3, w, sigma,
+        )  # fmt: skip
+        d0, d1, d2, d3, d4, d5 = _rates_terms(
+            s0 + dt * c0, s1 + dt * c1, s2 + dt * c2, s3 + dt * c3, s4 + dt * c4, s5 + dt * c5,
+            g0, g1, g2, k1, k2, k3, w, sigma,
+        )  # fmt: skip
+        s0 = s0 + dt / 6.0 * (a0 + 2 * b0 + 2 * c0 + d0)
+        s1 = s1 + dt / 6.0 * (a1 + 2 * b1 + 2 * c1 + d1)
+        s2 = s2 + dt / 6.0 * (a2 + 2 * b2 + 2 * c2 + d2)
+        s3 = s3 + dt / 6.0 * (a3 + 2 * b3 + 2 * c3 + d3)
+        s4 = s4 + dt / 6.0 * (a4 + 2 * b4 + 2 * c4 + d4)
+        s5 = s5 + dt / 6.0 * (a5 + 2 * b5 + 2 * c5 + d5)
+    xn[0], xn[1], xn[2], xn[3], xn[4], xn[5] = s0, s1, s2, s3, s4, s5
     return OK
 
 
