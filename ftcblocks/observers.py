@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import matrix_balance
 
 from ._validation import as_positive_scalar, as_vector, step_count
-from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
 from .plant import PlantModel, attitude_f_terms, model_params
 from .signals import signal_names
 
@@ -190,7 +190,7 @@ def pade_realization(delay: float, order: int) -> tuple[np.ndarray, np.ndarray, 
     return A, B.ravel(), C.ravel(), float(D[0, 0])
 
 
-@kernel
+@inline_kernel
 def learning_law_value(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
     """d̂ = l₁ d̂(t−Tᵢ) + l₂ χ̃₂(t) + l₃ χ̃₂(t−Tᵢ) on one axis (compiled scalar).
 
@@ -206,21 +206,31 @@ def learning_law_value(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
     return l1 * dhat_delayed + l2 * xtilde + l3 * xtilde_delayed
 
 
-@kernel
-def _observer_rate_into(chi1, chi2, chi2hat, ucmd, dhat, p, out):
-    """out = f(χ) + J u + Q χ̃₂ + d̂ with the nominal model at p[_P_MODEL:]."""
-    m = ucmd.size
+@inline_kernel
+def _observer_rate_terms(chi, c1, c2, hat, h0, dh0, dh1, dh2, ucmd, u0, m, p):
+    """f(χ) + J u + Q χ̃₂ + d̂ per axis (scalars), the nominal model at p[_P_MODEL:].
+
+    Arrays with offsets rather than slices (this runs at every sample): χ₁ = chi[c1:c1+3],
+    χ₂ = chi[c2:c2+3], χ̂₂ = hat[h0:h0+3], u = ucmd[u0:u0+m]; d̂ = (dh0, dh1, dh2).
+    """
     f1, f2, f3 = attitude_f_terms(
-        chi1[0], chi1[1], chi1[2], chi2[0], chi2[1], chi2[2],
+        chi[c1], chi[c1 + 1], chi[c1 + 2], chi[c2], chi[c2 + 1], chi[c2 + 2],
         p[_P_MODEL], p[_P_MODEL + 1], p[_P_MODEL + 2], p[_P_MODEL + 3], p[_P_MODEL + 4],
     )  # fmt: skip
-    out[0], out[1], out[2] = f1, f2, f3
-    for i in range(3):
-        ju = 0.0
-        for j in range(m):
-            ju += p[_P_MODEL + 5 + i * m + j] * ucmd[j]
-        xt = chi2[i] - chi2hat[i]
-        out[i] = out[i] + ju + p[_P_Q + i] * xt + dhat[i]
+    return (
+        _observer_rate_axis(f1, chi, c2, hat, h0, dh0, ucmd, u0, m, p, 0),
+        _observer_rate_axis(f2, chi, c2, hat, h0, dh1, ucmd, u0, m, p, 1),
+        _observer_rate_axis(f3, chi, c2, hat, h0, dh2, ucmd, u0, m, p, 2),
+    )
+
+
+@inline_kernel
+def _observer_rate_axis(f, chi, c2, hat, h0, dhat, ucmd, u0, m, p, i):
+    ju = 0.0
+    for j in range(m):
+        ju += p[_P_MODEL + 5 + i * m + j] * ucmd[u0 + j]
+    xt = chi[c2 + i] - hat[h0 + i]
+    return f + ju + p[_P_Q + i] * xt + dhat
 
 
 @numba.vectorize(["float64(float64, float64, float64, float64, float64, float64)"], cache=True)
@@ -272,10 +282,12 @@ def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
     p = np.concatenate([np.broadcast_to(np.asarray(q, float), (3,)), np.zeros(9),
                         np.asarray(model_k, float).reshape(3), [float(omega0), float(sigma)],
                         np.asarray(J, float).reshape(-1)])  # fmt: skip
-    out = np.empty(3)
-    signals = [np.ascontiguousarray(a, dtype=float) for a in (chi1, chi2, chi2hat, u, dhat)]
-    _observer_rate_into(*signals, p, out)
-    return out
+    chi = np.concatenate([np.asarray(chi1, float).reshape(3), np.asarray(chi2, float).reshape(3)])
+    ucmd = np.ascontiguousarray(u, dtype=float).reshape(-1)
+    dhat = np.asarray(dhat, dtype=float).reshape(3)
+    hat = np.ascontiguousarray(chi2hat, dtype=float).reshape(3)
+    return np.array(_observer_rate_terms(chi, 0, 3, hat, 0, dhat[0], dhat[1], dhat[2], ucmd, 0,
+                                         ucmd.size, p))  # fmt: skip
 
 
 # Parameter vector: q, l₁, l₂, l₃ (3 each), the nominal model k (3), ω₀, σ, J (3m), then the
@@ -283,14 +295,15 @@ def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
 _P_Q, _P_L1, _P_L2, _P_L3, _P_MODEL = 0, 3, 6, 9, 12
 
 
-@kernel
-def _sampled_estimate(x, u, p, n_delay, dhat, xtilde):
+@inline_kernel
+def _sampled_estimate(x, u, p, n_delay, i):
+    """(d̂, χ̃₂) on axis i, the delayed values read from the oldest register entries."""
     oldest_d = 3 + 3 * (n_delay - 1)
     oldest_x = 3 + 3 * n_delay + 3 * (n_delay - 1)
-    for i in range(3):
-        xtilde[i] = u[3 + i] - x[i]
-        dhat[i] = learning_law_value(x[oldest_d + i], xtilde[i], x[oldest_x + i],
-                                     p[_P_L1 + i], p[_P_L2 + i], p[_P_L3 + i])  # fmt: skip
+    xtilde = u[3 + i] - x[i]
+    dhat = learning_law_value(x[oldest_d + i], xtilde, x[oldest_x + i],
+                              p[_P_L1 + i], p[_P_L2 + i], p[_P_L3 + i])  # fmt: skip
+    return dhat, xtilde
 
 
 @kernel
@@ -299,10 +312,8 @@ def sampled_observer_output(t, x, u, p, y, info):
     m = u.size - 6
     base = _P_MODEL + 5 + 3 * m
     n_delay = int(p[base + 1])
-    dhat, xtilde = np.empty(3), np.empty(3)
-    _sampled_estimate(x, u, p, n_delay, dhat, xtilde)
     for i in range(3):
-        y[i] = dhat[i]
+        y[i] = _sampled_estimate(x, u, p, n_delay, i)[0]
         y[3 + i] = x[i]
     return OK
 
@@ -313,24 +324,24 @@ def sampled_observer_update(t, x, u, p, xn, info):
     m = u.size - 6
     base = _P_MODEL + 5 + 3 * m
     h, n_delay = p[base], int(p[base + 1])
-    dhat, xtilde, rate = np.empty(3), np.empty(3), np.empty(3)
-    _sampled_estimate(x, u, p, n_delay, dhat, xtilde)
-    _observer_rate_into(u[0:3], u[3:6], x[0:3], u[6:], dhat, p, rate)
-    for i in range(3):
-        xn[i] = x[i] + h * rate[i]
+    d0, xt0 = _sampled_estimate(x, u, p, n_delay, 0)
+    d1, xt1 = _sampled_estimate(x, u, p, n_delay, 1)
+    d2, xt2 = _sampled_estimate(x, u, p, n_delay, 2)
+    r0, r1, r2 = _observer_rate_terms(u, 0, 3, x, 0, d0, d1, d2, u, 6, m, p)
+    xn[0] = x[0] + h * r0
+    xn[1] = x[1] + h * r1
+    xn[2] = x[2] + h * r2
     # The oldest entry (t − Tᵢ) falls off the end of each register.
     dreg, xreg = 3, 3 + 3 * n_delay
-    for j in range(n_delay - 1, 0, -1):
-        for i in range(3):
-            xn[dreg + 3 * j + i] = x[dreg + 3 * (j - 1) + i]
-            xn[xreg + 3 * j + i] = x[xreg + 3 * (j - 1) + i]
-    for i in range(3):
-        xn[dreg + i] = dhat[i]
-        xn[xreg + i] = xtilde[i]
+    for k in range(3 * (n_delay - 1) - 1, -1, -1):
+        xn[dreg + 3 + k] = x[dreg + k]
+        xn[xreg + 3 + k] = x[xreg + k]
+    xn[dreg], xn[dreg + 1], xn[dreg + 2] = d0, d1, d2
+    xn[xreg], xn[xreg + 1], xn[xreg + 2] = xt0, xt1, xt2
     return OK
 
 
-@kernel
+@inline_kernel
 def _continuous_estimate(x, u, p, dhat, xtilde):
     m = u.size - 6
     base = _P_MODEL + 5 + 3 * m
@@ -370,11 +381,10 @@ def continuous_observer_derivative(t, x, u, p, dx, info):
     n = int(p[base])
     a0 = base + 2
     b0 = a0 + n * n
-    dhat, xtilde, rate = np.empty(3), np.empty(3), np.empty(3)
+    dhat, xtilde = np.empty(3), np.empty(3)
     _continuous_estimate(x, u, p, dhat, xtilde)
-    _observer_rate_into(u[0:3], u[3:6], x[0:3], u[6:], dhat, p, rate)
-    for i in range(3):
-        dx[i] = rate[i]
+    dx[0], dx[1], dx[2] = _observer_rate_terms(u, 0, 3, x, 0, dhat[0], dhat[1], dhat[2], u, 6,
+                                               m, p)  # fmt: skip
     pd, px = 3, 3 + 3 * n
     for j in range(n):
         for i in range(3):
