@@ -39,7 +39,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_positive_scalar, diagonal_gain, timebase_dt
-from .kernels import BOUND_LOST, OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .kernels import (
+    BOUND_LOST,
+    OK,
+    Kernel,
+    Param,
+    ParamLayout,
+    inline_kernel,
+    kernel,
+    kernel_system,
+)
 from .performance import (
     PERF_DELTA,
     PERF_LOWER,
@@ -133,86 +142,110 @@ _P_L1, _P_L2, _P_NU, _P_EPS, _P_ROBUST, _P_PERF = 0, 3, 6, 7, 8, 9
 _MODEL_PPB, _MODEL_BS = _P_PERF + PERF_SIZE, _P_PERF
 
 
-@kernel
-def _control_law(x_chi1, chi2, dhat, z1, eta_, alpha1, alpha1_dot, p, model, y):
-    """u = J⁺[−η z₁ − f − d̂ + α̇₁ − Λ₂ z₂ − ν ρ(z₂)], z₂ = χ₂ − α₁, ρ = sgn or tanh(·/ε)."""
-    m = y.size
-    f1, f2, f3 = attitude_f_terms(
-        x_chi1[0], x_chi1[1], x_chi1[2], chi2[0], chi2[1], chi2[2],
+@inline_kernel
+def _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot):
+    """−η z₁ − f − d̂ + α̇₁ − Λ₂ z₂ − ν ρ(z₂) on axis i, z₂ = χ₂ − α₁, ρ = sgn or tanh(·/ε)."""
+    z2 = u[3 + i] - alpha1
+    if p[_P_ROBUST] != 0.0:
+        rho = math.tanh(z2 / p[_P_EPS])
+    else:
+        rho = 1.0 if z2 > 0 else (-1.0 if z2 < 0 else 0.0)
+    return -eta_ * z1 - f - u[6 + i] + alpha1_dot - p[_P_L2 + i] * z2 - p[_P_NU] * rho
+
+
+@inline_kernel
+def _nominal_drift(u, p, model):
+    """f(χ) of the nominal model at p[model:], χ = u[0:6]."""
+    return attitude_f_terms(
+        u[0], u[1], u[2], u[3], u[4], u[5],
         p[model], p[model + 1], p[model + 2], p[model + 3], p[model + 4],
     )  # fmt: skip
-    f = (f1, f2, f3)
-    nu, eps, tanh_term = p[_P_NU], p[_P_EPS], p[_P_ROBUST] != 0.0
-    accel = np.empty(3)
-    for i in range(3):
-        z2 = chi2[i] - alpha1[i]
-        if tanh_term:
-            rho = math.tanh(z2 / eps)
-        else:
-            rho = 1.0 if z2 > 0 else (-1.0 if z2 < 0 else 0.0)
-        accel[i] = -eta_[i] * z1[i] - f[i] - dhat[i] + alpha1_dot[i] - p[_P_L2 + i] * z2 - nu * rho
-    pinv = model + 5 + 3 * m  # J⁺ (m × 3, C order) follows J
+
+
+@inline_kernel
+def _thrust(a0, a1, a2, p, model, y):
+    """y = J⁺ (a0, a1, a2), J⁺ (m × 3, C order) following the nominal J."""
+    m = y.size
+    pinv = model + 5 + 3 * m
     for j in range(m):
         acc = 0.0
-        for i in range(3):
-            acc += p[pinv + 3 * j + i] * accel[i]
+        acc += p[pinv + 3 * j] * a0
+        acc += p[pinv + 3 * j + 1] * a1
+        acc += p[pinv + 3 * j + 2] * a2
         y[j] = acc
+
+
+@inline_kernel
+def _ppb_axis(t, u, p, i, f, info):
+    """(status, the axis's acceleration term) of the PPB law; BOUND_LOST outside the band."""
+    e = u[i] - u[9 + i]
+    lower, upper = p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i]
+    phi, phi_dot, phi_ddot = phi_terms(
+        t, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i], p[_P_PERF + PERF_DELTA + i]
+    )
+    lo, hi = band_edges(phi, lower, upper)
+    if not (e > lo and e < hi):
+        info[0] = i
+        info[1] = e
+        info[2] = hi if (e >= hi or not math.isfinite(e)) else lo
+        return BOUND_LOST, 0.0
+    e_dot = u[3 + i] - u[12 + i]
+    yd_dot, yd_ddot = u[12 + i], u[15 + i]
+    lam1 = p[_P_L1 + i]
+    z1 = m_inverse(e / phi, lower, upper)
+    h = eta_inverse_value(e, phi, lower, upper)
+    eta_ = 1.0 / h
+    h_dot = eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h)
+    z1_dot = eta_ * (e_dot - phi_dot * e / phi)
+    alpha1 = -lam1 * h * z1 + yd_dot + phi_dot / phi * e
+    alpha1_dot = (
+        -lam1 * (h_dot * z1 + h * z1_dot)
+        + yd_ddot
+        + (phi_ddot / phi - phi_dot**2 / phi**2) * e
+        + phi_dot / phi * e_dot
+    )
+    return OK, _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot)
 
 
 @kernel
 def ppb_output(t, x, u, p, y, info):
-    """PPB controller kernel: the thrust command, or BOUND_LOST outside the bound."""
-    z1, eta_, alpha1, alpha1_dot = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    # γ is undefined outside the band: check every axis before using any.
-    for i in range(3):
-        e = u[i] - u[9 + i]
-        phi = phi_terms(t, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i],
-                        p[_P_PERF + PERF_DELTA + i])[0]  # fmt: skip
-        lo, hi = band_edges(phi, p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i])
-        if not (e > lo and e < hi):
-            info[0] = i
-            info[1] = e
-            info[2] = hi if (e >= hi or not math.isfinite(e)) else lo
-            return BOUND_LOST
-    for i in range(3):
-        e = u[i] - u[9 + i]
-        e_dot = u[3 + i] - u[12 + i]
-        yd_dot, yd_ddot = u[12 + i], u[15 + i]
-        lower, upper = p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i]
-        phi, phi_dot, phi_ddot = phi_terms(
-            t, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i],
-            p[_P_PERF + PERF_DELTA + i],
-        )  # fmt: skip
-        lam1 = p[_P_L1 + i]
-        z1[i] = m_inverse(e / phi, lower, upper)
-        h = eta_inverse_value(e, phi, lower, upper)
-        eta_[i] = 1.0 / h
-        h_dot = eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h)
-        z1_dot = eta_[i] * (e_dot - phi_dot * e / phi)
-        alpha1[i] = -lam1 * h * z1[i] + yd_dot + phi_dot / phi * e
-        alpha1_dot[i] = (
-            -lam1 * (h_dot * z1[i] + h * z1_dot)
-            + yd_ddot
-            + (phi_ddot / phi - phi_dot**2 / phi**2) * e
-            + phi_dot / phi * e_dot
-        )
-    _control_law(u[0:3], u[3:6], u[6:9], z1, eta_, alpha1, alpha1_dot, p, _MODEL_PPB, y)
+    """PPB controller kernel: the thrust command, or BOUND_LOST outside the bound.
+
+    γ is undefined outside the band: an axis outside it stops the kernel before any
+    output is written (axes in order, so ``info`` names the first one outside).
+    """
+    f0, f1, f2 = _nominal_drift(u, p, _MODEL_PPB)
+    code, a0 = _ppb_axis(t, u, p, 0, f0, info)
+    if code != OK:
+        return code
+    code, a1 = _ppb_axis(t, u, p, 1, f1, info)
+    if code != OK:
+        return code
+    code, a2 = _ppb_axis(t, u, p, 2, f2, info)
+    if code != OK:
+        return code
+    _thrust(a0, a1, a2, p, _MODEL_PPB, y)
     return OK
+
+
+@inline_kernel
+def _backstepping_axis(u, p, i, f):
+    e = u[i] - u[9 + i]
+    e_dot = u[3 + i] - u[12 + i]
+    lam1 = p[_P_L1 + i]
+    alpha1 = -lam1 * e + u[12 + i]
+    alpha1_dot = -lam1 * e_dot + u[15 + i]
+    return _axis_acceleration(u, p, i, f, e, 1.0, alpha1, alpha1_dot)
 
 
 @kernel
 def backstepping_output(t, x, u, p, y, info):
     """No-PPB controller kernel: z₁ = e₁, η = 1."""
-    z1, eta_, alpha1, alpha1_dot = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    for i in range(3):
-        e = u[i] - u[9 + i]
-        e_dot = u[3 + i] - u[12 + i]
-        lam1 = p[_P_L1 + i]
-        z1[i] = e
-        eta_[i] = 1.0
-        alpha1[i] = -lam1 * e + u[12 + i]
-        alpha1_dot[i] = -lam1 * e_dot + u[15 + i]
-    _control_law(u[0:3], u[3:6], u[6:9], z1, eta_, alpha1, alpha1_dot, p, _MODEL_BS, y)
+    f0, f1, f2 = _nominal_drift(u, p, _MODEL_BS)
+    a0 = _backstepping_axis(u, p, 0, f0)
+    a1 = _backstepping_axis(u, p, 1, f1)
+    a2 = _backstepping_axis(u, p, 2, f2)
+    _thrust(a0, a1, a2, p, _MODEL_BS, y)
     return OK
 
 

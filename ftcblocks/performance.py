@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector
-from .kernels import Param, kernel
+from .kernels import Param, inline_kernel
 
 __all__ = [
     "PERFORMANCE_PREFIX",
@@ -201,7 +201,7 @@ PERF_PHI0, PERF_PHI_INF, PERF_DELTA, PERF_LOWER, PERF_UPPER, PERF_SIZE = 0, 3, 6
 # --- the formulas, each written once (compiled scalars) ----------------------------------
 
 
-@kernel
+@inline_kernel
 def phi_terms(t, phi0, phi_inf, delta):
     """(φ, φ̇, φ̈) at ``t`` of φ = (φ₀ − φ∞) e^{−δt} + φ∞ (scalars).
 
@@ -216,7 +216,7 @@ def phi_terms(t, phi0, phi_inf, delta):
     return decay + phi_inf, -delta * decay, delta * delta * decay
 
 
-@kernel
+@inline_kernel
 def band_edges(phi, lower, upper):
     """The band (−ϕ̲φ, ϕ̄φ) on the tracking error (scalars).
 
@@ -230,7 +230,7 @@ def band_edges(phi, lower, upper):
     return -lower * phi, upper * phi
 
 
-@kernel
+@inline_kernel
 def m_transform(gamma, lower, upper):
     """M(γ), mapping ℝ onto (−ϕ̲, ϕ̄); M(0) = 0 (scalars).
 
@@ -249,7 +249,7 @@ def m_transform(gamma, lower, upper):
     return (upper * e2 - lower) / (e2 + 1.0)
 
 
-@kernel
+@inline_kernel
 def m_inverse(beta, lower, upper):
     """γ = M⁻¹(β) = ½ ln(ϕ̄β + ϕ̄ϕ̲) − ½ ln(ϕ̄ϕ̲ − ϕ̲β), for −ϕ̲ < β < ϕ̄ (NaN outside).
 
@@ -267,7 +267,7 @@ def m_inverse(beta, lower, upper):
     return 0.5 * math.log(a) - 0.5 * math.log(b)
 
 
-@kernel
+@inline_kernel
 def eta_value(beta, phi, lower, upper):
     """η = (ϕ̲ + ϕ̄) / (2φ(β + ϕ̲)(ϕ̄ − β)) (scalars).
 
@@ -283,7 +283,7 @@ def eta_value(beta, phi, lower, upper):
     return (lower + upper) / (2.0 * phi * (beta + lower) * (upper - beta))
 
 
-@kernel
+@inline_kernel
 def eta_inverse_value(e, phi, lower, upper):
     """h = η⁻¹ = 2(e + ϕ̲φ)(ϕ̄φ − e) / ((ϕ̲ + ϕ̄)φ), finite at and beyond the bound.
 
@@ -299,7 +299,7 @@ def eta_inverse_value(e, phi, lower, upper):
     return 2.0 * (e + lower * phi) * (upper * phi - e) / ((lower + upper) * phi)
 
 
-@kernel
+@inline_kernel
 def eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h):
     """ḣ, the time derivative of η⁻¹ (spec §5), given h = η⁻¹ at the same point.
 
