@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector, timebase_dt
-from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
 from .plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
 from .signals import signal_names
 
@@ -281,7 +281,7 @@ _MIX2 = np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 
 
-@kernel
+@inline_kernel
 def window_draw(seed, window):
     """H(seed, k) in [0, 1): the draw deciding whether an intermittent fault is present.
 
@@ -302,7 +302,7 @@ def window_draw(seed, window):
     return float(z >> _S11) * (1.0 / 9007199254740992.0)
 
 
-@kernel
+@inline_kernel
 def fault_fraction_value(t, onset, ramp):
     """ρ(t): 0 before onset, the linear build-up over ``ramp`` seconds, then 1.
 
@@ -324,7 +324,7 @@ def fault_fraction_value(t, onset, ramp):
 _F_LAM, _F_BIAS, _F_ON, _F_RAMP, _F_DRIFT, _F_STUCK, _F_WIN, _F_DUTY, _F_SEED, _F_LIMIT = range(10)
 
 
-@kernel
+@inline_kernel
 def _unstuck_thrust(t, i, ui, p, m):
     """Λᵢ(t) sat(uᵢ) + Δuᵢ(t) for thruster i."""
     onset = p[_F_ON * m + i]
@@ -341,7 +341,7 @@ def _unstuck_thrust(t, i, ui, p, m):
     return lam * min(max(ui, -limit), limit) + bias
 
 
-@kernel
+@inline_kernel
 def _fault_outputs(t, x, u, p, y, stateful):
     m = u.size - 3
     jt = 10 * m
