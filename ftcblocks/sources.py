@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector, timebase_dt
-from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
 from .signals import signal_names
 
 __all__ = [
@@ -67,7 +67,7 @@ def _check_derivative(
 HARMONIC_FIELDS = ("offset", "cos", "sin", "frequency", "phase")
 
 
-@kernel
+@inline_kernel
 def harmonic_terms(t, offset, a, b, w, phase):
     """(s, ṡ, s̈) of s = offset + a cos(ωt + φ) + b sin(ωt + φ) on one axis (scalars).
 
@@ -82,11 +82,15 @@ def harmonic_terms(t, offset, a, b, w, phase):
     phase : float
         Phase φ [rad].
     """
-    c, s = math.cos(w * t + phase), math.sin(w * t + phase)
+    arg = w * t + phase
+    if arg == 0.0:  # a constant axis (ω = φ = 0): the exact values, without the calls
+        c, s = 1.0, arg
+    else:
+        c, s = math.cos(arg), math.sin(arg)
     return offset + a * c + b * s, w * (-a * s + b * c), -w * w * (a * c + b * s)
 
 
-@kernel
+@inline_kernel
 def _harmonic_into(t, p, out, derivatives):
     # out = (s, ṡ, s̈) per axis for derivatives = 3, (s,) for 1; p = offset, a, b, ω, φ.
     for i in range(3):
