@@ -437,7 +437,8 @@ def plant_update(t, x, u, p, xn, info):
 @kernel
 def plant_output(t, x, u, p, y, info):
     """The plant outputs its state (χ₁, χ₂)."""
-    y[:] = x
+    for i in range(6):  # elementwise: a slice copy would check for overlap and allocate
+        y[i] = x[i]
     return OK
 
 
