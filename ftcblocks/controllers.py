@@ -58,11 +58,12 @@ from .performance import (
     PERF_UPPER,
     PerformanceFunction,
     band_edges,
+    decay_factors,
     eta_inverse_rate_value,
     eta_inverse_value,
     m_inverse,
     performance_params,
-    phi_terms,
+    phi_terms_of,
 )
 from .plant import PlantModel, attitude_f_terms, model_params
 from .signals import signal_names
@@ -176,13 +177,14 @@ def _thrust(a0, a1, a2, p, model, y):
 
 
 @inline_kernel
-def _ppb_axis(t, u, p, i, f, info):
+def _ppb_axis(decay_factor, u, p, i, f, info):
     """(status, the axis's acceleration term) of the PPB law; BOUND_LOST outside the band."""
     e = u[i] - u[9 + i]
     lower, upper = p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i]
-    phi, phi_dot, phi_ddot = phi_terms(
-        t, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i], p[_P_PERF + PERF_DELTA + i]
-    )
+    phi, phi_dot, phi_ddot = phi_terms_of(
+        decay_factor, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i],
+        p[_P_PERF + PERF_DELTA + i],
+    )  # fmt: skip
     lo, hi = band_edges(phi, lower, upper)
     if not (e > lo and e < hi):
         info[0] = i
@@ -215,13 +217,15 @@ def ppb_output(t, x, u, p, y, info):
     output is written (axes in order, so ``info`` names the first one outside).
     """
     f0, f1, f2 = _nominal_drift(u, p, _MODEL_PPB)
-    code, a0 = _ppb_axis(t, u, p, 0, f0, info)
+    delta = _P_PERF + PERF_DELTA
+    e0, e1, e2 = decay_factors(t, p[delta], p[delta + 1], p[delta + 2])
+    code, a0 = _ppb_axis(e0, u, p, 0, f0, info)
     if code != OK:
         return code
-    code, a1 = _ppb_axis(t, u, p, 1, f1, info)
+    code, a1 = _ppb_axis(e1, u, p, 1, f1, info)
     if code != OK:
         return code
-    code, a2 = _ppb_axis(t, u, p, 2, f2, info)
+    code, a2 = _ppb_axis(e2, u, p, 2, f2, info)
     if code != OK:
         return code
     _thrust(a0, a1, a2, p, _MODEL_PPB, y)

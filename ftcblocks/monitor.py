@@ -20,8 +20,9 @@ from .performance import (
     PERF_UPPER,
     PerformanceFunction,
     band_edges,
+    decay_factors,
     performance_params,
-    phi_terms,
+    phi_terms_of,
 )
 from .signals import signal_names
 
@@ -31,8 +32,9 @@ __all__ = ["tracking_monitor", "monitor_output"]
 @kernel
 def monitor_output(t, x, u, p, y, info):
     """Monitor kernel: y = (e, φ, −ϕ̲φ, ϕ̄φ) from u = (χ₁, y_d)."""
+    factors = decay_factors(t, p[PERF_DELTA], p[PERF_DELTA + 1], p[PERF_DELTA + 2])
     for i in range(3):
-        phi = phi_terms(t, p[PERF_PHI0 + i], p[PERF_PHI_INF + i], p[PERF_DELTA + i])[0]
+        phi = phi_terms_of(factors[i], p[PERF_PHI0 + i], p[PERF_PHI_INF + i], p[PERF_DELTA + i])[0]
         lo, hi = band_edges(phi, p[PERF_LOWER + i], p[PERF_UPPER + i])
         y[i] = u[i] - u[3 + i]
         y[3 + i] = phi

@@ -37,6 +37,8 @@ __all__ = [
     "PerformanceFunction",
     "performance_params",
     "phi_terms",
+    "phi_terms_of",
+    "decay_factors",
     "band_edges",
     "m_transform",
     "m_inverse",
@@ -212,8 +214,47 @@ def phi_terms(t, phi0, phi_inf, delta):
     phi0, phi_inf, delta : float
         Initial bound, steady bound, decay rate.
     """
-    decay = (phi0 - phi_inf) * math.exp(-delta * t)
+    return phi_terms_of(math.exp(-delta * t), phi0, phi_inf, delta)
+
+
+@inline_kernel
+def phi_terms_of(decay_factor, phi0, phi_inf, delta):
+    """(φ, φ̇, φ̈) given e^{−δt} (scalars): :func:`phi_terms` with the exponential supplied.
+
+    Parameters
+    ----------
+    decay_factor : float
+        e^{−δt}.
+    phi0, phi_inf, delta : float
+        Initial bound, steady bound, decay rate.
+    """
+    decay = (phi0 - phi_inf) * decay_factor
     return decay + phi_inf, -delta * decay, delta * delta * decay
+
+
+@inline_kernel
+def decay_factors(t, delta0, delta1, delta2):
+    """e^{−δᵢt} on the three axes, the exponential computed once when the rates are equal.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    delta0, delta1, delta2 : float
+        Decay rates of the three axes.
+    """
+    f0 = math.exp(-delta0 * t)
+    if delta1 == delta0:
+        f1 = f0
+    else:
+        f1 = math.exp(-delta1 * t)
+    if delta2 == delta0:
+        f2 = f0
+    elif delta2 == delta1:
+        f2 = f1
+    else:
+        f2 = math.exp(-delta2 * t)
+    return f0, f1, f2
 
 
 @inline_kernel

@@ -1,5 +1,7 @@
 """Tests of ftcblocks.performance: the transformation and its derivatives."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -8,11 +10,14 @@ from numpy.testing import assert_allclose
 
 from ftcblocks.performance import (
     PerformanceFunction,
+    decay_factors,
     eta,
     eta_inverse,
     eta_inverse_rate,
     inverse_transform,
     performance_function,
+    phi_terms,
+    phi_terms_of,
     transform,
 )
 
@@ -148,3 +153,15 @@ def test_params_use_the_one_bound_namespace():
     assert set(PerformanceFunction().params()) == {
         f"performance.{k}" for k in ("phi0", "phi_inf", "delta", "lower", "upper")
     }
+
+
+@pytest.mark.parametrize(
+    "deltas", [(0.2, 0.2, 0.2), (0.2, 0.5, 0.2), (0.2, 0.5, 0.5), (0.1, 0.2, 0.3)]
+)
+def test_decay_factors_equal_the_exponentials(deltas):
+    t = 1.7
+    factors = decay_factors(t, *deltas)
+    # Shared exponentials must be the very same values (exact), not approximations.
+    assert factors == tuple(math.exp(-d * t) for d in deltas)
+    for factor, delta in zip(factors, deltas, strict=True):
+        assert phi_terms_of(factor, 2.9, 0.1, delta) == phi_terms(t, 2.9, 0.1, delta)
