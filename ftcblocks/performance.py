@@ -30,13 +30,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector
-from .kernels import Param, kernel
+from .kernels import Param, inline_kernel
 
 __all__ = [
     "PERFORMANCE_PREFIX",
     "PerformanceFunction",
     "performance_params",
     "phi_terms",
+    "phi_terms_of",
+    "decay_factors",
     "band_edges",
     "m_transform",
     "m_inverse",
@@ -201,7 +203,7 @@ PERF_PHI0, PERF_PHI_INF, PERF_DELTA, PERF_LOWER, PERF_UPPER, PERF_SIZE = 0, 3, 6
 # --- the formulas, each written once (compiled scalars) ----------------------------------
 
 
-@kernel
+@inline_kernel
 def phi_terms(t, phi0, phi_inf, delta):
     """(φ, φ̇, φ̈) at ``t`` of φ = (φ₀ − φ∞) e^{−δt} + φ∞ (scalars).
 
@@ -212,11 +214,50 @@ def phi_terms(t, phi0, phi_inf, delta):
     phi0, phi_inf, delta : float
         Initial bound, steady bound, decay rate.
     """
-    decay = (phi0 - phi_inf) * math.exp(-delta * t)
+    return phi_terms_of(math.exp(-delta * t), phi0, phi_inf, delta)
+
+
+@inline_kernel
+def phi_terms_of(decay_factor, phi0, phi_inf, delta):
+    """(φ, φ̇, φ̈) given e^{−δt} (scalars): :func:`phi_terms` with the exponential supplied.
+
+    Parameters
+    ----------
+    decay_factor : float
+        e^{−δt}.
+    phi0, phi_inf, delta : float
+        Initial bound, steady bound, decay rate.
+    """
+    decay = (phi0 - phi_inf) * decay_factor
     return decay + phi_inf, -delta * decay, delta * delta * decay
 
 
-@kernel
+@inline_kernel
+def decay_factors(t, delta0, delta1, delta2):
+    """e^{−δᵢt} on the three axes, the exponential computed once when the rates are equal.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    delta0, delta1, delta2 : float
+        Decay rates of the three axes.
+    """
+    f0 = math.exp(-delta0 * t)
+    if delta1 == delta0:
+        f1 = f0
+    else:
+        f1 = math.exp(-delta1 * t)
+    if delta2 == delta0:
+        f2 = f0
+    elif delta2 == delta1:
+        f2 = f1
+    else:
+        f2 = math.exp(-delta2 * t)
+    return f0, f1, f2
+
+
+@inline_kernel
 def band_edges(phi, lower, upper):
     """The band (−ϕ̲φ, ϕ̄φ) on the tracking error (scalars).
 
@@ -230,7 +271,7 @@ def band_edges(phi, lower, upper):
     return -lower * phi, upper * phi
 
 
-@kernel
+@inline_kernel
 def m_transform(gamma, lower, upper):
     """M(γ), mapping ℝ onto (−ϕ̲, ϕ̄); M(0) = 0 (scalars).
 
@@ -249,7 +290,7 @@ def m_transform(gamma, lower, upper):
     return (upper * e2 - lower) / (e2 + 1.0)
 
 
-@kernel
+@inline_kernel
 def m_inverse(beta, lower, upper):
     """γ = M⁻¹(β) = ½ ln(ϕ̄β + ϕ̄ϕ̲) − ½ ln(ϕ̄ϕ̲ − ϕ̲β), for −ϕ̲ < β < ϕ̄ (NaN outside).
 
@@ -267,7 +308,7 @@ def m_inverse(beta, lower, upper):
     return 0.5 * math.log(a) - 0.5 * math.log(b)
 
 
-@kernel
+@inline_kernel
 def eta_value(beta, phi, lower, upper):
     """η = (ϕ̲ + ϕ̄) / (2φ(β + ϕ̲)(ϕ̄ − β)) (scalars).
 
@@ -283,7 +324,7 @@ def eta_value(beta, phi, lower, upper):
     return (lower + upper) / (2.0 * phi * (beta + lower) * (upper - beta))
 
 
-@kernel
+@inline_kernel
 def eta_inverse_value(e, phi, lower, upper):
     """h = η⁻¹ = 2(e + ϕ̲φ)(ϕ̄φ − e) / ((ϕ̲ + ϕ̄)φ), finite at and beyond the bound.
 
@@ -299,7 +340,7 @@ def eta_inverse_value(e, phi, lower, upper):
     return 2.0 * (e + lower * phi) * (upper * phi - e) / ((lower + upper) * phi)
 
 
-@kernel
+@inline_kernel
 def eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h):
     """ḣ, the time derivative of η⁻¹ (spec §5), given h = η⁻¹ at the same point.
 
