@@ -2,33 +2,13 @@
 
 from __future__ import annotations
 
-import time
-from pathlib import Path
+import re
 
-import pytest
-
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-
-NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "03_linear_margins.ipynb"
+from _notebooks import execute_notebook
 
 
 def test_notebook_03_runs_clean():
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    start = time.perf_counter()
-    nbclient.NotebookClient(
-        nb,
-        timeout=180,
-        kernel_name="python3",
-        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
-    ).execute()
-    elapsed = time.perf_counter() - start
-    errors = [
-        out
-        for cell in nb.cells
-        if cell.cell_type == "code"
-        for out in cell.get("outputs", [])
-        if out.get("output_type") == "error"
-    ]
-    assert not errors
-    assert elapsed < 120, f"notebook took {elapsed:.0f} s (budget 90 s)"
+    text = execute_notebook("03_linear_margins.ipynb")
+    # The trimmed paper loop the notebook analyses is stable (its printed rightmost pole).
+    pole = float(re.search(r"max Re\(closed-loop pole\) = (\S+)", text).group(1))
+    assert pole < 0
