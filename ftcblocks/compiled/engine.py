@@ -262,8 +262,10 @@ class _Status:
 def _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress, runner):
     nrec = (T.size + every - 1) // every
     B = X0.shape[0]
-    out = np.full((nrec, keep.size, B), np.nan)
-    states = np.full((nrec, cd.plan.nstates, B) if keep_states else (0, 0, 0), np.nan)
+    # Every sample is written by the run (NaN from a failure on), so no pre-fill: for one
+    # run of the paper's loop the states alone are ~20 MB, touched twice by a fill.
+    out = np.empty((nrec, keep.size, B))
+    states = np.empty((nrec, cd.plan.nstates, B) if keep_states else (0, 0, 0))
     run = cd.module.run_sampled
     bar = _progress(B, progress, "simulate_batch")
     # Blocks of runs only to move the progress bar: runs are independent.
