@@ -83,14 +83,26 @@ def diagonal_gain(value: ArrayLike, n: int, name: str) -> np.ndarray:
     return as_vector(arr, n, name, positive=True)
 
 
-def step_count(duration: float, h: float, name: str) -> int:
-    """Return ``duration / h`` as an int, or raise if it is not a whole number of steps."""
+def step_count(duration: float, h: float, name: str, *, minimum: int = 1) -> int:
+    """Return ``duration / h`` as an int, or raise if it is not a whole number of steps.
+
+    Parameters
+    ----------
+    duration : float
+        A duration [s] (a learning interval, a delay).
+    h : float
+        The step [s].
+    name : str
+        Name used in the error message.
+    minimum : int, optional
+        Fewest steps allowed (0 lets a delay channel pass through).
+    """
     ratio = duration / h
     count = int(round(ratio))
-    if count < 1 or abs(ratio - count) > 1e-9 * max(1.0, ratio):
+    if count < minimum or abs(ratio - count) > 1e-9 * max(1.0, ratio):
         raise ValueError(
             f"{name} = {duration!r} s must be a whole multiple of the step h = {h!r} s "
-            f"(ratio {ratio:.6g}); choose h = {name}/N for an integer N >= 1"
+            f"(ratio {ratio:.6g}); choose h = {name}/N for an integer N >= {max(minimum, 1)}"
         )
     return count
 

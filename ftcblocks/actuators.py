@@ -24,7 +24,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_integer, as_vector, timebase_dt
+from ._validation import as_integer, as_vector, step_count, timebase_dt
 from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
 from .observers import pade_realization
 from .signals import signal_names
@@ -324,14 +324,9 @@ def delay_steps(delay: ArrayLike, h: float, n: int) -> np.ndarray:
         Number of channels.
     """
     delay = as_vector(delay, n, "delay", nonnegative=True)
-    steps = np.rint(delay / h)
-    bad = np.abs(delay / h - steps) > 1e-9 * np.maximum(1.0, steps)
-    if np.any(bad):
-        raise ValueError(
-            f"a sampled delay must be a whole number of samples h = {h!r} s; got {delay} s "
-            f"(choose multiples of h, or give steps=)"
-        )
-    return steps.astype(int)
+    return np.array(
+        [step_count(d, h, f"delay[{i}]", minimum=0) for i, d in enumerate(delay)], dtype=int
+    )
 
 
 def transport_delay(

@@ -48,6 +48,7 @@ __all__ = [
     "attitude_plant",
     "model_params",
     "rk4_step",
+    "plant_integration",
 ]
 
 #: Default thruster matrix J (3×4), spec §2 [G]: the copy kept only magnitudes; signs chosen so
@@ -442,6 +443,36 @@ def plant_output(t, x, u, p, y, info):
     return OK
 
 
+def plant_integration(
+    timebase: str, h: float | None, substeps: int, divergence_limit: float
+) -> tuple[bool, float | None, int, float]:
+    """Checked integration settings of a plant block: (sampled, h, substeps, limit).
+
+    Parameters
+    ----------
+    timebase : {'continuous', 'sampled'}
+        Timebase of the block.
+    h : float or None
+        Sample time [s], required for ``'sampled'``.
+    substeps : int
+        RK4 sub-steps per sample (sampled timebase).
+    divergence_limit : float
+        Largest state magnitude before the run stops (``inf`` disables the check).
+    """
+    if timebase not in ("continuous", "sampled"):
+        raise ValueError(f"timebase must be 'continuous' or 'sampled'; got {timebase!r}")
+    sampled = timebase == "sampled"
+    if sampled:
+        if h is None:
+            raise ValueError("a sampled plant needs the sample time h > 0 [s]")
+        h = as_positive_scalar(h, "h")
+    substeps = as_integer(substeps, "substeps")
+    limit = float(divergence_limit)
+    if not limit > 0:
+        raise ValueError(f"divergence_limit must be > 0 (inf disables it); got {limit!r}")
+    return sampled, h, substeps, limit
+
+
 def attitude_plant(
     model: PlantModel | None = None,
     *,
@@ -480,17 +511,7 @@ def attitude_plant(
     """
     model = PlantModel() if model is None else model
     m = model.n_thrusters
-    if timebase not in ("continuous", "sampled"):
-        raise ValueError(f"timebase must be 'continuous' or 'sampled'; got {timebase!r}")
-    sampled = timebase == "sampled"
-    if sampled:
-        if h is None:
-            raise ValueError("a sampled plant needs the sample time h > 0 [s]")
-        h = as_positive_scalar(h, "h")
-    substeps = as_integer(substeps, "substeps")
-    limit = float(divergence_limit)
-    if not limit > 0:
-        raise ValueError(f"divergence_limit must be > 0 (inf disables it); got {limit!r}")
+    sampled, h, substeps, limit = plant_integration(timebase, h, substeps, divergence_limit)
     layout = ParamLayout(
         [
             Param(f"{name}.k", (3,)),

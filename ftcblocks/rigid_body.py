@@ -43,13 +43,13 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_integer, as_positive_scalar
 from .kernels import DIVERGED, OK, Kernel, Param, ParamLayout, kernel, kernel_system
 from .plant import (
     DEFAULT_THRUSTER_MATRIX,
     PAPER_OMEGA0,
     PlantModel,
     check_state,
+    plant_integration,
     validate_thruster_matrix,
 )
 from .signals import signal_names
@@ -435,17 +435,7 @@ def rigid_body_plant(
     """
     model = RigidBodyModel() if model is None else model
     m = model.n_thrusters
-    if timebase not in ("continuous", "sampled"):
-        raise ValueError(f"timebase must be 'continuous' or 'sampled'; got {timebase!r}")
-    sampled = timebase == "sampled"
-    if sampled:
-        if h is None:
-            raise ValueError("a sampled plant needs the sample time h > 0 [s]")
-        h = as_positive_scalar(h, "h")
-    substeps = as_integer(substeps, "substeps")
-    limit = float(divergence_limit)
-    if not limit > 0:
-        raise ValueError(f"divergence_limit must be > 0 (inf disables it); got {limit!r}")
+    sampled, h, substeps, limit = plant_integration(timebase, h, substeps, divergence_limit)
     key = f"{name}.inertia"
     layout = ParamLayout(
         [

@@ -86,7 +86,7 @@ def test_sampled_delay_is_a_shifted_input():
 
 def test_delay_seconds_must_be_whole_samples():
     assert list(delay_steps([0.0, 0.002, 0.005], H, 3)) == [0, 2, 5]
-    with pytest.raises(ValueError, match="whole number of samples"):
+    with pytest.raises(ValueError, match="whole multiple of the step"):
         transport_delay(0.0015, h=H)
     with pytest.raises(ValueError, match="exactly one"):
         transport_delay(0.002, steps=2)
