@@ -50,7 +50,7 @@ from limit import PAPER, simulate_limit, simulate_limit_batch  # noqa: E402
 
 from ftcblocks.compiled import compile_diagram  # noqa: E402
 from ftcblocks.fastsim import simulate_fast  # noqa: E402
-from ftcblocks.loop import paper_loop  # noqa: E402
+from ftcblocks.paper import paper_loop  # noqa: E402
 from ftcblocks.simulate import simulate, simulate_batch  # noqa: E402
 
 RTOL, ATOL = 1e-6, 1e-8
@@ -192,7 +192,7 @@ def bench_continuous(t_final, repeats, control_horizon):
 _PROBE = """
 import time
 start = time.perf_counter()
-from ftcblocks.loop import paper_loop
+from ftcblocks.paper import paper_loop
 from ftcblocks.simulate import simulate
 loop = paper_loop({kw})
 imported = time.perf_counter()

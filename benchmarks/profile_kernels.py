@@ -34,7 +34,7 @@ sys.path[:0] = [str(HERE.parent), str(HERE)]
 from limit import simulate_limit  # noqa: E402
 
 from ftcblocks.compiled import compile_diagram  # noqa: E402
-from ftcblocks.loop import paper_loop  # noqa: E402
+from ftcblocks.paper import paper_loop  # noqa: E402
 from ftcblocks.simulate import simulate  # noqa: E402
 
 

@@ -57,7 +57,7 @@ def missing_names(documented: Iterable[str], package: str = "ftcblocks") -> list
     Parameters
     ----------
     documented : iterable of str
-        Fully qualified names the docs describe (``'ftcblocks.loop.paper_loop'``).
+        Fully qualified names the docs describe (``'ftcblocks.paper.paper_loop'``).
     package : str, optional
         Package to check.
     """

@@ -24,7 +24,7 @@ __version__ = "0.1.0"
 #: ``tests/test_namespace.py`` instead of failing a user at first use.
 _NAMES: dict[str, str] = {
     # assembly
-    "paper_loop": "ftcblocks.loop",
+    "paper_loop": "ftcblocks.paper",
     "closed_loop": "ftcblocks.loop",
     "tracking_monitor": "ftcblocks.monitor",
     "loop_initial_state": "ftcblocks.loop",

@@ -626,7 +626,7 @@ def simulate_batch(
     Parameters
     ----------
     loop : InterconnectedSystem
-        A diagram from :func:`control.interconnect` (e.g. :func:`~ftcblocks.loop.paper_loop`).
+        A diagram from :func:`control.interconnect` (e.g. :func:`~ftcblocks.paper.paper_loop`).
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
     params_batch : dict or sequence of dict, optional

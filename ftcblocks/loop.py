@@ -27,40 +27,23 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import TIMEBASES
-from .controllers import ControllerGains, backstepping_controller, ppb_controller
-from .faults import actuator_fault
-from .monitor import tracking_monitor
-from .observers import DEFAULT_PADE_ORDER, learning_observer, observer_initial_state
+from .observers import observer_initial_state
 from .performance import PerformanceFunction
-from .plant import attitude_plant
-from .rigid_body import RigidBodyModel, rigid_body_plant
-from .scenarios import Scenario, get_scenario
-from .sources import disturbance_source, reference_source
+from .scenarios import Scenario
 
 __all__ = [
     "ROLES",
-    "PLANTS",
-    "OBSERVERS",
-    "CONTROLLERS",
     "LOOP_OUTPUTS",
     "Insertion",
     "LoopInfo",
     "Loop",
     "closed_loop",
-    "paper_loop",
     "loop_roles",
     "loop_initial_state",
 ]
 
 #: The roles of the paper's loop, in the order of the loop's state vector.
 ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
-#: Plant variants :func:`paper_loop` builds by name.
-PLANTS = ("paper", "rigid-body")
-#: Observer variants (improved / traditional learning observer).
-OBSERVERS = ("ilo", "tlo")
-#: Controller variants (with / without the prescribed performance bound).
-CONTROLLERS = ("ppb", "backstepping")
 
 #: Signals every paper loop outputs, by base name (length 3 unless thrust: m).  A loop with
 #: extra or inserted blocks outputs these (those present) and then the extra blocks' outputs.
@@ -534,144 +517,22 @@ def loop_initial_state(loop: Loop, chi1_0: ArrayLike, chi2_0: ArrayLike) -> np.n
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
-def _variant(value, valid: tuple, role: str):
-    """(name, None) for a variant name, (None, block) for a block."""
-    if isinstance(value, str):
-        if value not in valid:
-            raise ValueError(f"{role} must be one of {valid} or a block; got {value!r}")
-        return value, None
-    if not isinstance(value, ct.InputOutputSystem):
-        raise ValueError(
-            f"{role} must be one of {valid} or a python-control block; got {type(value).__name__}"
+_MOVED = ("paper_loop", "PLANTS", "OBSERVERS", "CONTROLLERS")
+
+
+def __getattr__(name: str):
+    # The paper's factory lives in ftcblocks.paper; the old import path keeps working for
+    # one release with a warning.
+    if name in _MOVED:
+        import warnings
+
+        from . import paper
+
+        warnings.warn(
+            f"ftcblocks.loop.{name} moved to ftcblocks.paper.{name}; import it from there "
+            "(or from ftcblocks)",
+            DeprecationWarning,
+            stacklevel=2,
         )
-    return None, value
-
-
-def paper_loop(
-    scenario: str | Scenario = "paper",
-    *,
-    plant: str | ct.InputOutputSystem = "paper",
-    fault: ct.InputOutputSystem | None = None,
-    observer: str | ct.InputOutputSystem = "ilo",
-    controller: str | ct.InputOutputSystem = "ppb",
-    reference: ct.InputOutputSystem | None = None,
-    disturbance: ct.InputOutputSystem | None = None,
-    monitor: ct.InputOutputSystem | None = None,
-    timebase: str = "sampled",
-    h: float = 1e-3,
-    pade_order: int = DEFAULT_PADE_ORDER,
-    robust: str | None = None,
-    epsilon: float | None = None,
-    substeps: int = 1,
-    insertions: Sequence[Insertion] = (),
-) -> Loop:
-    """Build the paper's closed loop (or a variant) in one call.
-
-    Every role of :data:`ROLES` is a keyword taking either a variant name or a block of
-    one's own with the same signals.
-
-    Parameters
-    ----------
-    scenario : str or Scenario
-        ``'paper'`` (default), ``'as-printed'``, a variant name of
-        :func:`~ftcblocks.scenarios.scenario_variants`, or a Scenario.
-    plant : {'paper', 'rigid-body'} or block
-        The truth plant: the paper's model f (``'paper'``) or the exact rigid body
-        (:func:`~ftcblocks.rigid_body.rigid_body_plant`, principal inertias, ω₀ and J of the
-        scenario).  The observer and controller keep the paper's model either way.
-    fault : block, optional
-        Fault block (default: the scenario's :func:`~ftcblocks.faults.actuator_fault`).
-    observer : {'ilo', 'tlo'} or block
-        Improved or traditional learning observer.
-    controller : {'ppb', 'backstepping'} or block
-        With or without the prescribed performance bound.
-    reference, disturbance, monitor : block, optional
-        Replacements for the scenario's sources and the tracking monitor.
-    timebase : {'sampled', 'continuous'}
-        Sampled-data model (exact delays, true sgn: the faithful one) or the continuous
-        design model (Padé delays, boundary layer by default).
-    h : float
-        Sample time [s] of the sampled model; Tᵢ must be a whole multiple of it.
-    pade_order : int
-        Padé order of the continuous observer.
-    robust : {'sgn', 'tanh'}, optional
-        Robust term; default ``'sgn'`` sampled, ``'tanh'`` continuous (true sgn makes
-        adaptive solvers crawl).
-    epsilon : float, optional
-        Boundary-layer width (default: the scenario's controller gains, 0.05).
-    substeps : int
-        RK4 sub-steps per sample in the sampled plant.
-    insertions : sequence of Insertion, optional
-        Blocks inserted on named signals (see :meth:`Loop.insert`).
-
-    Returns
-    -------
-    Loop
-        The loop, with ``loop.info.x0`` set from the scenario.
-    """
-    sc = get_scenario(scenario)
-    if timebase not in TIMEBASES:
-        raise ValueError(f"timebase must be one of {TIMEBASES}; got {timebase!r}")
-    sc.performance.check_initial_error(sc.initial_error)
-    hh = h if timebase == "sampled" else None
-    kw = dict(timebase=timebase, h=hh)
-    plant_name, plant_block = _variant(plant, PLANTS, "plant")
-    obs_name, obs_block = _variant(observer, OBSERVERS, "observer")
-    ctrl_name, ctrl_block = _variant(controller, CONTROLLERS, "controller")
-    for role, value in (("fault", fault), ("reference", reference),
-                        ("disturbance", disturbance), ("monitor", monitor)):  # fmt: skip
-        if value is not None and not isinstance(value, ct.InputOutputSystem):
-            raise ValueError(f"{role} must be a python-control block; got {type(value).__name__}")
-    cg = sc.controller_gains
-    robust = robust or ("sgn" if timebase == "sampled" else "tanh")
-    cg = ControllerGains(
-        cg.lambda1, cg.lambda2, cg.nu, robust, cg.epsilon if epsilon is None else epsilon
-    )
-    if plant_block is None:
-        if plant_name == "paper":
-            plant_block = attitude_plant(sc.plant, substeps=substeps, **kw)
-        else:
-            model = RigidBodyModel.from_plant_model(sc.plant)
-            plant_block = rigid_body_plant(model, substeps=substeps, **kw)
-    if obs_block is None:
-        gains = sc.observer_gains if obs_name == "ilo" else sc.observer_gains.traditional()
-        obs_block = learning_observer(
-            gains, plant=sc.plant, pade_order=pade_order, timebase=timebase, h=hh
-        )
-    if ctrl_block is None:
-        ctrl_block = (
-            ppb_controller(sc.performance, cg, plant=sc.plant, **kw)
-            if ctrl_name == "ppb"
-            else backstepping_controller(cg, plant=sc.plant, **kw)
-        )
-    parts = dict(
-        plant=plant_block,
-        fault=fault or actuator_fault(sc.fault, J=sc.plant.J, **kw),
-        observer=obs_block,
-        controller=ctrl_block,
-        reference=reference or reference_source(sc.reference, **kw),
-        disturbance=disturbance or disturbance_source(sc.disturbance, **kw),
-        monitor=monitor or tracking_monitor(sc.performance, **kw),
-    )
-    labels = dict(
-        scenario=sc.name,
-        plant=plant_name or plant_block.name,
-        observer=obs_name or obs_block.name,
-        controller=ctrl_name or ctrl_block.name,
-        timebase=timebase,
-        h=hh,
-        robust=robust,
-        epsilon=cg.epsilon,
-        pade_order=pade_order if timebase == "continuous" else None,
-    )
-    loop = closed_loop(
-        **parts,
-        insertions=insertions,
-        performance=sc.performance,
-        enforces_bound=ctrl_name == "ppb",
-        name=f"{sc.name}-{labels['observer']}-{labels['controller']}-{timebase}",
-        scenario=sc,
-        labels=labels,
-    )
-    loop.info.x0 = loop_initial_state(loop, sc.chi1_0, sc.chi2_0)
-    return loop
+        return getattr(paper, name)
+    raise AttributeError(f"module 'ftcblocks.loop' has no attribute {name!r}")

@@ -60,7 +60,7 @@ def simulate(
     Parameters
     ----------
     loop : InterconnectedSystem
-        A loop from :func:`~ftcblocks.loop.paper_loop` or :func:`~ftcblocks.loop.closed_loop`.
+        A loop from :func:`~ftcblocks.paper.paper_loop` or :func:`~ftcblocks.loop.closed_loop`.
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
     x0 : ndarray, optional

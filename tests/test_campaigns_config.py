@@ -142,7 +142,7 @@ def test_factory_outside_the_package_is_refused():
     """A file's factory name never imports (runs) a module outside the library."""
     with pytest.raises(ValueError, match="only name a builder of the ftcblocks package"):
         resolve_factory("os:system")
-    assert resolve_factory("ftcblocks.loop:paper_loop").__name__ == "paper_loop"
+    assert resolve_factory("ftcblocks.paper:paper_loop").__name__ == "paper_loop"
 
 
 def test_factory_that_cannot_be_imported():

@@ -27,7 +27,7 @@ from ftcblocks.campaigns import (
 from ftcblocks.campaigns.runner import run_chunk
 from ftcblocks.campaigns.summary import run_metrics
 from ftcblocks.fastsim import simulate_batch
-from ftcblocks.loop import paper_loop
+from ftcblocks.paper import paper_loop
 
 H = 1e-3
 

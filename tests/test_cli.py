@@ -14,8 +14,8 @@ from numpy.testing import assert_allclose
 
 import ftcblocks
 from ftcblocks.cli import main
-from ftcblocks.loop import paper_loop
 from ftcblocks.overrides import parse_overrides
+from ftcblocks.paper import paper_loop
 
 ROOT = Path(__file__).resolve().parents[1]
 

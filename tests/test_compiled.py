@@ -398,7 +398,7 @@ def _limit_module():
 def test_engine_equals_the_hand_written_limit():
     # benchmarks/limit.py writes the paper's sampled loop (ILO + PPB) from the spec as one
     # numba loop, independently of the library: an oracle for the whole diagram.
-    from ftcblocks.loop import paper_loop
+    from ftcblocks.paper import paper_loop
 
     limit = _limit_module()
     loop = paper_loop()
@@ -462,7 +462,7 @@ def _driver(labels, dt):
 
 
 def _alone(role, timebase):
-    from ftcblocks.loop import paper_loop
+    from ftcblocks.paper import paper_loop
 
     loop = paper_loop(timebase=timebase)
     block = loop.ftc.blocks[role]
@@ -513,7 +513,7 @@ def _variants():
 @pytest.mark.parametrize("controller", ["ppb", "backstepping"])
 @pytest.mark.parametrize("observer", ["ilo", "tlo"])
 def test_paper_loops_every_variant_sampled(observer, controller):
-    from ftcblocks.loop import paper_loop
+    from ftcblocks.paper import paper_loop
 
     for variant in _variants():
         loop = paper_loop(variant, observer=observer, controller=controller)
@@ -527,7 +527,7 @@ def test_paper_loops_every_variant_sampled(observer, controller):
 @pytest.mark.parametrize("controller", ["ppb", "backstepping"])
 @pytest.mark.parametrize("observer", ["ilo", "tlo"])
 def test_paper_loops_continuous(observer, controller):
-    from ftcblocks.loop import paper_loop
+    from ftcblocks.paper import paper_loop
 
     loop = paper_loop(observer=observer, controller=controller, timebase="continuous")
     ref = _control(loop, 0.05, x0=loop.ftc.x0)
@@ -539,7 +539,7 @@ def test_paper_loops_continuous(observer, controller):
 def test_paper_batch_over_J_and_inertia_equals_single_runs():
     # The dispersions the studies need: true J misaligned per run (the model keeps the
     # nominal J), inertia ratios and fault magnitudes; each batch run = its single run.
-    from ftcblocks.loop import paper_loop
+    from ftcblocks.paper import paper_loop
 
     loop = paper_loop()
     J = np.asarray(loop.params["plant.J"], float)

@@ -36,9 +36,9 @@ def test_every_documented_module_exists():
 
 def test_the_check_sees_a_missing_name():
     documented = COVERAGE.documented_in_rst(DOCS.glob("*.rst"))
-    documented.discard("ftcblocks.loop.paper_loop")
+    documented.discard("ftcblocks.paper.paper_loop")
     # Also documented as the same object nowhere else: the check must report it.
-    assert "ftcblocks.loop.paper_loop" in COVERAGE.missing_names(documented)
+    assert "ftcblocks.paper.paper_loop" in COVERAGE.missing_names(documented)
 
 
 def test_undocumented_data_is_not_counted(tmp_path):

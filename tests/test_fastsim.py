@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose
 from ftcblocks.errors import BoundViolationError
 from ftcblocks.fastsim import get_flat, simulate_batch, simulate_fast
 from ftcblocks.flatten import flatten
-from ftcblocks.loop import paper_loop
+from ftcblocks.paper import paper_loop
 from ftcblocks.simulate import simulate
 
 RTOL, ATOL = 1e-6, 1e-8

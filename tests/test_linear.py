@@ -22,7 +22,7 @@ from ftcblocks.linear import (
 )
 from ftcblocks.linear.openings import signal_value
 from ftcblocks.linear.trim import find_equilibrium
-from ftcblocks.loop import paper_loop
+from ftcblocks.paper import paper_loop
 from ftcblocks.plant import attitude_f, attitude_plant
 from ftcblocks.studies.paper_linear import steady_loop
 

@@ -21,7 +21,7 @@ from ftcblocks.linear import (
     simulate_perturbation,
     trim_loop,
 )
-from ftcblocks.loop import paper_loop
+from ftcblocks.paper import paper_loop
 from ftcblocks.studies.paper_linear import steady_loop
 
 H = 1e-3

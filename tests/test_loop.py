@@ -15,9 +15,9 @@ from ftcblocks.loop import (
     LoopInfo,
     closed_loop,
     loop_roles,
-    paper_loop,
 )
 from ftcblocks.observers import LearningObserverGains, learning_observer
+from ftcblocks.paper import paper_loop
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.scenarios import paper_scenario
 from ftcblocks.simulate import simulate, trajectory_frame

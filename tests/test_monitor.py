@@ -7,9 +7,10 @@ from numpy.testing import assert_allclose
 from ftcblocks.controllers import ppb_controller
 from ftcblocks.fastsim import simulate_batch, simulate_fast
 from ftcblocks.faults import actuator_fault
-from ftcblocks.loop import closed_loop, loop_initial_state, paper_loop
+from ftcblocks.loop import closed_loop, loop_initial_state
 from ftcblocks.monitor import tracking_monitor
 from ftcblocks.observers import learning_observer
+from ftcblocks.paper import paper_loop
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, attitude_plant
 from ftcblocks.simulate import simulate

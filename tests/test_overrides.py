@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from ftcblocks.loop import paper_loop
 from ftcblocks.overrides import loop_parameters, parse_overrides, parse_value
+from ftcblocks.paper import paper_loop
 
 KNOWN = {"fault.bias": np.zeros(4), "controller.nu": 0.5, "plant.J": np.zeros((3, 4))}
 

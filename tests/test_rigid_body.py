@@ -214,7 +214,7 @@ def test_gimbal_lock_is_reported_not_nan():
 
 
 def test_paper_loop_accepts_the_rigid_body():
-    from ftcblocks.loop import paper_loop
+    from ftcblocks.paper import paper_loop
     from ftcblocks.simulate import simulate
 
     loop = paper_loop(plant="rigid-body")
@@ -248,7 +248,7 @@ def test_rigid_body_loop_trims_and_linearizes(attitude, stable):
     at the paper's reference (φ_d = 1.8 rad, where E(χ₁) turns the pitch and yaw commands by
     ~100° from what the paper's model assumes) the linearized loop is unstable."""
     from ftcblocks.linear import loop_transfers, trim_loop
-    from ftcblocks.loop import paper_loop
+    from ftcblocks.paper import paper_loop
     from ftcblocks.studies.paper_linear import steady_scenario
 
     sc = steady_scenario("paper", attitude=attitude)

@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks.errors import SimulationDivergedError
-from ftcblocks.loop import paper_loop
+from ftcblocks.paper import paper_loop
 from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_plant
 from ftcblocks.simulate import simulate, time_grid, trajectory_frame
 

@@ -3,7 +3,7 @@
 The schema (every section but ``[loop]`` optional; documented in ``docs/campaigns.rst``)::
 
     [campaign]    name, runs, seed, t_final, chunk_size, engine, output_step
-    [loop]        factory = "module:function" (default ftcblocks.loop:paper_loop); the
+    [loop]        factory = "module:function" (default ftcblocks.paper:paper_loop); the
                   other keys are keyword arguments of the factory
     [[variants]]  name = "...", plus factory keyword arguments (one loop per variant)
     [params]      fixed parameter values common to every run ("key" or "key[i]" = value)
@@ -136,7 +136,7 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     camp = _table(doc, "campaign")
     _check_keys(camp, SECTIONS["campaign"], "[campaign]")
     loop = _table(doc, "loop")
-    factory = loop.pop("factory", "ftcblocks.loop:paper_loop")
+    factory = loop.pop("factory", "ftcblocks.paper:paper_loop")
     variants_doc = doc.get("variants", [])
     if not isinstance(variants_doc, list):
         raise ValueError("variants must be an array of tables ([[variants]])")

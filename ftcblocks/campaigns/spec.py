@@ -154,14 +154,14 @@ def resolve_factory(factory: str | Callable) -> Callable:
         return factory
     if not isinstance(factory, str) or factory.count(":") != 1:
         raise ValueError(
-            f"[loop] factory must be 'module:function' (e.g. 'ftcblocks.loop:paper_loop'); "
+            f"[loop] factory must be 'module:function' (e.g. 'ftcblocks.paper:paper_loop'); "
             f"got {factory!r}"
         )
     module, name = factory.split(":")
     if module != "ftcblocks" and not module.startswith("ftcblocks."):
         raise ValueError(
             f"[loop] factory {factory!r}: a configuration file may only name a builder of the "
-            "ftcblocks package (e.g. 'ftcblocks.loop:paper_loop'); pass your own factory as a "
+            "ftcblocks package (e.g. 'ftcblocks.paper:paper_loop'); pass your own factory as a "
             "callable from Python (Campaign(factory=my_builder, ...))"
         )
     try:
@@ -195,7 +195,7 @@ class Campaign:
     ----------
     factory : str or callable
         Builds the loop: ``factory(**factory_kwargs, **variant.kwargs)`` must return an
-        interconnected diagram (e.g. :func:`~ftcblocks.loop.paper_loop`).  A string is
+        interconnected diagram (e.g. :func:`~ftcblocks.paper.paper_loop`).  A string is
         ``'module:function'``.
     factory_kwargs : dict, optional
         Keyword arguments common to every variant.
@@ -225,7 +225,7 @@ class Campaign:
         Campaign name.
     """
 
-    factory: str | Callable = "ftcblocks.loop:paper_loop"
+    factory: str | Callable = "ftcblocks.paper:paper_loop"
     factory_kwargs: dict = field(default_factory=dict)
     variants: tuple = (Variant("base"),)
     params: dict = field(default_factory=dict)

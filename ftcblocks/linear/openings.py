@@ -54,7 +54,7 @@ def loop_signals(loop: ct.InterconnectedSystem) -> dict[str, dict]:
     Parameters
     ----------
     loop : InterconnectedSystem
-        A loop from :func:`~ftcblocks.loop.closed_loop` / :func:`~ftcblocks.loop.paper_loop`.
+        A loop from :func:`~ftcblocks.loop.closed_loop` / :func:`~ftcblocks.paper.paper_loop`.
 
     Returns
     -------

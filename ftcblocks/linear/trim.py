@@ -183,7 +183,7 @@ def require_smooth(loop: ct.InterconnectedSystem, *, timebase: str | None = "con
     Parameters
     ----------
     loop : InterconnectedSystem
-        A loop from :func:`~ftcblocks.loop.paper_loop` (or one with ``loop.ftc.labels``).
+        A loop from :func:`~ftcblocks.paper.paper_loop` (or one with ``loop.ftc.labels``).
     timebase : {'continuous', 'sampled'} or None, optional
         The timebase the caller needs (None: either).
     """

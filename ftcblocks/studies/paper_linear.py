@@ -20,7 +20,7 @@ from ..linear.delays import exact_delay_response
 from ..linear.margins import delay_margins, frequency_grid, margin_table, sampled_frequency_grid
 from ..linear.openings import loop_transfers
 from ..linear.trim import trim_loop
-from ..loop import paper_loop
+from ..paper import paper_loop
 from ..scenarios import Scenario, get_scenario
 from ..sources import DisturbanceSignal, ReferenceSignal
 

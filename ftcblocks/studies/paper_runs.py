@@ -20,7 +20,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from ..errors import SimulationError
-from ..loop import paper_loop
+from ..paper import paper_loop
 from ..runrules import kept_sample_count
 from ..scenarios import scenario_variants
 from ..simulate import simulate, simulate_batch, trajectory_frame
