@@ -29,6 +29,7 @@ import scipy.integrate as integrate
 
 from .errors import BoundViolationError, SimulationDivergedError, SimulationError
 from .flatten import BatchedParams, FlatDiagram, flatten
+from .overrides import check_parameter_keys, parameter_keys
 from .runrules import (
     check_initial_state,
     check_on_violation,
@@ -546,13 +547,14 @@ def prepare_batch(loop, t_final, x0_batch, params, params_batch, n_runs, output_
         if info is None or info.scenario is None:
             raise ValueError("t_final is required for a loop without a scenario")
         t_final = info.scenario.t_final
-    known = set(loop.params)
-    for blk in flat.blocks:
-        known |= set(blk.params)
-        # Keys a kernel reads without a default (model.J falling back to plant.J).
-        kern = getattr(blk.sys, "kernel", None)
-        if kern is not None:
-            known |= set(kern.layout.keys)
+    known = parameter_keys(loop)
+    check_parameter_keys(params or {}, known, source="params")
+    if isinstance(params_batch, Mapping):
+        check_parameter_keys(params_batch, known, source="params_batch")
+    elif isinstance(params_batch, Sequence) and not isinstance(params_batch, str):
+        for b, run in enumerate(params_batch):
+            if isinstance(run, Mapping):
+                check_parameter_keys(run, known, source=f"params_batch[{b}]")
     batched, B_params = _as_params_batch(params_batch, {**loop.params, **(params or {})}, known)
     n = loop.nstates
     if x0_batch is None:

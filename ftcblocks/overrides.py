@@ -17,7 +17,89 @@ import numpy as np
 
 from .kernels import kernel_of
 
-__all__ = ["parse_value", "parse_overrides", "loop_parameters"]
+__all__ = [
+    "parse_value",
+    "parse_overrides",
+    "loop_parameters",
+    "parameter_keys",
+    "check_parameter_keys",
+]
+
+
+def _subsystems(loop):
+    """Every block of a diagram, nested diagrams opened (depth first)."""
+    for sys in getattr(loop, "syslist", ()):
+        yield sys
+        if getattr(sys, "syslist", None):
+            yield from _subsystems(sys)
+
+
+def parameter_keys(loop) -> set[str]:
+    """Every parameter key a loop reads: the keys :func:`check_parameter_keys` accepts.
+
+    The loop's python-control ``params``, every block's own ``params`` (nested diagrams
+    included), and the keys the blocks' kernels read only when given (``model.J``, which
+    falls back to ``plant.J``).
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        An assembled loop.
+
+    Returns
+    -------
+    set of str
+        The keys.
+    """
+    keys = set(getattr(loop, "params", {}) or {})
+    for sys in _subsystems(loop):
+        keys |= set(getattr(sys, "params", {}) or {})
+        kern = kernel_of(sys)
+        if kern is not None:
+            keys |= set(kern.layout.keys)
+    return keys
+
+
+def check_parameter_keys(
+    keys: Iterable[str], known, *, source: str = "params", extra: Iterable[str] = ()
+) -> None:
+    """Refuse, before any run, a parameter key the loop does not read.
+
+    The one check of user-given parameter keys: :func:`~ftcblocks.simulate` and
+    :func:`~ftcblocks.simulate.simulate_batch` (``params``, ``params_batch``) on every
+    engine, ``ftcblocks simulate --set``, campaign files (``[params]``, ``[dispersions]``,
+    ``[grid]``) call it; so should any new entry point that takes keys (a tuner, a sweep).
+
+    Parameters
+    ----------
+    keys : iterable of str
+        The keys given (e.g. a ``params`` dict).
+    known : InterconnectedSystem or iterable of str
+        The loop (its :func:`parameter_keys` are allowed), or the allowed keys themselves.
+    source : str, optional
+        Where the keys came from, to start the message with (``'params'``, ``'--set'``,
+        ``'[dispersions]'``, ...).
+    extra : iterable of str, optional
+        Further allowed keys (e.g. a campaign's ``'x0'``).
+
+    Raises
+    ------
+    ValueError
+        For the first unknown key: its name and its close matches (:mod:`difflib`), or
+        the list of known keys when nothing is close.
+    """
+    if hasattr(known, "syslist") or hasattr(known, "nstates"):
+        allowed = parameter_keys(known)
+    else:
+        allowed = set(known)
+    allowed |= set(extra)
+    for key in keys:
+        if not isinstance(key, str):
+            raise ValueError(
+                f"{source}: parameter keys are strings such as 'fault.bias'; got {key!r}"
+            )
+        if key not in allowed:
+            raise ValueError(f"{source}: {_unknown_key_message(key, allowed)}")
 
 
 def loop_parameters(loop) -> dict:
@@ -93,7 +175,8 @@ def parse_overrides(items: Iterable[str], known: Mapping[str, object]) -> dict:
     Parameters
     ----------
     items : iterable of str
-        Each ``'block.name=literal'``; a later item for the same key wins.
+        Each ``'block.name=literal'``; a key given twice is refused (which value was
+        meant cannot be told).
     known : mapping
         The loop's parameters and their current values (``loop.params``): they give the
         allowed keys and each value's shape.
@@ -109,8 +192,9 @@ def parse_overrides(items: Iterable[str], known: Mapping[str, object]) -> dict:
         key = key.strip()
         if not sep or not key:
             raise ValueError(f"--set expects KEY=VALUE (e.g. observer.l1=0.9); got {item!r}")
-        if key not in known:
-            raise ValueError(_unknown_key_message(key, known))
+        check_parameter_keys([key], known, source="--set")
+        if key in out:
+            raise ValueError(f"--set {key} is given twice; give each key once")
         value = parse_value(text, key=key)
         shape = np.shape(known[key])
         if shape == ():

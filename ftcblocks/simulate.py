@@ -18,6 +18,7 @@ import pandas as pd
 from . import compiled, fastsim
 from .errors import SimulationError
 from .fastsim import BatchResult
+from .overrides import check_parameter_keys
 from .runrules import (
     check_initial_state,
     check_on_violation,
@@ -84,7 +85,8 @@ def simulate(
         the :class:`~ftcblocks.errors.SimulationError`; ``'truncate'`` return the response
         up to the last good sample with the error attached as ``response.violation``.
     params : dict, optional
-        Parameter overrides passed to python-control (keys ``'block.name'``).
+        Parameter overrides passed to python-control (keys ``'block.name'``); an unknown
+        key is refused before the run (:func:`~ftcblocks.overrides.check_parameter_keys`).
 
     Returns
     -------
@@ -105,6 +107,7 @@ def simulate(
             raise ValueError("x0 is required for a loop without a default initial state")
         x0 = info.x0
     x0 = check_initial_state(loop, x0)
+    check_parameter_keys(params or {}, loop, source="params")
     if engine in ("compiled", "fast"):
         run_one = compiled.simulate_compiled if engine == "compiled" else fastsim.simulate_fast
         return run_one(

@@ -124,7 +124,7 @@ def test_unknown_parameter_key_is_named_with_the_known_ones():
         (lambda d: d["campaign"].update(runs=3), "not a multiple of the grid's 2 cells"),
         (lambda d: d["campaign"].update(seed=-1), "seed must be an integer >= 0"),
         (lambda d: d["campaign"].update(t_final=0), "t_final must be a number > 0"),
-        (lambda d: d["loop"].update(factory="os.path"), "must be 'module:function'"),
+        (lambda d: d["loop"].update(factory="os.path"), "unknown loop builder 'os.path'.*paper_loop"),
         (lambda d: d["grid"].update(g={"keys": ["fault.bias[0]"]}), "needs both"),
         (lambda d: d["grid"].update(g=["a"]), "non-empty list of numbers"),
         (lambda d: d["variants"].append({"observer": "tlo"}), "needs a name"),
@@ -138,19 +138,36 @@ def test_bad_values(mutate, match):
         campaign_from_dict(doc)
 
 
-def test_factory_outside_the_package_is_refused():
-    """A file's factory name never imports (runs) a module outside the library."""
-    with pytest.raises(ValueError, match="only name a builder of the ftcblocks package"):
-        resolve_factory("os:system")
-    assert resolve_factory("ftcblocks.paper:paper_loop").__name__ == "paper_loop"
+@pytest.mark.parametrize("name", ["os:system", "ftcblocks.cli:main", "ftcblocks.paper:PLANTS", "x"])
+def test_a_name_that_is_not_a_registered_builder_is_refused(name):
+    """A file's factory only selects a registered builder: nothing else is imported or run."""
+    with pytest.raises(ValueError, match=r"unknown loop builder .*registered builder: .*paper_loop"):
+        resolve_factory(name)
 
 
-def test_factory_that_cannot_be_imported():
+@pytest.mark.parametrize(
+    "name", ["paper_loop", "ftcblocks.paper:paper_loop", "ftcblocks.loop:paper_loop"]
+)
+def test_the_registered_name_and_its_old_spellings_select_paper_loop(name):
+    from ftcblocks.paper import paper_loop
+
+    assert resolve_factory(name) is paper_loop
+
+
+def test_a_file_naming_the_cli_is_refused_when_read():
+    """Before: factory = "ftcblocks.cli:main" with argv = [...] ran a CLI command."""
     doc = _doc()
-    doc["loop"]["factory"] = "ftcblocks.loop:no_such_loop"
-    camp = campaign_from_dict(doc)
-    with pytest.raises(ValueError, match="cannot be imported"):
-        camp.build_loop(camp.variants[0])
+    doc["loop"] = {"factory": "ftcblocks.cli:main", "argv": ["simulate", "--out", "x"]}
+    with pytest.raises(ValueError, match=r"\[loop\] factory: unknown loop builder 'ftcblocks.cli:main'"):
+        campaign_from_dict(doc)
+
+
+def test_the_old_spelling_keeps_the_fingerprint_of_a_folder_written_with_it():
+    old = campaign_from_dict({**_doc(), "loop": {"factory": "ftcblocks.paper:paper_loop"}})
+    new = campaign_from_dict({**_doc(), "loop": {"factory": "paper_loop"}})
+    assert old.fingerprint() == new.fingerprint()
+    assert old.describe()["factory"] == "paper_loop"
+    assert len(new.accepted_fingerprints()) == 3  # the name and its two old spellings
 
 
 def test_file_errors(tmp_path):

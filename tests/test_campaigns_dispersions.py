@@ -131,7 +131,7 @@ def test_grid_cells_full_factorial():
 @pytest.mark.parametrize(
     "key, match",
     [
-        ("a.nope", "not a parameter of the loop"),
+        ("a.nope", "dispersed key 'a.nope': unknown parameter 'a.nope'; known keys: a.M, a.v"),
         ("a.v[3]", "index out of range"),
         ("a.v[0, 0]", "index out of range"),
     ],

@@ -3,8 +3,8 @@
 The schema (every section but ``[loop]`` optional; documented in ``docs/campaigns.rst``)::
 
     [campaign]    name, runs, seed, t_final, chunk_size, engine, output_step
-    [loop]        factory = "module:function" (default ftcblocks.paper:paper_loop); the
-                  other keys are keyword arguments of the factory
+    [loop]        factory = a registered builder (ftcblocks.registry; default
+                  "paper_loop"); the other keys are keyword arguments of the factory
     [[variants]]  name = "...", plus factory keyword arguments (one loop per variant)
     [params]      fixed parameter values common to every run ("key" or "key[i]" = value)
     [dispersions] "key" = { dist = "uniform" | "normal" | "truncated_normal" |
@@ -136,7 +136,9 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     camp = _table(doc, "campaign")
     _check_keys(camp, SECTIONS["campaign"], "[campaign]")
     loop = _table(doc, "loop")
-    factory = loop.pop("factory", "ftcblocks.paper:paper_loop")
+    factory = loop.pop("factory", "paper_loop")
+    if not isinstance(factory, str):
+        raise ValueError(f"[loop] factory must be the name of a registered builder; got {factory!r}")
     variants_doc = doc.get("variants", [])
     if not isinstance(variants_doc, list):
         raise ValueError("variants must be an array of tables ([[variants]])")

@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import special
 
+from ..overrides import check_parameter_keys
+
 __all__ = [
     "Distribution",
     "Uniform",
@@ -435,11 +437,7 @@ class Dispersions:
                 )
         seen: dict[tuple, str] = {}
         for key in self.keys():
-            if key.base not in base:
-                raise ValueError(
-                    f"dispersed key {key.text!r} is not a parameter of the loop; "
-                    f"its parameters are {sorted(base)}"
-                )
+            check_parameter_keys([key.base], base, source=f"dispersed key {key.text!r}")
             shape = np.shape(base[key.base])
             if key.index is not None:
                 if len(key.index) != len(shape) or any(

@@ -142,7 +142,10 @@ def envelope_figure(
             t = wide.index.to_numpy()
             vals = wide.to_numpy(float)
             with np.errstate(all="ignore"), _quiet():
-                lo, mid, hi = (np.nanquantile(vals, q, axis=1) for q in (qlo, qmid, qhi))
+                lo, mid, hi = (
+                    np.nanquantile(vals, q, axis=1, method="inverted_cdf")
+                    for q in (qlo, qmid, qhi)
+                )
             ax.fill_between(t, lo, hi, alpha=0.35, label=f"e, {qlo:g}–{qhi:g} quantiles")
             ax.plot(t, mid, lw=1, label="median")
             band = sub.groupby("time")[[f"bound_lo[{i}]", f"bound_hi[{i}]"]].median()

@@ -9,10 +9,29 @@ from pathlib import Path
 import pandas as pd
 
 from .spec import Campaign
-from .stats import bound_probability, failure_map, metric_quantiles
+from .stats import QUANTILE_DEFINITION, bound_probability, failure_map, metric_quantiles
 from .summary import metric_definitions
 
-__all__ = ["grid_columns", "summarize", "markdown_report", "write_report"]
+__all__ = ["grid_columns", "runs_per_variant", "summarize", "markdown_report", "write_report"]
+
+
+def runs_per_variant(table: pd.DataFrame) -> dict[str, int]:
+    """How many runs of each variant the table holds (what a report summarises).
+
+    Parameters
+    ----------
+    table : DataFrame
+        A run table.
+    """
+    counts = table.groupby("variant", sort=False).size()
+    return {str(v): int(n) for v, n in counts.items()}
+
+
+def _runs_text(table: pd.DataFrame) -> str:
+    counts = runs_per_variant(table)
+    if len(set(counts.values())) == 1:
+        return f"{next(iter(counts.values()))} runs per variant"
+    return "runs per variant: " + ", ".join(f"{v} {n}" for v, n in counts.items())
 
 
 def grid_columns(campaign: Campaign) -> list[str]:
@@ -68,7 +87,7 @@ def summarize(table: pd.DataFrame, campaign: Campaign, *, out_dir=None) -> dict:
     quant = metric_quantiles(table)
     out = {
         "campaign": campaign.describe(),
-        "runs_per_variant": campaign.runs,
+        "runs_per_variant": runs_per_variant(table),
         "bound_probability": prob.to_dict(orient="records"),
         "status_counts": {v: {k: int(n) for k, n in row.items()} for v, row in status.iterrows()},
         "quantiles": quant.to_dict(orient="records"),
@@ -76,6 +95,9 @@ def summarize(table: pd.DataFrame, campaign: Campaign, *, out_dir=None) -> dict:
             **metric_definitions(campaign.metrics, campaign.t_final),
             "p": "fraction of the simulated runs (status not 'error') with bound_held",
             "p_lo, p_hi": "Wilson score 95 % interval of p",
+            "quantile": QUANTILE_DEFINITION,
+            "loss_time_median": "median (quantile 0.5) of loss_time over the runs that lost "
+            "the bound",
         },
     }
     cols = grid_columns(campaign)
@@ -117,11 +139,13 @@ def markdown_report(table: pd.DataFrame, campaign: Campaign, figures: list[str])
     parts = [
         f"# Campaign {campaign.name}",
         "",
-        f"{campaign.runs} runs per variant, horizon {campaign.t_final:g} s, seed "
+        f"{_runs_text(table)} in the table, horizon {campaign.t_final:g} s, seed "
         f"{campaign.dispersions.seed}, engine {campaign.engine!r}; every variant runs the same "
         "draws.  p: fraction of the simulated runs that kept the prescribed bound over the "
         "whole horizon, with its Wilson 95 % interval [p_lo, p_hi]; runs that raised "
-        "(n_error) are left out.",
+        "(n_error) are left out.  Every quantile and median here (loss_time_median, "
+        f"q0.5, ...) is one definition: the {QUANTILE_DEFINITION}; loss_time_median is "
+        "over the runs that lost the bound, as q0.5 of loss_time.",
         "",
         "## Probability that the bound holds",
         "",

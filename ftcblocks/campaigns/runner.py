@@ -352,20 +352,38 @@ def _done_runs(folder: Path) -> set[tuple[str, int]]:
     return done
 
 
+def _holds_runs(out: Path) -> bool:
+    return any((out / "runs").glob("*.parquet"))
+
+
 def _check_manifest(out: Path, campaign: Campaign) -> None:
+    """Refuse a folder holding another campaign's runs (before anything is written)."""
     path = out / "campaign.json"
-    manifest = {"fingerprint": campaign.fingerprint(), "campaign": campaign.describe()}
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old.get("fingerprint") != manifest["fingerprint"]:
-            raise ValueError(
-                f"{out} holds the results of a different campaign (fingerprint "
-                f"{old.get('fingerprint')} vs {manifest['fingerprint']}); resume only with the "
-                "same configuration and seed (runs may grow), or choose another folder"
-            )
-        return
+    if not path.exists() or not _holds_runs(out):
+        return  # a folder without a finished run is free (a refused start leaves no trace)
+    old = json.loads(path.read_text())
+    if old.get("fingerprint") not in campaign.accepted_fingerprints():
+        raise ValueError(
+            f"{out} holds the results of a different campaign (fingerprint "
+            f"{old.get('fingerprint')} vs {campaign.fingerprint()}); resume only with the "
+            "same configuration and seed (runs may grow), or choose another folder"
+        )
+
+
+def _write_manifest(out: Path, campaign: Campaign) -> None:
+    path = out / "campaign.json"
+    if path.exists() and _holds_runs(out):
+        return  # resumed: keep the manifest the runs were made with
     out.mkdir(parents=True, exist_ok=True)
+    manifest = {"fingerprint": campaign.fingerprint(), "campaign": campaign.describe()}
     path.write_text(json.dumps(manifest, indent=2))
+
+
+def _ignore_sigint() -> None:
+    # Pool workers leave Ctrl-C to the parent, which stops the pool and reports once.
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _executor(scheduler: str, workers: int, dask_processes: bool):
@@ -374,7 +392,9 @@ def _executor(scheduler: str, workers: int, dask_processes: bool):
         ctx = multiprocessing.get_context(
             "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         )
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_ignore_sigint
+        )
         return pool.submit, as_completed, lambda: pool.shutdown(cancel_futures=True)
     from distributed import Client, LocalCluster
     from distributed import as_completed as dask_completed
@@ -449,14 +469,23 @@ def run_campaign(
     if int(workers) != workers or workers < 1:
         raise ValueError(f"workers must be a whole number >= 1; got {workers!r}")
     out = Path(out_dir)
+    # Everything is checked (every variant's loop buildable, its keys valid, the folder's
+    # runs this campaign's, the scheduler reachable) before anything is written.
+    for vi in range(len(campaign.variants)):
+        _loop_and_base(campaign, vi)
     _check_manifest(out, campaign)
     runs_dir, traj_dir = out / "runs", out / "trajectories"
-    runs_dir.mkdir(exist_ok=True)
-    # A campaign is checked (loop buildable, keys valid) here, before any worker starts.
-    campaign.base_params(campaign.build_loop(campaign.variants[0]))
     plan = chunk_plan(campaign, _done_runs(runs_dir))
     show = sys.stderr.isatty() if progress is None else bool(progress)
     total = sum(len(r) for _, r in plan)
+    pool = None
+    if scheduler != "inproc" and plan:
+        try:
+            pool = _executor(scheduler, int(workers), dask_processes)
+        except (OSError, TimeoutError) as err:
+            raise OSError(f"scheduler {scheduler!r} cannot be reached: {err}") from None
+    _write_manifest(out, campaign)
+    runs_dir.mkdir(exist_ok=True)
 
     def write(res: ChunkResult):
         _atomic_parquet(res.table, runs_dir / _chunk_name(res.variant, res.runs))
@@ -471,11 +500,11 @@ def run_campaign(
             on_chunk(res)
 
     with tqdm(total=total, desc=campaign.name, unit="run", disable=not show) as bar:
-        if scheduler == "inproc" or not plan:
+        if pool is None:
             for vi, runs in plan:
                 write(run_chunk(campaign, vi, runs))
         else:
-            submit, completed, close = _executor(scheduler, int(workers), dask_processes)
+            submit, completed, close = pool
             try:
                 futures = {submit(run_chunk, campaign, vi, runs): (vi, runs) for vi, runs in plan}
                 for fut in completed(list(futures)):

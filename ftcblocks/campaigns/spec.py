@@ -4,7 +4,6 @@ a number of runs, the metrics to keep and the trajectories to retain."""
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
@@ -12,6 +11,8 @@ from dataclasses import dataclass, field, replace
 import control as ct
 import numpy as np
 
+from ..overrides import check_parameter_keys
+from ..registry import builder_aliases, canonical_builder_name, get_builder
 from .dispersions import Dispersions, parse_key
 
 __all__ = [
@@ -139,38 +140,35 @@ class Retention:
 
 
 def resolve_factory(factory: str | Callable) -> Callable:
-    """The loop factory: a callable, or ``'module:function'`` of the ftcblocks package.
+    """The loop factory: a callable, or the name of a registered builder.
 
-    A name read from a configuration file only ever selects one of the library's own
-    builders (``ftcblocks.*``): importing a module a file names would run its code.  A
-    user's own factory is passed as a callable from Python.
+    A name (read from a configuration file, say) only ever selects a builder of
+    :mod:`ftcblocks.registry` (``'paper_loop'``; its older spelling
+    ``'ftcblocks.paper:paper_loop'`` is an alias): nothing else a file names is imported
+    or called.  A user's own factory is passed as a callable from Python, or registered
+    with :func:`~ftcblocks.registry.register_builder`.
 
     Parameters
     ----------
     factory : str or callable
         The factory.
+
+    Raises
+    ------
+    ValueError
+        A name that is not registered (the registered names are listed).
     """
     if callable(factory):
         return factory
-    if not isinstance(factory, str) or factory.count(":") != 1:
-        raise ValueError(
-            f"[loop] factory must be 'module:function' (e.g. 'ftcblocks.paper:paper_loop'); "
-            f"got {factory!r}"
-        )
-    module, name = factory.split(":")
-    if module != "ftcblocks" and not module.startswith("ftcblocks."):
-        raise ValueError(
-            f"[loop] factory {factory!r}: a configuration file may only name a builder of the "
-            "ftcblocks package (e.g. 'ftcblocks.paper:paper_loop'); pass your own factory as a "
-            "callable from Python (Campaign(factory=my_builder, ...))"
-        )
     try:
-        fn = getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as err:
-        raise ValueError(f"[loop] factory {factory!r} cannot be imported: {err}") from None
-    if not callable(fn):
-        raise ValueError(f"[loop] factory {factory!r} is not callable")
-    return fn
+        return get_builder(factory)
+    except ValueError as err:
+        raise ValueError(f"[loop] factory: {err}") from None
+
+
+def _factory_label(factory: str | Callable):
+    """How a factory is written in the manifest: a builder by its registered name."""
+    return canonical_builder_name(factory) if isinstance(factory, str) else factory
 
 
 def _jsonable(value):
@@ -195,8 +193,8 @@ class Campaign:
     ----------
     factory : str or callable
         Builds the loop: ``factory(**factory_kwargs, **variant.kwargs)`` must return an
-        interconnected diagram (e.g. :func:`~ftcblocks.paper.paper_loop`).  A string is
-        ``'module:function'``.
+        interconnected diagram (e.g. :func:`~ftcblocks.paper.paper_loop`).  A string names
+        a builder of :mod:`ftcblocks.registry` (``'paper_loop'``).
     factory_kwargs : dict, optional
         Keyword arguments common to every variant.
     variants : tuple of Variant, optional
@@ -225,7 +223,7 @@ class Campaign:
         Campaign name.
     """
 
-    factory: str | Callable = "ftcblocks.paper:paper_loop"
+    factory: str | Callable = "paper_loop"
     factory_kwargs: dict = field(default_factory=dict)
     variants: tuple = (Variant("base"),)
     params: dict = field(default_factory=dict)
@@ -252,10 +250,11 @@ class Campaign:
             raise ValueError(
                 f"[campaign] engine {self.engine!r} is not known; allowed: {list(ENGINES)}"
             )
-        if not callable(self.factory) and (
-            not isinstance(self.factory, str) or self.factory.count(":") != 1
-        ):
-            resolve_factory(self.factory)  # raises with the expected form
+        if not callable(self.factory):
+            try:
+                canonical_builder_name(self.factory)
+            except ValueError as err:
+                raise ValueError(f"[loop] factory: {err}") from None
         names = [v.name for v in self.variants]
         if not names or len(set(names)) != len(names):
             raise ValueError(f"variant names must be present and distinct; got {names}")
@@ -316,11 +315,7 @@ class Campaign:
         fixed = Dispersions(random={}, seed=0)
         for text, value in self.params.items():
             key = parse_key(text)
-            if key.base not in base:
-                raise ValueError(
-                    f"[params] key {text!r} is not a parameter of the loop; "
-                    f"its parameters are {sorted(base)}"
-                )
+            check_parameter_keys([key.base], base, source=f"[params] {text!r}")
             shape = np.shape(base[key.base]) if key.index is None else ()
             try:
                 np.broadcast_to(value, shape)
@@ -338,7 +333,7 @@ class Campaign:
         return _jsonable(
             {
                 "name": self.name,
-                "factory": self.factory,
+                "factory": _factory_label(self.factory),
                 "factory_kwargs": self.factory_kwargs,
                 "variants": [{"name": v.name, **v.kwargs} for v in self.variants],
                 "params": self.params,
@@ -369,5 +364,20 @@ class Campaign:
 
     def fingerprint(self) -> str:
         """Hash of everything that decides a run's result (not ``runs``, ``chunk_size``)."""
-        text = json.dumps(self.describe(), sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return _hash(self.describe())
+
+    def accepted_fingerprints(self) -> set[str]:
+        """:meth:`fingerprint` and the ones the same campaign had under a builder's older
+        spelling (``'ftcblocks.paper:paper_loop'``): a folder written then still resumes."""
+        desc = self.describe()
+        out = {_hash(desc)}
+        if isinstance(self.factory, str):
+            name = canonical_builder_name(self.factory)
+            for alias in builder_aliases(name):
+                out.add(_hash({**desc, "factory": alias}))
+        return out
+
+
+def _hash(description: dict) -> str:
+    text = json.dumps(description, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -4,6 +4,13 @@ failure maps over a severity grid.
 Runs whose status is ``'error'`` (they raised; nothing was simulated) are left out of every
 probability and counted apart; runs stopped by a bound loss or a divergence count as not
 holding the bound.
+
+Every quantile (a median too) is one definition, :func:`sample_quantile`: the sample value
+of the inverted empirical CDF, the smallest value :math:`x` with at least a fraction
+:math:`q` of the values :math:`\\le x` (NumPy's ``method='inverted_cdf'``, Hyndman and
+Fan's definition 1).  It is always one of the values (an infinite convergence time is a
+well-defined quantile), and the median of an even count is the lower middle value, not
+the mean of the two middle ones.
 """
 
 from __future__ import annotations
@@ -15,6 +22,8 @@ import pandas as pd
 from scipy import stats as sps
 
 __all__ = [
+    "sample_quantile",
+    "QUANTILE_DEFINITION",
     "wilson_interval",
     "bound_probability",
     "metric_quantiles",
@@ -22,6 +31,38 @@ __all__ = [
     "metric_names",
     "ID_COLUMNS",
 ]
+
+#: The quantile definition in words (written into reports).
+QUANTILE_DEFINITION = (
+    "sample quantile of the inverted empirical CDF: the smallest value x with at least a "
+    "fraction q of the values <= x (numpy method='inverted_cdf'); a median of an even "
+    "count is the lower middle value"
+)
+
+
+def sample_quantile(values, q):
+    """Quantile(s) ``q`` of ``values``: the one definition campaigns use.
+
+    Parameters
+    ----------
+    values : array_like
+        The values (NaN left out; none left gives NaN).
+    q : float or array_like
+        Probabilities in [0, 1].
+
+    Returns
+    -------
+    float or ndarray
+        The smallest value x with at least a fraction q of the values <= x.
+    """
+    vals = np.asarray(values, dtype=float).ravel()
+    vals = vals[~np.isnan(vals)]
+    q = np.asarray(q, dtype=float)
+    if not vals.size:
+        return np.full(q.shape, np.nan) if q.ndim else np.nan
+    out = np.quantile(vals, q, method="inverted_cdf")
+    return float(out) if q.ndim == 0 else out
+
 
 #: Run-table columns that identify a run or describe it in words.
 ID_COLUMNS = ("variant", "run", "cell", "status", "message")
@@ -114,7 +155,7 @@ def bound_probability(
         sim = sub[sub["status"] != "error"]
         n, held = len(sim), int(sim["bound_held"].sum())
         lo, hi = wilson_interval(held, n, confidence=confidence) if n else (np.nan, np.nan)
-        lost = sim["loss_time"].dropna()
+        lost = sim["loss_time"].to_numpy(dtype=float)
         rows.append(
             {
                 **dict(zip(by, key, strict=True)),
@@ -124,7 +165,7 @@ def bound_probability(
                 "p_lo": lo,
                 "p_hi": hi,
                 "n_error": int(len(sub) - n),
-                "loss_time_median": float(lost.median()) if len(lost) else np.nan,
+                "loss_time_median": sample_quantile(lost, 0.5),
             }
         )
     return pd.DataFrame(rows)
@@ -139,8 +180,8 @@ def metric_quantiles(
 ) -> pd.DataFrame:
     """Quantiles of every metric per group (runs that raised left out).
 
-    Quantiles are sample values (``method='inverted_cdf'``), so that an infinite
-    convergence time (never converged) is a well-defined quantile, not NaN.
+    Quantiles are :func:`sample_quantile`'s (sample values, ``method='inverted_cdf'``), so
+    that an infinite convergence time (never converged) is a well-defined quantile, not NaN.
 
     Parameters
     ----------
@@ -172,11 +213,7 @@ def metric_quantiles(
             vals = sub[m].to_numpy(dtype=float)
             vals = vals[~np.isnan(vals)]
             row = {**dict(zip(by, key, strict=True)), "metric": m, "n": int(vals.size)}
-            qs = (
-                np.quantile(vals, q, method="inverted_cdf")
-                if vals.size
-                else np.full(q.size, np.nan)
-            )
+            qs = sample_quantile(vals, q)
             row.update({f"q{p:g}": float(v) for p, v in zip(q, qs, strict=True)})
             rows.append(row)
     return pd.DataFrame(rows)
@@ -217,6 +254,7 @@ def failure_map(
         raise ValueError(f"no metric {value!r} in the run table; metrics: {metric_names(table)}")
     prob = bound_probability(table, by=by + [x, y], confidence=confidence)
     sim = table[table["status"] != "error"]
-    agg = sim.groupby(by + [x, y], sort=False)[value].agg(["min", "median"]).reset_index()
-    agg = agg.rename(columns={"min": "value_min", "median": "value_median"})
+    groups = sim.groupby(by + [x, y], sort=False)[value]
+    agg = groups.agg(["min", lambda v: sample_quantile(v, 0.5)]).reset_index()
+    agg.columns = [*by, x, y, "value_min", "value_median"]
     return prob.merge(agg, on=by + [x, y], how="left")
