@@ -124,7 +124,10 @@ def test_unknown_parameter_key_is_named_with_the_known_ones():
         (lambda d: d["campaign"].update(runs=3), "not a multiple of the grid's 2 cells"),
         (lambda d: d["campaign"].update(seed=-1), "seed must be an integer >= 0"),
         (lambda d: d["campaign"].update(t_final=0), "t_final must be a number > 0"),
-        (lambda d: d["loop"].update(factory="os.path"), "unknown loop builder 'os.path'.*paper_loop"),
+        (
+            lambda d: d["loop"].update(factory="os.path"),
+            "unknown loop builder 'os.path'.*paper_loop",
+        ),
         (lambda d: d["grid"].update(g={"keys": ["fault.bias[0]"]}), "needs both"),
         (lambda d: d["grid"].update(g=["a"]), "non-empty list of numbers"),
         (lambda d: d["variants"].append({"observer": "tlo"}), "needs a name"),
@@ -141,7 +144,9 @@ def test_bad_values(mutate, match):
 @pytest.mark.parametrize("name", ["os:system", "ftcblocks.cli:main", "ftcblocks.paper:PLANTS", "x"])
 def test_a_name_that_is_not_a_registered_builder_is_refused(name):
     """A file's factory only selects a registered builder: nothing else is imported or run."""
-    with pytest.raises(ValueError, match=r"unknown loop builder .*registered builder: .*paper_loop"):
+    with pytest.raises(
+        ValueError, match=r"unknown loop builder .*registered builder: .*paper_loop"
+    ):
         resolve_factory(name)
 
 
@@ -158,7 +163,9 @@ def test_a_file_naming_the_cli_is_refused_when_read():
     """Before: factory = "ftcblocks.cli:main" with argv = [...] ran a CLI command."""
     doc = _doc()
     doc["loop"] = {"factory": "ftcblocks.cli:main", "argv": ["simulate", "--out", "x"]}
-    with pytest.raises(ValueError, match=r"\[loop\] factory: unknown loop builder 'ftcblocks.cli:main'"):
+    with pytest.raises(
+        ValueError, match=r"\[loop\] factory: unknown loop builder 'ftcblocks.cli:main'"
+    ):
         campaign_from_dict(doc)
 
 

@@ -138,7 +138,9 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     loop = _table(doc, "loop")
     factory = loop.pop("factory", "paper_loop")
     if not isinstance(factory, str):
-        raise ValueError(f"[loop] factory must be the name of a registered builder; got {factory!r}")
+        raise ValueError(
+            f"[loop] factory must be the name of a registered builder; got {factory!r}"
+        )
     variants_doc = doc.get("variants", [])
     if not isinstance(variants_doc, list):
         raise ValueError("variants must be an array of tables ([[variants]])")

@@ -143,8 +143,7 @@ def envelope_figure(
             vals = wide.to_numpy(float)
             with np.errstate(all="ignore"), _quiet():
                 lo, mid, hi = (
-                    np.nanquantile(vals, q, axis=1, method="inverted_cdf")
-                    for q in (qlo, qmid, qhi)
+                    np.nanquantile(vals, q, axis=1, method="inverted_cdf") for q in (qlo, qmid, qhi)
                 )
             ax.fill_between(t, lo, hi, alpha=0.35, label=f"e, {qlo:g}–{qhi:g} quantiles")
             ax.plot(t, mid, lw=1, label="median")

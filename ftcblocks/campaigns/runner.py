@@ -392,9 +392,7 @@ def _executor(scheduler: str, workers: int, dask_processes: bool):
         ctx = multiprocessing.get_context(
             "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         )
-        pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=ctx, initializer=_ignore_sigint
-        )
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
         return pool.submit, as_completed, lambda: pool.shutdown(cancel_futures=True)
     from distributed import Client, LocalCluster
     from distributed import as_completed as dask_completed

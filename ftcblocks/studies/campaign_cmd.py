@@ -9,6 +9,7 @@ from pathlib import Path
 from ..campaigns import load_campaign, run_campaign
 from ..campaigns.report import write_report
 from ..campaigns.runner import SCHEDULERS
+from ..cli_options import nonnegative_int, positive_int
 
 __all__ = ["run", "add_parser"]
 
@@ -66,19 +67,17 @@ def _main(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    try:
-        res = run(
-            args.config,
-            args.out,
-            runs=args.runs,
-            seed=args.seed,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            worst=not args.no_worst,
-        )
-    except ValueError as err:
-        print(f"ftcblocks campaign: {err}")
-        return 2
+    # A bad file or value raises ValueError (an unreachable scheduler OSError): reported in
+    # one line on stderr by ftcblocks.cli.main (exit 2); Ctrl-C there too (exit 130).
+    res = run(
+        args.config,
+        args.out,
+        runs=args.runs,
+        seed=args.seed,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        worst=not args.no_worst,
+    )
     table = res["table"]
     print(f"{len(table)} runs in {args.out}/runs ({res['wall_time']:.1f} s); report:")
     for f in res["files"]:
@@ -102,13 +101,16 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("config", help="campaign TOML file")
     p.add_argument("--out", required=True, help="output folder (an existing one is resumed)")
-    p.add_argument("--runs", type=int, default=None, help="runs per variant")
-    p.add_argument("--seed", type=int, default=None, help="seed of the draws")
-    p.add_argument("--workers", type=int, default=1, help="worker processes")
+    p.add_argument("--runs", type=positive_int, default=None, help="runs per variant")
+    p.add_argument("--seed", type=nonnegative_int, default=None, help="seed of the draws")
+    p.add_argument("--workers", type=positive_int, default=1, help="worker processes")
     p.add_argument(
         "--scheduler",
         default="inproc",
         help=f"{' | '.join(SCHEDULERS)} | a Dask scheduler ADDRESS (tcp://host:port)",
     )
     p.add_argument("--no-worst", action="store_true", help="skip re-running the worst cases")
-    p.set_defaults(func=_main)
+    p.set_defaults(
+        func=_main,
+        on_interrupt="the finished chunks are saved; the same command resumes the campaign",
+    )

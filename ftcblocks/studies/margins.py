@@ -22,6 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from ..cli_options import finite_float, nonnegative_float  # noqa: E402
 from ..linear.delays import exact_delay_response  # noqa: E402
 from ..linear.margins import (  # noqa: E402
     frequency_grid,
@@ -201,9 +202,8 @@ def _main(args: argparse.Namespace) -> int:
         result = run(
             args.out, scenario=args.scenario, skew=args.skew, h=None if args.h == 0 else args.h
         )
-    except (ValueError, RuntimeError) as err:
-        print(f"ftcblocks margins: {err}")
-        return 2
+    except RuntimeError as err:  # a trim that fails: reported by ftcblocks.cli.main
+        raise ValueError(str(err)) from err
     print(f"wrote {len(result['files'])} files to {args.out} ({result['wall_time_s']:.1f} s)")
     return 0
 
@@ -224,10 +224,10 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--out", default="results/margins/", help="output folder")
     p.add_argument("--scenario", default="paper", help="base scenario")
-    p.add_argument("--skew", type=float, default=0.0, help="disk-margin skew sigma")
+    p.add_argument("--skew", type=finite_float, default=0.0, help="disk-margin skew sigma")
     p.add_argument(
         "--h",
-        type=float,
+        type=nonnegative_float,
         default=1e-3,
         help="sample time [s] of the sampled-data analysis beside the continuous one (0: skip)",
     )

@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .. import observer_analysis as oa
+from ..cli_options import int_at_least
 
 __all__ = [
     "run",
@@ -737,7 +738,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default=_DEFAULT_OUT, help=f"output folder (default {_DEFAULT_OUT})")
     p.add_argument(
         "--grid-size",
-        type=int,
+        type=int_at_least(3),
         default=21,
         help="points per axis of the stability charts (default 21)",
     )

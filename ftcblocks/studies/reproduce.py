@@ -17,6 +17,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..cli_options import positive_float
 from ..scenarios import scenario_variants
 from ..simulate import ENGINES
 from . import paper_figures as figs
@@ -188,11 +189,8 @@ def _main(args: argparse.Namespace) -> int:
     if args.quick:
         t_final = QUICK_T_FINAL if t_final is None else t_final
         variants = QUICK_VARIANTS
-    try:
-        res = run(args.out, t_final=t_final, engine=args.engine, variants=variants)
-    except ValueError as err:
-        print(f"ftcblocks reproduce: {err}")
-        return 2
+    # A bad value raises ValueError: ftcblocks.cli.main reports it in one line (exit 2).
+    res = run(args.out, t_final=t_final, engine=args.engine, variants=variants)
     print(tabs_summary(res))
     print(
         f"wrote {res['report']} and {len(res['tables'])} tables, "
@@ -230,7 +228,7 @@ def add_parser(subparsers) -> None:
         "interpretation variant; write figures, CSV tables and report.md.",
     )
     p.add_argument("--out", default="results/paper/", help="output folder")
-    p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
+    p.add_argument("--t-final", type=positive_float, default=None, help="horizon [s] (default 20)")
     p.add_argument(
         "--quick",
         action="store_true",

@@ -9,6 +9,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..cli_options import positive_float
 from ..errors import BoundViolationError
 from ..loop import LOOP_OUTPUTS
 from ..metrics import tracking_metrics
@@ -108,7 +109,6 @@ def run(
         The metrics written to ``metrics.json``.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     sc = resolve_scenario(scenario)
     loop = paper_loop(
         sc,
@@ -126,6 +126,7 @@ def run(
     resp = simulate(loop, t_final, engine=engine, on_violation="truncate", params=params)
     elapsed = time.perf_counter() - start
     frame = trajectory_frame(resp)
+    out.mkdir(parents=True, exist_ok=True)  # only now: a refused run leaves no folder
     cols = ["time"] + [
         c for base in TRAJECTORY_COLUMNS for c in frame.columns if c.startswith(base + "[")
     ]
@@ -210,8 +211,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--observer", default="ilo", choices=["ilo", "tlo"])
     p.add_argument("--controller", default="ppb", choices=["ppb", "backstepping"])
     p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
-    p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
-    p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
+    p.add_argument(
+        "--h", type=positive_float, default=1e-3, help="sample time of the sampled model [s]"
+    )
+    p.add_argument("--t-final", type=positive_float, default=None, help="horizon [s] (default 20)")
     p.add_argument("--engine", default="compiled", choices=list(ENGINES))
     p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
     p.add_argument(
@@ -222,7 +225,7 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument(
         "--epsilon",
-        type=float,
+        type=positive_float,
         default=None,
         help="boundary-layer width of tanh (default: the scenario's)",
     )
