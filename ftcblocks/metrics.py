@@ -191,7 +191,24 @@ def tracking_metrics(
     -------
     dict
         ``{metric: {"value": ..., "definition": ...}}``, JSON-serializable.
+
+    Raises
+    ------
+    ValueError
+        ``frame`` is not a DataFrame with a ``time`` column and at least one row (a
+        response from :func:`~ftcblocks.simulate` is turned into one by
+        :func:`~ftcblocks.simulate.trajectory_frame`), or lacks a signal.
     """
+    if not isinstance(frame, pd.DataFrame):
+        raise ValueError(
+            f"tracking_metrics takes a trajectory DataFrame; got {type(frame).__name__} "
+            "(pass trajectory_frame(resp) for a response from simulate)"
+        )
+    if "time" not in frame.columns or len(frame) == 0:
+        raise ValueError(
+            "tracking_metrics needs a 'time' column and at least one sample; got columns "
+            f"{list(frame.columns)[:8]} and {len(frame)} row(s)"
+        )
     t = frame["time"].to_numpy()
     e = signal_block(frame, "e")
     lo, hi = signal_block(frame, "bound_lo"), signal_block(frame, "bound_hi")

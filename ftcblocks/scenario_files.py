@@ -92,6 +92,37 @@ def _reject_unknown(keys, allowed, where: str) -> None:
         )
 
 
+def _check_sizes(table: dict, base_obj, where: str) -> None:
+    """Blame a vector of the wrong length on itself, not on a field the file left out.
+
+    A table that gives ``effectiveness`` with 3 values over a base with 4 thrusters would
+    otherwise be refused by the dataclass for the base's ``bias`` (4 values), which the
+    file does not mention.
+    """
+    import numpy as np
+
+    for name, value in table.items():
+        try:
+            given = np.shape(np.asarray(value, dtype=float))
+        except (TypeError, ValueError):
+            continue  # not numbers: the dataclass says what is wrong
+        base_shape = np.shape(getattr(base_obj, name, None))
+        if given == () or base_shape == () or given == base_shape:
+            continue
+        left_out = [
+            f.name
+            for f in dataclasses.fields(base_obj)
+            if f.name not in table and np.shape(getattr(base_obj, f.name)) == base_shape
+        ]
+        if left_out:
+            raise ValueError(
+                f"{where}: {name} has shape {given}, the base scenario's has {base_shape} "
+                f"(like its {', '.join(left_out)}, which the file leaves as they are); give "
+                f"{name} {base_shape[0] if len(base_shape) == 1 else base_shape} values, or "
+                f"give {', '.join(left_out)} with the new shape too"
+            )
+
+
 def _table(data: dict, key: str, where: str) -> dict:
     table = data[key]
     if not isinstance(table, dict):
@@ -148,6 +179,7 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
                 table = _table(data, key, source)
                 fields = [f.name for f in dataclasses.fields(cls) if f.init]
                 _reject_unknown(table, fields, f"{source} [{key}]")
+                _check_sizes(table, getattr(base, key), f"{source} [{key}]")
                 try:
                     changes[key] = dataclasses.replace(getattr(base, key), **table)
                 except (TypeError, ValueError) as err:
