@@ -23,6 +23,8 @@ __all__ = [
     "loop_parameters",
     "parameter_keys",
     "check_parameter_keys",
+    "close_matches",
+    "did_you_mean",
 ]
 
 
@@ -162,9 +164,41 @@ def parse_value(text: str, *, key: str = "value") -> float | np.ndarray:
     return float(arr) if arr.ndim == 0 else arr
 
 
+def close_matches(key: str, known: Iterable[str]) -> list[str]:
+    """The known keys close to ``key`` (:func:`difflib.get_close_matches`, best first).
+
+    Parameters
+    ----------
+    key : str
+        A key that is not known.
+    known : iterable of str
+        The keys that are.
+    """
+    return difflib.get_close_matches(key, sorted(known), n=5, cutoff=0.6)
+
+
+def did_you_mean(keys: Iterable[str], known: Iterable[str]) -> str:
+    """``'; did you mean X?'`` for the unknown ``keys`` that have close matches, else ``''``.
+
+    Parameters
+    ----------
+    keys : iterable of str
+        Unknown keys.
+    known : iterable of str
+        The keys that are known.
+    """
+    keys, known = list(keys), sorted(known)
+    hints = [(k, c) for k in keys if (c := close_matches(k, known))]
+    if not hints:
+        return ""
+    if len(keys) == 1:
+        return f"; did you mean {', '.join(hints[0][1])}?"
+    return "; did you mean " + "; ".join(f"{', '.join(c)} for {k!r}" for k, c in hints) + "?"
+
+
 def _unknown_key_message(key: str, known: Iterable[str]) -> str:
     known = sorted(known)
-    close = difflib.get_close_matches(key, known, n=5, cutoff=0.6)
+    close = close_matches(key, known)
     hint = f"did you mean {', '.join(close)}?" if close else f"known keys: {', '.join(known)}"
     return f"unknown parameter {key!r}; {hint}"
 

@@ -46,6 +46,7 @@ from typing import Any
 from .controllers import ControllerGains
 from .faults import ActuatorFault
 from .observers import LearningObserverGains
+from .overrides import did_you_mean
 from .performance import PerformanceFunction
 from .plant import PlantModel
 from .scenarios import Scenario, get_scenario, scenario_variants
@@ -89,6 +90,7 @@ def _reject_unknown(keys, allowed, where: str) -> None:
     if unknown:
         raise ValueError(
             f"{where}: unknown key(s) {unknown}; allowed: {', '.join(sorted(allowed))}"
+            + did_you_mean(unknown, allowed)
         )
 
 
@@ -211,15 +213,8 @@ def load_scenario(path: str | Path) -> Scenario:
     Scenario
         The scenario it describes.
     """
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        try:
-            import tomli as tomllib
-        except ModuleNotFoundError:
-            raise ValueError(
-                "reading scenario files needs Python >= 3.11 (tomllib) or the tomli package"
-            ) from None
+    from ._toml import tomllib
+
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))

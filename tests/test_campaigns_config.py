@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
 
+from ftcblocks._toml import tomllib
 from ftcblocks.campaigns import load_campaign
 from ftcblocks.campaigns.config import campaign_from_dict
 from ftcblocks.campaigns.dispersions import Choice, TruncatedNormal

@@ -5,9 +5,9 @@ import sys
 from pathlib import Path
 
 import pytest
-import tomllib
 
 import ftcblocks
+from ftcblocks._toml import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 

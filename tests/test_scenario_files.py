@@ -5,10 +5,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
 from numpy.testing import assert_allclose
 
 from ftcblocks import scenario_files
+from ftcblocks._toml import tomllib
 from ftcblocks.scenario_files import load_scenario, resolve_scenario, scenario_from_dict
 from ftcblocks.scenarios import get_scenario
 

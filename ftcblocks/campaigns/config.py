@@ -25,8 +25,9 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
+from .._toml import tomllib
+from ..overrides import did_you_mean
 from .dispersions import DISTRIBUTIONS, Dispersions, Grid, parse_key
 from .spec import Campaign, MetricOptions, Retention, Variant
 
@@ -48,7 +49,10 @@ SECTIONS: dict[str, tuple[str, ...] | None] = {
 def _check_keys(table: Mapping, allowed, where: str) -> None:
     unknown = sorted(set(table) - set(allowed))
     if unknown:
-        raise ValueError(f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}")
+        raise ValueError(
+            f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}"
+            + did_you_mean(unknown, allowed)
+        )
 
 
 def _table(doc: Mapping, name: str) -> dict:
