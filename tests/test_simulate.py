@@ -60,3 +60,30 @@ def test_continuous_and_sampled_agree_on_a_short_horizon():
 def test_bad_simulate_arguments_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
         simulate(paper_loop(), 0.01, **kwargs)
+
+
+# A mistyped key used to run the nominal loop silently (params=) on every engine.
+_TYPO = {"fault.effectivenes": np.array([0.5, 1.0, 1.0, 0.7])}
+_TYPO_MESSAGE = r"unknown parameter 'fault.effectivenes'; did you mean fault.effectiveness\?"
+
+
+@pytest.mark.parametrize("engine", ["compiled", "fast", "control"])
+def test_simulate_refuses_an_unknown_key_before_running(engine):
+    with pytest.raises(ValueError, match=r"^params: " + _TYPO_MESSAGE):
+        simulate(paper_loop(), 0.01, engine=engine, params=_TYPO)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "fast"])
+@pytest.mark.parametrize(
+    "kwargs, source",
+    [
+        ({"params": _TYPO}, "params"),
+        ({"params_batch": {"fault.effectivenes": np.ones((4, 2))}}, "params_batch"),
+        ({"params_batch": [{}, _TYPO]}, r"params_batch\[1\]"),
+    ],
+)
+def test_simulate_batch_refuses_an_unknown_key_with_its_close_match(engine, kwargs, source):
+    from ftcblocks.simulate import simulate_batch
+
+    with pytest.raises(ValueError, match=rf"^{source}: " + _TYPO_MESSAGE):
+        simulate_batch(paper_loop(), 0.01, engine=engine, **kwargs)
