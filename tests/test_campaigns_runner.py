@@ -374,3 +374,66 @@ def test_manifest_written(reference):
     assert manifest["fingerprint"] == camp.fingerprint()
     assert [v["name"] for v in manifest["campaign"]["variants"]] == ["ppb", "bs"]
     assert read_runs(out).shape[0] == 8
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (
+            dict(dispersions=_disp(**{"fault.bais": (parse_key("fault.bais"), Uniform(0, 1))})),
+            r"dispersed key 'fault.bais': unknown parameter 'fault.bais'; did you mean fault.bias",
+        ),
+        (
+            dict(params={"fault.onsett": 0.0}),
+            r"\[params\] 'fault.onsett': unknown parameter 'fault.onsett'; "
+            r"did you mean fault.onset",
+        ),
+        (
+            dict(variants=(Variant("ok"), Variant("typo", {"obsrver": "tlo"}))),
+            r"variant 'typo': unknown key\(s\) \['obsrver'\].*did you mean observer",
+        ),
+    ],
+)
+def test_a_refused_campaign_writes_nothing(tmp_path, change, match):
+    """Before, a bad key still wrote campaign.json and runs/, and blocked the folder."""
+    out = tmp_path / "c"
+    with pytest.raises(ValueError, match=match):
+        run_campaign(_campaign(runs=1, **change), out, progress=False)
+    assert not out.exists()
+
+
+def test_an_unreachable_scheduler_writes_nothing(tmp_path):
+    import dask
+
+    out = tmp_path / "c"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        with pytest.raises(OSError, match=r"scheduler 'tcp://127.0.0.1:9' cannot be reached"):
+            run_campaign(_campaign(runs=1), out, scheduler="tcp://127.0.0.1:9", progress=False)
+    assert not out.exists()
+
+
+def test_a_folder_holding_no_run_is_reused(reference, tmp_path):
+    """A folder left by a refused start (manifest, empty runs/) is not 'another campaign'."""
+    camp, ref, out = reference
+    folder = tmp_path / "c"
+    (folder / "runs").mkdir(parents=True)
+    shutil.copy(out / "campaign.json", folder / "campaign.json")
+    other = camp.with_seed(2)
+    table = run_campaign(other.with_(variants=other.variants[:1], runs=1), folder, progress=False)
+    assert len(table) == 1
+    manifest = json.loads((folder / "campaign.json").read_text())
+    assert manifest["campaign"]["seed"] == 2  # the manifest now describes the runs it holds
+
+
+def test_the_report_counts_the_runs_in_its_table(reference):
+    """Before: after --runs 4 then --runs 2 on one folder it said "2 runs per variant"."""
+    from ftcblocks.campaigns.report import markdown_report, summarize
+
+    camp, ref, out = reference
+    smaller = camp.with_(runs=2)
+    report = markdown_report(ref, smaller, [])
+    assert "4 runs per variant in the table" in report and "2 runs per variant" not in report
+    assert "inverted empirical CDF" in report
+    assert summarize(ref, smaller)["runs_per_variant"] == {"ppb": 4, "bs": 4}
+    uneven = ref[~((ref["variant"] == "bs") & (ref["run"] == 3))]
+    assert "runs per variant: ppb 4, bs 3 in the table" in markdown_report(uneven, camp, [])

@@ -13,6 +13,7 @@ from ftcblocks.campaigns.stats import (
     failure_map,
     metric_names,
     metric_quantiles,
+    sample_quantile,
     wilson_interval,
 )
 
@@ -99,3 +100,38 @@ def test_failure_map_cells():
         failure_map(table, "x", "y", value="nope")
     with pytest.raises(ValueError, match=r"no column\(s\) \['z'\]"):
         failure_map(table, "x", "z")
+
+
+def test_one_quantile_definition_for_the_median_and_the_quantile_table():
+    """Before, loss_time_median was pandas' median (mean of the two middle values of an
+    even count) and q0.5 the inverted-CDF sample value: two 'medians' (3.45 s, 2.93 s)."""
+    lost = [2.9, 2.93, 3.97, 4.0]  # an even count, two clusters
+    table = pd.DataFrame(
+        dict(
+            variant="A",
+            run=range(6),
+            status=["bound_violation"] * 4 + ["ok"] * 2,
+            message="",
+            bound_held=[False] * 4 + [True] * 2,
+            loss_time=lost + [np.nan, np.nan],
+            min_margin=[-1.0, -1.0, -1.0, -1.0, 1.0, 1.0],
+        )
+    )
+    median = bound_probability(table)["loss_time_median"].iloc[0]
+    q = metric_quantiles(table, metrics=["loss_time"])["q0.5"].iloc[0]
+    # The lower middle value: the smallest x with at least half the values <= x.
+    assert median == q == sample_quantile(lost, 0.5) == 2.93
+    assert (
+        failure_map(table.assign(x=0.0, y=0.0), "x", "y", value="loss_time")["value_median"].iloc[0]
+        == 2.93
+    )
+
+
+@pytest.mark.parametrize("q", [0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0])
+def test_sample_quantile_is_the_inverted_empirical_cdf(q):
+    # Independent truth: the smallest sample x with #(values <= x) >= q n.
+    vals = np.random.default_rng(3).normal(size=17)
+    srt = np.sort(vals)
+    k = max(int(np.ceil(q * vals.size)), 1)
+    assert sample_quantile(vals, q) == srt[k - 1]
+    assert np.isnan(sample_quantile([np.nan], q))

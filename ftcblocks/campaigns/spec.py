@@ -4,6 +4,7 @@ a number of runs, the metrics to keep and the trajectories to retain."""
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
@@ -11,7 +12,7 @@ from dataclasses import dataclass, field, replace
 import control as ct
 import numpy as np
 
-from ..overrides import check_parameter_keys
+from ..overrides import check_parameter_keys, did_you_mean
 from ..registry import builder_aliases, canonical_builder_name, get_builder
 from .dispersions import Dispersions, parse_key
 
@@ -166,6 +167,24 @@ def resolve_factory(factory: str | Callable) -> Callable:
         raise ValueError(f"[loop] factory: {err}") from None
 
 
+def _check_factory_keywords(fn: Callable, kwargs: dict, variant: str) -> None:
+    """Refuse a keyword the factory does not take (from [loop] or [[variants]]), by name."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):  # no signature to read: the call itself will tell
+        return
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    allowed = [n for n, p in params.items() if p.kind is not inspect.Parameter.POSITIONAL_ONLY]
+    unknown = sorted(set(kwargs) - set(allowed))
+    if unknown:
+        raise ValueError(
+            f"variant {variant!r}: unknown key(s) {unknown} in [loop] or [[variants]]: not "
+            f"keywords of the loop factory; allowed: {', '.join(sorted(allowed))}"
+            + did_you_mean(unknown, allowed)
+        )
+
+
 def _factory_label(factory: str | Callable):
     """How a factory is written in the manifest: a builder by its registered name."""
     return canonical_builder_name(factory) if isinstance(factory, str) else factory
@@ -292,7 +311,13 @@ class Campaign:
         variant : Variant
             One of :attr:`variants`.
         """
-        loop = resolve_factory(self.factory)(**{**self.factory_kwargs, **variant.kwargs})
+        fn = resolve_factory(self.factory)
+        kwargs = {**self.factory_kwargs, **variant.kwargs}
+        _check_factory_keywords(fn, kwargs, variant.name)
+        try:
+            loop = fn(**kwargs)
+        except TypeError as err:  # a keyword the signature did not show, a wrong type
+            raise ValueError(f"variant {variant.name!r}: the loop factory refused: {err}") from err
         if not isinstance(loop, ct.InterconnectedSystem):
             raise ValueError(
                 f"the loop factory returned {type(loop).__name__}, not an interconnected diagram"
