@@ -149,6 +149,7 @@ def test_scenario_file_bad_key_is_named(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "unknown key(s) ['effectivness']" in err
     assert "allowed: bias, " in err and ", effectiveness, " in err
+    assert err.rstrip().endswith("did you mean effectiveness?")
 
 
 @pytest.mark.parametrize(
@@ -200,3 +201,115 @@ def test_readme_set_example_is_valid():
         "fault.effectiveness",
         "observer.l1",
     }
+
+
+@pytest.mark.parametrize(
+    "argv, option, match",
+    [
+        (["simulate", "--t-final", "inf"], "--t-final", "must be a finite number > 0; got 'inf'"),
+        (["simulate", "--t-final", "nan"], "--t-final", "got 'nan'"),
+        (["simulate", "--t-final", "-1"], "--t-final", "got '-1'"),
+        (["simulate", "--h", "0"], "--h", "must be a finite number > 0"),
+        (["simulate", "--epsilon", "nan"], "--epsilon", "got 'nan'"),
+        (["reproduce", "--t-final", "inf"], "--t-final", "must be a finite number > 0"),
+        (["margins", "--h", "-0.001"], "--h", "must be a finite number >= 0"),
+        (["margins", "--skew", "nan"], "--skew", "must be a finite number"),
+        (["observer-gains", "--grid-size", "2"], "--grid-size", "whole number >= 3"),
+        (["campaign", "c.toml", "--runs", "0"], "--runs", "whole number >= 1"),
+        (["campaign", "c.toml", "--seed", "-1"], "--seed", "whole number >= 0"),
+        (["campaign", "c.toml", "--workers", "1.5"], "--workers", "whole number >= 1"),
+    ],
+)
+def test_every_option_value_is_checked_by_name(tmp_path, capsys, argv, option, match):
+    """Before: inf gave exit 1 and a traceback, nan 'cannot convert float NaN to integer',
+    -1 '(got -1000 steps)'."""
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert err.startswith(f"ftcblocks {argv[0]}: error: argument {option}: ")
+    assert match in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "command, module, target",
+    [
+        ("reproduce", "ftcblocks.studies.reproduce", "run"),
+        ("margins", "ftcblocks.studies.margins", "run"),
+        ("observer-gains", "ftcblocks.studies.observer_gains", "run"),
+    ],
+)
+def test_studies_leave_their_errors_to_the_one_handler(
+    tmp_path, capsys, monkeypatch, command, module, target
+):
+    """Before, reproduce and margins printed their own error on stdout (another prefix),
+    observer-gains none; now cli.main reports every one: one line on stderr, exit 2."""
+    import importlib
+
+    def refuse(*args, **kwargs):
+        raise ValueError("a value it refuses")
+
+    monkeypatch.setattr(importlib.import_module(module), target, refuse)
+    assert main([command, "--out", str(tmp_path / "o")]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    assert cap.err == f"ftcblocks {command}: error: a value it refuses\n"
+    assert not (tmp_path / "o").exists()
+    with pytest.raises(ValueError, match="a value it refuses"):
+        main(["--traceback", command, "--out", str(tmp_path / "o")])
+
+
+def test_a_refused_simulate_leaves_no_output_folder(tmp_path, capsys):
+    out = tmp_path / "new" / "deeper"
+    assert _simulate(out, "--set", "fault.bais=1") == 2
+    assert "did you mean fault.bias" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_repeated_set_key_is_refused(tmp_path, capsys):
+    assert _simulate(tmp_path / "o", "--set", "fault.bias=1", "--set", "fault.bias=2") == 2
+    err = capsys.readouterr().err
+    assert err == "ftcblocks simulate: error: --set fault.bias is given twice; give each key once\n"
+
+
+def test_a_scenario_vector_of_the_wrong_length_is_blamed_on_itself(tmp_path, capsys):
+    """Before: three effectiveness values were blamed on bias (which the file leaves out)."""
+    toml = tmp_path / "three.toml"
+    toml.write_text("[fault]\neffectiveness = [0.5, 1.0, 1.0]\n")
+    assert _simulate(tmp_path / "out", "--scenario", str(toml)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "[fault]: effectiveness has shape (3,), the base scenario's has (4,)" in err
+
+
+HEAVY = ("control", "numba", "pandas", "scipy", "matplotlib", "numpy", "ftcblocks.studies")
+
+
+@pytest.mark.parametrize("flag", ["--version", "--help"])
+def test_version_and_help_import_nothing_heavy(flag):
+    code = (
+        "import sys, runpy\n"
+        f"sys.argv = ['ftcblocks', {flag!r}]\n"
+        "try:\n"
+        "    runpy.run_module('ftcblocks', run_name='__main__')\n"
+        "except SystemExit as exc:\n"
+        "    assert exc.code == 0, exc.code\n"
+        f"heavy = [m for m in {HEAVY!r} if m in sys.modules]\n"
+        "print('HEAVY', heavy, file=sys.stderr)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "HEAVY []" in proc.stderr, proc.stderr
+    assert "simulate" in proc.stdout or flag == "--version"
+
+
+def test_help_lists_every_sub_command(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    for name in ("simulate", "reproduce", "margins", "observer-gains", "campaign"):
+        assert name in out
