@@ -5,8 +5,8 @@ The one place that chooses; every reader of TOML files imports ``tomllib`` from 
 """
 
 try:
-    import tomllib
+    import tomllib  # noqa: F401
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+    import tomli as tomllib  # noqa: F401
 
-__all__ = ["tomllib"]
+__all__: list[str] = []  # private: the package imports tomllib from here

@@ -109,8 +109,8 @@ def _check_sizes(table: dict, base_obj, where: str) -> None:
         except (TypeError, ValueError):
             continue  # not numbers: the dataclass says what is wrong
         base_shape = np.shape(getattr(base_obj, name, None))
-        if given == () or base_shape == () or given == base_shape:
-            continue
+        if len(given) != 1 or len(base_shape) != 1 or given == base_shape:
+            continue  # only a vector's length: other shapes may be another valid form
         left_out = [
             f.name
             for f in dataclasses.fields(base_obj)
@@ -120,8 +120,8 @@ def _check_sizes(table: dict, base_obj, where: str) -> None:
             raise ValueError(
                 f"{where}: {name} has shape {given}, the base scenario's has {base_shape} "
                 f"(like its {', '.join(left_out)}, which the file leaves as they are); give "
-                f"{name} {base_shape[0] if len(base_shape) == 1 else base_shape} values, or "
-                f"give {', '.join(left_out)} with the new shape too"
+                f"{name} {base_shape[0]} values, or give {', '.join(left_out)} with "
+                f"{given[0]} too"
             )
 
 

@@ -114,7 +114,10 @@ def test_unknown_parameter_key_is_named_with_the_known_ones():
     doc = _doc()
     doc["dispersions"]["fault.strength"] = {"dist": "uniform", "low": 0, "high": 1}
     camp = campaign_from_dict(doc)
-    with pytest.raises(ValueError, match=r"'fault.strength' is not a parameter.*fault.bias"):
+    with pytest.raises(
+        ValueError,
+        match=r"dispersed key 'fault.strength': unknown parameter 'fault.strength'; did you mean ",
+    ):
         camp.base_params(camp.build_loop(camp.variants[0]))
 
 

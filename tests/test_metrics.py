@@ -29,3 +29,18 @@ def test_bound_margin():
     e = np.array([[0.0, 0.5], [0.9, -0.2]])
     assert_allclose(bound_margin(e, -np.ones_like(e), np.ones_like(e)), [0.5, 0.1])
     assert "t_start" in DEFINITIONS["rmse"]
+
+
+def test_tracking_metrics_refuses_what_is_not_a_trajectory_frame():
+    """Before: a TimeResponseData gave a bare IndexError from python-control."""
+    import pandas as pd
+
+    from ftcblocks.metrics import tracking_metrics
+    from ftcblocks.paper import paper_loop
+    from ftcblocks.simulate import simulate
+
+    resp = simulate(paper_loop(), 0.005, engine="fast")
+    with pytest.raises(ValueError, match=r"got TimeResponseData \(pass trajectory_frame\(resp\)"):
+        tracking_metrics(resp)
+    with pytest.raises(ValueError, match="needs a 'time' column and at least one sample"):
+        tracking_metrics(pd.DataFrame({"time": []}))

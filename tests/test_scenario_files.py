@@ -122,7 +122,14 @@ def test_unknown_keys_are_named(tmp_path, text, match):
     [
         # The same messages as the dataclasses give in Python, prefixed with file and table.
         ("[fault]\neffectiveness = [1.5, 1, 1, 1]\n", r"\[fault\]: effectiveness must lie in"),
-        ("[fault]\neffectiveness = [1.0, 1.0]\n", r"bias must be a scalar or have shape \(2,\)"),
+        # A vector of the wrong length is blamed on itself, not on the base's bias.
+        ("[fault]\neffectiveness = [1.0, 1.0]\n", r"\[fault\]: effectiveness has shape \(2,\)"),
+        (
+            "[fault]\neffectiveness = [1.0, 1.0]\nbias = [1, 2, 3]\nonset = 0.0\nramp = 0.0\n"
+            "drift = 0.0\nstuck = 0.0\nintermittent_window = 0.0\nintermittent_duty = 1.0\n"
+            "intermittent_seed = 0\n",
+            r"bias must be a scalar or have shape \(2,\)",
+        ),
         ("[disturbance]\nkind = 'harmonic'\nsin = [1, 2]\n", r"\[disturbance\]: sin must be"),
         ("[observer_gains]\nl1 = 1.2\n", r"\[observer_gains\]: l1 must satisfy abs\(l1\) < 1"),
         ("[plant]\nsigma = 0\n", r"\[plant\]: sigma must be -1"),
@@ -168,3 +175,19 @@ def test_readme_example_loads(tmp_path):
     sc = load_scenario(_write(tmp_path, block))
     assert sc.t_final == 10.0
     assert_allclose(sc.fault.onset, [5.0, 0.0, 0.0, 0.0], rtol=0)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        (
+            "[fault]\neffectiveness = [0.5, 1.0, 1.0]\n",
+            r"\[fault\]: effectiveness has shape \(3,\), the base scenario's has \(4,\) "
+            r"\(like its bias, onset",
+        ),
+        ("[fault]\nbias = [1.0, 2.0]\n", r"\[fault\]: bias has shape \(2,\)"),
+    ],
+)
+def test_a_vector_of_the_wrong_length_is_blamed_on_itself(text, match):
+    with pytest.raises(ValueError, match=match):
+        scenario_files.scenario_from_dict(tomllib.loads(text), source="x.toml")
