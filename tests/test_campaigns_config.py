@@ -126,7 +126,30 @@ def test_unknown_parameter_key_is_named_with_the_known_ones():
     [
         (lambda d: d["campaign"].update(runs=3), "not a multiple of the grid's 2 cells"),
         (lambda d: d["campaign"].update(seed=-1), "seed must be an integer >= 0"),
-        (lambda d: d["campaign"].update(t_final=0), "t_final must be a number > 0"),
+        (lambda d: d["campaign"].update(t_final=0), "t_final must be a finite number > 0"),
+        (lambda d: d["campaign"].update(t_final=np.inf), "t_final must be a finite number > 0"),
+        (lambda d: d["campaign"].update(output_step="x"), "output_step must be a finite number"),
+        (
+            lambda d: d.setdefault("metrics", {}).update(rmse_windows=1.0),
+            "rmse_windows must be a list of",
+        ),
+        (
+            lambda d: d.setdefault("metrics", {}).update(tracking_tol=[1]),
+            "tracking_tol must be a number",
+        ),
+        (
+            lambda d: d.setdefault("metrics", {}).update(observer_rho=2.0),
+            r"observer_rho must be a fraction",
+        ),
+        (
+            lambda d: d.setdefault("retention", {}).update(signals=0.0),
+            "signals must be a list of names",
+        ),
+        (
+            lambda d: d["params"].update({"fault.bias[2]": "y"}),
+            "'fault.bias\\[2\\]' must be a number",
+        ),
+        (lambda d: d["variants"].append(1), "must be a table"),
         (
             lambda d: d["loop"].update(factory="os.path"),
             "unknown loop builder 'os.path'.*paper_loop",

@@ -119,10 +119,21 @@ def _metrics(table: Mapping) -> MetricOptions:
     _check_keys(table, SECTIONS["metrics"], "[metrics]")
     kw = {}
     if "rmse_windows" in table:
-        kw["rmse_windows"] = tuple(tuple(map(float, w)) for w in table["rmse_windows"])
+        windows = table["rmse_windows"]
+        if not isinstance(windows, list) or not all(
+            isinstance(w, list) and len(w) == 2 and _numeric_list(w) for w in windows
+        ):
+            raise ValueError(
+                "[metrics] rmse_windows must be a list of [start, end] pairs of numbers [s] "
+                f"(e.g. [[0.0, 20.0], [10.0, 20.0]]); got {windows!r}"
+            )
+        kw["rmse_windows"] = tuple(tuple(map(float, w)) for w in windows)
     for key in ("tracking_tol", "observer_rho"):
         if key in table:
-            kw[key] = float(table[key])
+            value = table[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"[metrics] {key} must be a number; got {value!r}")
+            kw[key] = float(value)
     return MetricOptions(**kw)
 
 
@@ -150,6 +161,8 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
         raise ValueError("variants must be an array of tables ([[variants]])")
     variants = []
     for i, v in enumerate(variants_doc):
+        if not isinstance(v, Mapping):
+            raise ValueError(f"[[variants]] number {i + 1} must be a table; got {v!r}")
         v = dict(v)
         name = v.pop("name", None)
         if not isinstance(name, str) or not name:
@@ -160,7 +173,12 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     params = {}
     for key, value in _table(doc, "params").items():
         parse_key(key)
-        params[key] = np.asarray(value, dtype=float)
+        try:
+            params[key] = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"[params] {key!r} must be a number or a (nested) list of numbers; got {value!r}"
+            ) from None
     random = {}
     for key, spec in _table(doc, "dispersions").items():
         if isinstance(spec, Mapping) and "keys" in spec:

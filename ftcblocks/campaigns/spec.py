@@ -36,6 +36,15 @@ ENGINES = ("fast", "compiled")
 INITIAL_STATE = "x0"
 
 
+def _finite_positive(value) -> bool:
+    return (
+        isinstance(value, (int, float, np.integer, np.floating))
+        and not isinstance(value, bool)
+        and bool(np.isfinite(value))
+        and value > 0
+    )
+
+
 @dataclass(frozen=True)
 class Variant:
     """One loop of the campaign: a name and the factory's keyword arguments for it.
@@ -70,6 +79,17 @@ class MetricOptions:
     rmse_windows: tuple | None = None
     tracking_tol: float = 0.01
     observer_rho: float = 0.20
+
+    def __post_init__(self):
+        if not _finite_positive(self.tracking_tol):
+            raise ValueError(
+                "[metrics] tracking_tol must be a finite number > 0 [rad]; "
+                f"got {self.tracking_tol!r}"
+            )
+        if not (_finite_positive(self.observer_rho) and self.observer_rho <= 1):
+            raise ValueError(
+                f"[metrics] observer_rho must be a fraction in (0, 1]; got {self.observer_rho!r}"
+            )
 
     def windows(self, t_final: float) -> tuple[tuple[float, float], ...]:
         """The RMSE windows for a horizon ``t_final`` [s].
@@ -126,7 +146,12 @@ class Retention:
             raise ValueError(
                 f"[retention] mode {self.mode!r} is not known; allowed: {list(RETENTION_MODES)}"
             )
-        sig = (self.signals,) if isinstance(self.signals, str) else tuple(self.signals)
+        if isinstance(self.signals, str):
+            sig = (self.signals,)
+        elif isinstance(self.signals, (list, tuple)):
+            sig = tuple(self.signals)
+        else:
+            sig = ()
         if not sig or not all(isinstance(s, str) for s in sig):
             raise ValueError(f"[retention] signals must be a list of names; got {self.signals!r}")
         object.__setattr__(self, "signals", sig)
@@ -261,10 +286,14 @@ class Campaign:
             v = getattr(self, key)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"[campaign] {key} must be an integer >= 1; got {v!r}")
-        if not (isinstance(self.t_final, (int, float)) and self.t_final > 0):
-            raise ValueError(f"[campaign] t_final must be a number > 0 [s]; got {self.t_final!r}")
-        if self.output_step is not None and not self.output_step > 0:
-            raise ValueError(f"[campaign] output_step must be > 0 [s]; got {self.output_step!r}")
+        if not _finite_positive(self.t_final):
+            raise ValueError(
+                f"[campaign] t_final must be a finite number > 0 [s]; got {self.t_final!r}"
+            )
+        if self.output_step is not None and not _finite_positive(self.output_step):
+            raise ValueError(
+                f"[campaign] output_step must be a finite number > 0 [s]; got {self.output_step!r}"
+            )
         if self.engine not in ENGINES:
             raise ValueError(
                 f"[campaign] engine {self.engine!r} is not known; allowed: {list(ENGINES)}"
