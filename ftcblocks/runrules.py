@@ -13,6 +13,8 @@ The engines (:mod:`ftcblocks.simulate`'s python-control path, :mod:`ftcblocks.fa
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import SimulationDivergedError, SimulationError
@@ -42,6 +44,11 @@ def time_grid(t_final: float, step: float) -> np.ndarray:
     step : float
         Sample time [s].
     """
+    for name, value in (("t_final", t_final), ("step", step)):
+        if isinstance(value, bool) or not (
+            isinstance(value, (int, float, np.number)) and math.isfinite(value) and value > 0
+        ):
+            raise ValueError(f"{name} must be a finite number > 0 [s]; got {value!r}")
     n = int(round(t_final / step))
     if n < 1 or abs(n * step - t_final) > 1e-9 * max(1.0, t_final):
         raise ValueError(

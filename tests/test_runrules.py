@@ -26,6 +26,18 @@ def test_time_grid_is_whole_steps():
 
 
 @pytest.mark.parametrize(
+    "t_final, step, name",
+    [(np.inf, 1e-3, "t_final"), (np.nan, 1e-3, "t_final"), (-1.0, 1e-3, "t_final"),
+     (0.0, 1e-3, "t_final"), (1.0, np.nan, "step"), (1.0, 0.0, "step")],
+)  # fmt: skip
+def test_time_grid_names_a_horizon_or_step_that_is_not_finite_and_positive(t_final, step, name):
+    """Before: inf raised OverflowError, nan 'cannot convert float NaN to integer', -1 'got
+    -1000 steps'."""
+    with pytest.raises(ValueError, match=rf"^{name} must be a finite number > 0 \[s\]; got "):
+        time_grid(t_final, step)
+
+
+@pytest.mark.parametrize(
     ("failure", "sampled", "kept"),
     [
         (0.005, True, 4),  # samples 0..4 ms are before it; the last is dropped
