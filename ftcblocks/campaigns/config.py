@@ -3,8 +3,8 @@
 The schema (every section but ``[loop]`` optional; documented in ``docs/campaigns.rst``)::
 
     [campaign]    name, runs, seed, t_final, chunk_size, engine, output_step
-    [loop]        factory = "module:function" (default ftcblocks.paper:paper_loop); the
-                  other keys are keyword arguments of the factory
+    [loop]        factory = a registered builder (ftcblocks.registry; default
+                  "paper_loop"); the other keys are keyword arguments of the factory
     [[variants]]  name = "...", plus factory keyword arguments (one loop per variant)
     [params]      fixed parameter values common to every run ("key" or "key[i]" = value)
     [dispersions] "key" = { dist = "uniform" | "normal" | "truncated_normal" |
@@ -25,8 +25,9 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
+from .._toml import tomllib
+from ..overrides import did_you_mean
 from .dispersions import DISTRIBUTIONS, Dispersions, Grid, parse_key
 from .spec import Campaign, MetricOptions, Retention, Variant
 
@@ -48,7 +49,10 @@ SECTIONS: dict[str, tuple[str, ...] | None] = {
 def _check_keys(table: Mapping, allowed, where: str) -> None:
     unknown = sorted(set(table) - set(allowed))
     if unknown:
-        raise ValueError(f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}")
+        raise ValueError(
+            f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}"
+            + did_you_mean(unknown, allowed)
+        )
 
 
 def _table(doc: Mapping, name: str) -> dict:
@@ -115,10 +119,21 @@ def _metrics(table: Mapping) -> MetricOptions:
     _check_keys(table, SECTIONS["metrics"], "[metrics]")
     kw = {}
     if "rmse_windows" in table:
-        kw["rmse_windows"] = tuple(tuple(map(float, w)) for w in table["rmse_windows"])
+        windows = table["rmse_windows"]
+        if not isinstance(windows, list) or not all(
+            isinstance(w, list) and len(w) == 2 and _numeric_list(w) for w in windows
+        ):
+            raise ValueError(
+                "[metrics] rmse_windows must be a list of [start, end] pairs of numbers [s] "
+                f"(e.g. [[0.0, 20.0], [10.0, 20.0]]); got {windows!r}"
+            )
+        kw["rmse_windows"] = tuple(tuple(map(float, w)) for w in windows)
     for key in ("tracking_tol", "observer_rho"):
         if key in table:
-            kw[key] = float(table[key])
+            value = table[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"[metrics] {key} must be a number; got {value!r}")
+            kw[key] = float(value)
     return MetricOptions(**kw)
 
 
@@ -136,12 +151,18 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     camp = _table(doc, "campaign")
     _check_keys(camp, SECTIONS["campaign"], "[campaign]")
     loop = _table(doc, "loop")
-    factory = loop.pop("factory", "ftcblocks.paper:paper_loop")
+    factory = loop.pop("factory", "paper_loop")
+    if not isinstance(factory, str):
+        raise ValueError(
+            f"[loop] factory must be the name of a registered builder; got {factory!r}"
+        )
     variants_doc = doc.get("variants", [])
     if not isinstance(variants_doc, list):
         raise ValueError("variants must be an array of tables ([[variants]])")
     variants = []
     for i, v in enumerate(variants_doc):
+        if not isinstance(v, Mapping):
+            raise ValueError(f"[[variants]] number {i + 1} must be a table; got {v!r}")
         v = dict(v)
         name = v.pop("name", None)
         if not isinstance(name, str) or not name:
@@ -152,7 +173,12 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     params = {}
     for key, value in _table(doc, "params").items():
         parse_key(key)
-        params[key] = np.asarray(value, dtype=float)
+        try:
+            params[key] = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"[params] {key!r} must be a number or a (nested) list of numbers; got {value!r}"
+            ) from None
     random = {}
     for key, spec in _table(doc, "dispersions").items():
         if isinstance(spec, Mapping) and "keys" in spec:
