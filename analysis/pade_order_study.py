@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ftcblocks.benches import observer_bench, observer_bench_initial_state
-from ftcblocks.simulate import time_grid
+from ftcblocks.engines.api import time_grid
 
 
 def pade_accuracy(

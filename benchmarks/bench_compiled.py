@@ -2,7 +2,7 @@
 
 Prints, side by side and measured in one run (medians of ``--repeats``):
 
-1. one sampled run (h = 1e-3): the limit (benchmarks/limit.py, a hand-written monolithic
+1. one sampled run (h = 1e-3): the limit (tests/oracles/limit.py, a hand-written monolithic
    numba loop), the compiled engine, the fast engine and python-control (targets: compiled
    <= 2x the limit and >= 300x python-control);
 2. ``--runs`` dispersed sampled runs (fault magnitudes and J misalignment), recording only
@@ -43,15 +43,15 @@ import numba
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-# This checkout's ftcblocks (not an installed copy), and the limit next to this file.
-sys.path[:0] = [str(HERE.parent), str(HERE)]
+# This checkout's ftcblocks (not an installed copy), and the test oracle (the limit).
+sys.path[:0] = [str(HERE.parent), str(HERE.parent / "tests" / "oracles")]
 
+from ftcblocks.fastsim import simulate_fast  # noqa: E402
 from limit import PAPER, simulate_limit, simulate_limit_batch  # noqa: E402
 
-from ftcblocks.compiled import compile_diagram  # noqa: E402
-from ftcblocks.fastsim import simulate_fast  # noqa: E402
+from ftcblocks.engines.api import simulate, simulate_batch  # noqa: E402
+from ftcblocks.engines.compiled import compile_diagram  # noqa: E402
 from ftcblocks.paper import paper_loop  # noqa: E402
-from ftcblocks.simulate import simulate, simulate_batch  # noqa: E402
 
 RTOL, ATOL = 1e-6, 1e-8
 
@@ -193,7 +193,7 @@ _PROBE = """
 import time
 start = time.perf_counter()
 from ftcblocks.paper import paper_loop
-from ftcblocks.simulate import simulate
+from ftcblocks.engines.api import simulate
 loop = paper_loop({kw})
 imported = time.perf_counter()
 simulate(loop, 0.01)

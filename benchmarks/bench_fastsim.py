@@ -32,8 +32,8 @@ import time
 
 import control as ct
 import numpy as np
-
 from ftcblocks.fastsim import get_flat, simulate_batch, simulate_fast
+
 from ftcblocks.paper import paper_loop
 
 RTOL, ATOL = 1e-6, 1e-8

@@ -4,7 +4,7 @@ Prints, side by side in one process (minimum over ``--repeats``, the machine bei
 
 1. each block's kernel timed alone: ``--calls`` calls in a compiled loop on the inputs the
    diagram gives it at t = 1 s (so the controller takes its full path, not the bound-lost exit);
-2. one 20 s run: the limit (benchmarks/limit.py), the generated run loop alone (without and
+2. one 20 s run: the limit (tests/oracles/limit.py), the generated run loop alone (without and
    with recording every state), and the whole :func:`ftcblocks.simulate` call, which also
    allocates the records and builds the response.
 
@@ -29,13 +29,13 @@ import numba
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path[:0] = [str(HERE.parent), str(HERE)]
+sys.path[:0] = [str(HERE.parent), str(HERE.parent / "tests" / "oracles")]
 
 from limit import simulate_limit  # noqa: E402
 
-from ftcblocks.compiled import compile_diagram  # noqa: E402
+from ftcblocks.engines.api import simulate  # noqa: E402
+from ftcblocks.engines.compiled import compile_diagram  # noqa: E402
 from ftcblocks.paper import paper_loop  # noqa: E402
-from ftcblocks.simulate import simulate  # noqa: E402
 
 
 @numba.njit(nogil=True)

@@ -5,7 +5,7 @@ The main names are available from the package itself::
     import ftcblocks as ftc
 
     loop = ftc.paper_loop("paper", observer="tlo")
-    resp = ftc.simulate(loop, 20.0, engine="fast")
+    resp = ftc.simulate(loop, 20.0)
 
 They are imported on first use (PEP 562), so ``import ftcblocks`` stays fast and does not
 load python-control, SciPy or matplotlib until a name that needs them is touched.
@@ -14,9 +14,10 @@ load python-control, SciPy or matplotlib until a name that needs them is touched
 from __future__ import annotations
 
 import importlib
-import inspect
 import sys
 import types
+
+from . import _moved
 
 __version__ = "0.1.0"
 
@@ -30,10 +31,10 @@ _NAMES: dict[str, str] = {
     "loop_initial_state": "ftcblocks.loop",
     "LoopInfo": "ftcblocks.loop",
     # engines and results
-    "simulate": "ftcblocks.simulate",
-    "trajectory_frame": "ftcblocks.simulate",
-    "simulate_batch": "ftcblocks.simulate",
-    "BatchResult": "ftcblocks.fastsim",
+    "simulate": "ftcblocks.engines.api",
+    "trajectory_frame": "ftcblocks.engines.api",
+    "simulate_batch": "ftcblocks.engines.api",
+    "BatchResult": "ftcblocks.engines.core",
     "tracking_metrics": "ftcblocks.metrics",
     "SimulationError": "ftcblocks.errors",
     "BoundViolationError": "ftcblocks.errors",
@@ -85,38 +86,15 @@ _NAMES: dict[str, str] = {
 __all__ = ["__version__", *_NAMES]
 
 
-#: Submodules named after their main function: ``ftcblocks.simulate`` is the module
-#: ``ftcblocks/simulate.py`` (so ``from ftcblocks import simulate as sim; sim.ENGINES`` and
-#: ``from ftcblocks.simulate import trajectory_frame`` work as usual), made callable as its
-#: function: ``ftcblocks.simulate(loop, 20.0)`` is ``ftcblocks.simulate.simulate(loop, 20.0)``.
-#: Importing the submodule binds it on the package whichever way it is imported, so a plain
-#: function there could not stay: the module is what the name has to be.
-_CALLABLE_MODULES = frozenset({"simulate"})
-
-
-class _CallableModule(types.ModuleType):
-    """A module that calls its function of the same name."""
-
-    def __call__(self, *args, **kwargs):
-        return getattr(self, self.__name__.rpartition(".")[2])(*args, **kwargs)
-
-
-def _make_callable(module: types.ModuleType) -> types.ModuleType:
-    if not isinstance(module, _CallableModule):
-        module.__class__ = _CallableModule
-        fn = getattr(module, module.__name__.rpartition(".")[2])
-        module.__signature__ = inspect.signature(fn)
-    return module
+_moved.install()  # old module paths (ftcblocks.fastsim, ftcblocks.simulate, ...) still import
 
 
 class _Package(types.ModuleType):
     def __setattr__(self, name: str, value) -> None:
-        if (
-            name in _CALLABLE_MODULES
-            and isinstance(value, types.ModuleType)
-            and value.__name__ == f"{__name__}.{name}"
-        ):
-            value = _make_callable(value)
+        # Importing an old module path (``from ftcblocks.simulate import simulate``) binds
+        # it on the package; the package's names stay the functions they are.
+        if name in _NAMES and isinstance(value, _moved._MovedModule):
+            return
         super().__setattr__(name, value)
 
 
@@ -127,10 +105,7 @@ def __getattr__(name: str):
     module = _NAMES.get(name)
     if module is None:
         raise AttributeError(f"module 'ftcblocks' has no attribute {name!r}")
-    mod = importlib.import_module(module)
-    if name in _CALLABLE_MODULES:
-        return _make_callable(mod)
-    value = getattr(mod, name)
+    value = getattr(importlib.import_module(module), name)
     globals()[name] = value  # later look-ups skip this function
     return value
 

@@ -9,6 +9,7 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
+from ftcblocks.fastsim import simulate_batch
 from numpy.testing import assert_allclose
 
 from ftcblocks.campaigns import (
@@ -26,7 +27,6 @@ from ftcblocks.campaigns import (
 )
 from ftcblocks.campaigns.runner import run_chunk
 from ftcblocks.campaigns.summary import run_metrics
-from ftcblocks.fastsim import simulate_batch
 from ftcblocks.paper import paper_loop
 
 H = 1e-3

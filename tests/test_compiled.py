@@ -21,8 +21,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks import compiled, fastsim
-from ftcblocks.compiled import CompiledFallbackWarning, compilable, simulate_batch
-from ftcblocks.compiled.cache import load_source, source_key
+from ftcblocks.engines.api import simulate
+from ftcblocks.engines.cache import load_source, source_key
+from ftcblocks.engines.compiled import CompiledFallbackWarning, compilable, simulate_batch
 from ftcblocks.errors import BoundViolationError, SimulationDivergedError
 from ftcblocks.kernels import (
     BOUND_LOST,
@@ -35,7 +36,6 @@ from ftcblocks.kernels import (
 )
 from ftcblocks.plant import attitude_plant, thruster_pseudo_inverse
 from ftcblocks.signals import signal_names
-from ftcblocks.simulate import simulate
 
 H = 1e-3
 RTOL, ATOL = 1e-6, 1e-8
@@ -370,7 +370,7 @@ def test_a_second_process_loads_from_the_disk_cache(tmp_path):
         "import sys\n"
         "sys.path.insert(0, 'tests')\n"  # the module name pytest gave the test kernels
         "from test_compiled import make_loop, X0\n"
-        "from ftcblocks.compiled import compile_diagram, simulate_compiled\n"
+        "from ftcblocks.engines.compiled import compile_diagram, simulate_compiled\n"
         "loop = make_loop('sampled')\n"
         "simulate_compiled(loop, 0.01, x0=X0)\n"
         "print(sum(compile_diagram(loop).module.run_sampled.stats.cache_hits.values()))\n"
@@ -388,15 +388,15 @@ def _limit_module():
     import importlib
     from pathlib import Path
 
-    # Imported as the benchmark imports it ("limit"): numba's cache records the module name.
-    bench = str(Path(__file__).resolve().parents[1] / "benchmarks")
+    # Imported as the benchmarks import it ("limit"): numba's cache records the module name.
+    bench = str(Path(__file__).resolve().parent / "oracles")
     if bench not in sys.path:
         sys.path.insert(0, bench)
     return importlib.import_module("limit")
 
 
 def test_engine_equals_the_hand_written_limit():
-    # benchmarks/limit.py writes the paper's sampled loop (ILO + PPB) from the spec as one
+    # tests/oracles/limit.py writes the paper's sampled loop (ILO + PPB) from the spec as one
     # numba loop, independently of the library: an oracle for the whole diagram.
     from ftcblocks.paper import paper_loop
 

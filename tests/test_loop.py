@@ -6,6 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks.actuators import transport_delay
+from ftcblocks.engines.api import simulate, trajectory_frame
 from ftcblocks.errors import BoundViolationError
 from ftcblocks.loop import (
     LOOP_OUTPUTS,
@@ -20,7 +21,6 @@ from ftcblocks.observers import LearningObserverGains, learning_observer
 from ftcblocks.paper import paper_loop
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.scenarios import paper_scenario
-from ftcblocks.simulate import simulate, trajectory_frame
 
 
 def test_loop_outputs_and_initial_state():

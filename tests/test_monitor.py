@@ -2,10 +2,11 @@
 
 import numpy as np
 import pytest
+from ftcblocks.fastsim import simulate_batch, simulate_fast
 from numpy.testing import assert_allclose
 
 from ftcblocks.controllers import ppb_controller
-from ftcblocks.fastsim import simulate_batch, simulate_fast
+from ftcblocks.engines.api import simulate
 from ftcblocks.faults import actuator_fault
 from ftcblocks.loop import closed_loop, loop_initial_state
 from ftcblocks.monitor import tracking_monitor
@@ -13,7 +14,6 @@ from ftcblocks.observers import learning_observer
 from ftcblocks.paper import paper_loop
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, attitude_plant
-from ftcblocks.simulate import simulate
 from ftcblocks.sources import disturbance_source, reference_source
 
 

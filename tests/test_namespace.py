@@ -64,7 +64,7 @@ def test_import_is_lazy():
 @pytest.mark.parametrize(
     "imports",
     [
-        "import ftcblocks\nfrom ftcblocks.simulate import trajectory_frame\n",
+        "import ftcblocks\nfrom ftcblocks.engines.api import trajectory_frame\n",
         "import ftcblocks\nimport ftcblocks.simulate as sim\n",
         "import ftcblocks\nfrom ftcblocks import simulate as sim\n",
         "import ftcblocks\nftcblocks.simulate\n",
@@ -75,7 +75,7 @@ def test_simulate_is_the_module_and_calls_the_function(imports):
     # calling it runs the function.
     out = _run(
         imports + "import inspect\n"
-        "from ftcblocks.simulate import time_grid\n"
+        "from ftcblocks.engines.api import time_grid\n"
         "m = ftcblocks.simulate\n"
         "assert m.time_grid is time_grid\n"
         "assert inspect.signature(m) == inspect.signature(m.simulate)\n"

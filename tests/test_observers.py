@@ -6,8 +6,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks.benches import observer_bench, observer_bench_initial_state
+from ftcblocks.engines.api import time_grid
 from ftcblocks.observers import LearningObserverGains, learning_observer, pade_realization
-from ftcblocks.simulate import time_grid
 from ftcblocks.sources import DisturbanceSignal
 
 

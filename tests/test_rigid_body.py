@@ -214,8 +214,8 @@ def test_gimbal_lock_is_reported_not_nan():
 
 
 def test_paper_loop_accepts_the_rigid_body():
+    from ftcblocks.engines.api import simulate
     from ftcblocks.paper import paper_loop
-    from ftcblocks.simulate import simulate
 
     loop = paper_loop(plant="rigid-body")
     assert loop.info.labels["plant"] == "rigid-body"

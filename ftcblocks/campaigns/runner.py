@@ -32,7 +32,8 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from ..fastsim import BatchResult, simulate_batch
+from ..engines.api import simulate_batch
+from ..engines.core import BatchResult
 from .dispersions import parse_key
 from .spec import INITIAL_STATE, Campaign
 from .summary import METRIC_SIGNALS, metric_columns, run_metrics
@@ -109,7 +110,7 @@ def simulate_runs(
     if engine == "fast":
         return simulate_batch(loop, t_final, **kw)
     if engine == "compiled":
-        from ..compiled import simulate_batch as compiled_batch
+        from ..engines.compiled import simulate_batch as compiled_batch
 
         return compiled_batch(loop, t_final, **kw)
     raise ValueError(f"engine {engine!r} is not known; campaigns run on 'fast' or 'compiled'")

@@ -19,11 +19,11 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from ..engines.api import simulate, simulate_batch, trajectory_frame
 from ..errors import SimulationError
 from ..paper import paper_loop
 from ..runrules import kept_sample_count
 from ..scenarios import scenario_variants
-from ..simulate import simulate, simulate_batch, trajectory_frame
 
 __all__ = [
     "VARIANTS",

@@ -17,8 +17,8 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..engines.api import ENGINES
 from ..scenarios import scenario_variants
-from ..simulate import ENGINES
 from . import paper_figures as figs
 from . import paper_tables as tabs
 from .paper_report import render_report

@@ -9,6 +9,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..engines.api import ENGINES, simulate, trajectory_frame
 from ..errors import BoundViolationError
 from ..loop import LOOP_OUTPUTS
 from ..metrics import tracking_metrics
@@ -16,7 +17,6 @@ from ..overrides import loop_parameters, parse_overrides
 from ..paper import PLANTS, paper_loop
 from ..scenario_files import resolve_scenario
 from ..scenarios import Scenario
-from ..simulate import ENGINES, simulate, trajectory_frame
 
 __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
 

@@ -12,7 +12,7 @@ fast engine (:mod:`ftcblocks.fastsim`) with one :class:`CompiledFallbackWarning`
 """
 
 from .cache import CACHE_ENV, cache_dir
-from .engine import (
+from .compiled import (
     CompiledDiagram,
     CompiledFallbackWarning,
     compilable,

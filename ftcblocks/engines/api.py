@@ -15,16 +15,17 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from . import compiled, fastsim
-from .errors import SimulationError
-from .fastsim import BatchResult
-from .runrules import (
+from ..errors import SimulationError
+from ..runrules import (
     check_initial_state,
     check_on_violation,
     first_nonfinite,
     time_grid,
     times_before_failure,
 )
+from . import compiled
+from . import core as fastsim
+from .core import BatchResult
 
 __all__ = [
     "simulate",

@@ -27,9 +27,9 @@ import numpy as np
 import pandas as pd
 import scipy.integrate as integrate
 
-from .errors import BoundViolationError, SimulationDivergedError, SimulationError
-from .flatten import BatchedParams, FlatDiagram, flatten
-from .runrules import (
+from ..errors import BoundViolationError, SimulationDivergedError, SimulationError
+from ..flatten import BatchedParams, FlatDiagram, flatten
+from ..runrules import (
     check_initial_state,
     check_on_violation,
     nonfinite_output_error,

@@ -13,13 +13,13 @@ import control as ct
 import numpy as np
 import scipy.integrate as integrate
 
-from .. import fastsim
 from ..errors import SimulationDivergedError, SimulationError
-from ..fastsim import BatchResult, batch_response, get_flat, prepare_batch, record_plan
 from ..kernels import DIVERGED, INFO_SIZE
 from ..runrules import check_initial_state, check_on_violation, nonfinite_output_error
+from . import core as fastsim
 from .cache import load_source
 from .codegen import DiagramPlan, generate_source, kernel_modules, missing_kernels, plan_diagram
+from .core import BatchResult, batch_response, get_flat, prepare_batch, record_plan
 
 __all__ = [
     "CompiledFallbackWarning",

@@ -11,13 +11,13 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
+from ftcblocks.fastsim import get_flat, simulate_batch, simulate_fast
 from numpy.testing import assert_allclose
 
+from ftcblocks.engines.api import simulate
 from ftcblocks.errors import BoundViolationError
-from ftcblocks.fastsim import get_flat, simulate_batch, simulate_fast
 from ftcblocks.flatten import flatten
 from ftcblocks.paper import paper_loop
-from ftcblocks.simulate import simulate
 
 RTOL, ATOL = 1e-6, 1e-8
 SAMPLED_TOL = 1e-9
