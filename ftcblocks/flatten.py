@@ -1,11 +1,13 @@
-"""Flatten a python-control interconnected diagram once, for fast batched evaluation.
+"""Flatten a python-control interconnected diagram once: evaluation order and wiring.
 
 :func:`flatten` reads an :class:`~control.InterconnectedSystem`'s connection maps
 (``connect_map``, ``input_map``, ``output_map``), finds which subsystem outputs depend
 directly on which inputs (direct feedthrough), and orders the subsystems so that every
-output is computed exactly once per evaluation, after the outputs it depends on.  The
-subsystems' own functions (``updfcn``, ``outfcn``; ``A, B, C, D`` for state-space blocks)
-are then called on a trailing batch axis: no equation is rewritten here.
+output is computed exactly once per evaluation, after the outputs it depends on.  That
+order is the one every engine follows: the compiled engine generates its step from it
+(:mod:`ftcblocks.engines.codegen`), the interpreter (:mod:`ftcblocks.engines.interpreted`)
+calls the subsystems' own functions (``updfcn``, ``outfcn``; ``A, B, C, D`` for state-space
+blocks) in it, one run at a time: no equation is rewritten here.
 """
 
 from __future__ import annotations
@@ -15,58 +17,15 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-__all__ = ["FlatBlock", "FlatDiagram", "BatchedParams", "flatten", "probe_feedthrough"]
+__all__ = ["FlatBlock", "FlatDiagram", "flatten", "probe_feedthrough"]
 
 
-def _as_batch(value, rows: int, batch: int | None) -> np.ndarray:
-    """``value`` as an (rows, batch) array, or (rows,) when ``batch`` is None (one run).
-
-    Sources return (rows,) whatever the batch: broadcast explicitly rather than leaving
-    it to numpy, which would silently misalign a (3, B) signal against a (3,) one.
-    """
+def _as_vector(value, rows: int) -> np.ndarray:
+    """A block's returned signal as a (rows,) array, or a ValueError naming the shape."""
     arr = np.asarray(value, dtype=float)
-    if batch is None:
-        if arr.size == rows:
-            return arr.reshape(rows)
-        raise ValueError(f"a block returned shape {arr.shape}; expected ({rows},)")
-    if arr.shape == (rows, batch):
-        return arr
-    if arr.ndim == 1 and arr.shape[0] == rows:
-        return np.broadcast_to(arr[:, None], (rows, batch))
-    if arr.ndim == 0 and rows == 1:
-        return np.broadcast_to(arr.reshape(1, 1), (rows, batch))
-    raise ValueError(f"a block returned shape {arr.shape}; expected ({rows},) or ({rows}, {batch})")
-
-
-class BatchedParams(dict):
-    """A block's parameters with batched values, plus the per-run dicts.
-
-    Given to blocks that are called run by run, so that each call sees one run's values.
-    """
-
-    def __init__(self, merged: dict, per_run: list[dict]):
-        super().__init__(merged)
-        self.per_run = per_run
-
-
-def _columnwise(fn, rows):
-    """Wrap a callback that only accepts 1-D signals so that it takes (n, B) signals."""
-
-    def wrapped(t, x, u, params):
-        if x.ndim < 2 and u.ndim < 2:
-            return fn(t, x, u, params)
-        batch = u.shape[1] if u.ndim == 2 else x.shape[1]
-        per_run = getattr(params, "per_run", None)
-        cols = [
-            np.asarray(
-                fn(t, x[:, b], u[:, b], params if per_run is None else per_run[b]), dtype=float
-            ).reshape(-1)
-            for b in range(batch)
-        ]
-        return np.stack(cols, axis=1) if cols else np.zeros((rows, 0))
-
-    wrapped.columnwise = True
-    return wrapped
+    if arr.size == rows:
+        return arr.reshape(rows)
+    raise ValueError(f"a block returned shape {arr.shape}; expected ({rows},)")
 
 
 @dataclass
@@ -89,7 +48,7 @@ class FlatBlock:
         How ``feedthrough`` was found (``'D matrix'``, ``'declared'``, ``'probed'``,
         ``'no outfcn'``, ``'assumed'``).
     update, output : callable
-        ``(t, x, u, params)`` callbacks on (n, B) arrays.
+        Its ``(t, x, u, params)`` callbacks.
     params : dict
         The parameters python-control would pass it at flattening time (its own, then the
         diagram's); :meth:`FlatDiagram.block_params` rereads them at each simulation.
@@ -121,11 +80,6 @@ class FlatBlock:
     def noutputs(self) -> int:
         """Number of outputs."""
         return self.outputs.stop - self.outputs.start
-
-    @property
-    def columnwise(self) -> bool:
-        """Whether the block is called run by run (its callbacks reject (n, B) signals)."""
-        return any(getattr(fn, "columnwise", False) for fn in (self.update, self.output))
 
     @property
     def has_feedthrough(self) -> bool:
@@ -163,7 +117,7 @@ class _Gather:
 
 
 class FlatDiagram:
-    """A diagram flattened by :func:`flatten`: evaluation order and batched callbacks.
+    """A diagram flattened by :func:`flatten`: evaluation order, wiring and callbacks.
 
     Parameters
     ----------
@@ -173,7 +127,20 @@ class FlatDiagram:
         Its subsystems, in ``loop.syslist`` order.
     order : list of int
         Indices into ``blocks`` in the order their outputs are computed.
+
+    Attributes
+    ----------
+    late : list of int
+        Blocks (in evaluation order) with an input read before its source block was
+        computed (only on channels without feedthrough, so it did not matter for the
+        outputs): their inputs are gathered again once every output is known.
+    needed_for_update : set of int
+        The blocks the state update needs (the stateful ones and every block upstream).
     """
+
+    def __reduce__(self):
+        # A cache on the loop: a pickled loop drops it, and it is built again on first use.
+        return (_no_cache, ())
 
     def __init__(self, loop, blocks: list[FlatBlock], order: list[int]):
         self.loop = loop
@@ -195,7 +162,7 @@ class FlatDiagram:
         for i, b in enumerate(blocks):
             owner[b.outputs] = i
         position = {blk: k for k, blk in enumerate(order)}
-        self._plan, self._late = [], []
+        self._plan, self._late, self.late = [], [], []
         for i in order:
             b = blocks[i]
             cols = np.flatnonzero(np.any(loop.connect_map[b.inputs] != 0, axis=0))
@@ -208,6 +175,7 @@ class FlatDiagram:
                 )
             if b.ninputs and not complete:
                 self._late.append((i, inputs, gather))
+                self.late.append(i)
         # Blocks the state update needs: the stateful ones and, upstream, every block
         # feeding them.  The others (a monitor, say) only matter for recorded outputs.
         needed, frontier = set(self.stateful), list(self.stateful)
@@ -252,8 +220,8 @@ class FlatDiagram:
         ----------
         t : float
             Time [s].
-        x : ndarray, shape (nstates, B) or (nstates,)
-            Diagram state (1-D for one run: the blocks then see python-control's shapes).
+        x : ndarray, shape (nstates,)
+            Diagram state.
         params : list of dict
             From :meth:`block_params`, one per block.
         update_only : bool, optional
@@ -262,21 +230,17 @@ class FlatDiagram:
 
         Returns
         -------
-        ylist : ndarray, shape (noutputs_sub + ninputs_sub + 1, B)
-            Subsystem outputs, then subsystem inputs, then a zero row.
+        ylist : ndarray, shape (noutputs_sub + ninputs_sub + 1,)
+            Subsystem outputs, then subsystem inputs, then a zero.
         """
-        tail = x.shape[1:]
-        batch = tail[0] if tail else None
-        buf = np.zeros((self._nbuf,) + tail)
+        buf = np.zeros(self._nbuf)
         plan, late = self._plans[update_only]
         for i, states, outs, inputs, gather, fn, rows, complete in plan:
-            u = gather(buf) if gather is not None else np.zeros((0,) + tail)
+            u = gather(buf) if gather is not None else np.zeros(0)
             if complete:
                 buf[inputs] = u
             y = fn(t, x[states], u, params[i])
-            buf[outs] = (
-                y if getattr(y, "shape", None) == (rows,) + tail else _as_batch(y, rows, batch)
-            )
+            buf[outs] = y if getattr(y, "shape", None) == (rows,) else _as_vector(y, rows)
         # Inputs read before all their sources were computed (only on channels without
         # feedthrough, which did not matter then) are gathered again now.
         for _, inputs, gather in late:
@@ -300,7 +264,7 @@ class FlatDiagram:
         ----------
         t : float
             Time [s].
-        x : ndarray, shape (nstates, B)
+        x : ndarray, shape (nstates,)
             Diagram state.
         buf : ndarray
             From :meth:`signals` at the same (t, x).
@@ -312,11 +276,7 @@ class FlatDiagram:
         for i in self.stateful:
             blk = self.blocks[i]
             u = buf[ny + blk.inputs.start : ny + blk.inputs.stop]
-            out[blk.states] = _as_batch(
-                blk.update(t, x[blk.states], u, params[i]),
-                blk.nstates,
-                x.shape[1] if x.ndim == 2 else None,
-            )
+            out[blk.states] = _as_vector(blk.update(t, x[blk.states], u, params[i]), blk.nstates)
         return out
 
 
@@ -333,38 +293,18 @@ def _ss_callbacks(sys):
 
 
 def _nl_callbacks(sys):
-    n, p, q = sys.nstates, sys.ninputs, sys.noutputs
-    update = sys.updfcn
+    q = sys.noutputs
     if sys.outfcn is None:
 
         def output(t, x, u, params):
             return x if q is None else x[:q]
     else:
         output = sys.outfcn
-    # Vectorized blocks (all of ftcblocks) are called on the whole batch; a block that
-    # only takes 1-D signals is wrapped to be called once per run.
-    params = sys.params
-    rng = np.random.default_rng(0)
-    x2 = np.zeros((n, 2)) + 1e-3 * rng.standard_normal((n, 2))
-    u2 = np.zeros((p, 2)) + 1e-3 * rng.standard_normal((p, 2))
-    checks = [("output", output, q)] + ([("update", update, n)] if n else [])
-    wrapped = {}
-    for label, fn, rows in checks:
-        ok = False
-        try:
-            with np.errstate(all="ignore"):
-                both = np.asarray(fn(0.0, x2, u2, params), dtype=float)
-                cols = [
-                    np.asarray(fn(0.0, x2[:, b], u2[:, b], params), dtype=float) for b in range(2)
-                ]
-            if both.shape == (rows, 2):
-                ok = np.allclose(both, np.stack(cols, 1), rtol=1e-12, atol=0, equal_nan=True)
-            elif both.ndim == 1 and both.shape == (rows,) and p == 0 and n == 0:
-                ok = True  # a source: (rows,) whatever the batch
-        except Exception:  # noqa: BLE001 - any failure means "call it run by run"
-            ok = False
-        wrapped[label] = fn if ok else _columnwise(fn, rows)
-    return wrapped.get("update"), wrapped["output"]
+    return sys.updfcn, output
+
+
+def _no_cache():
+    return None
 
 
 def probe_feedthrough(sys, output, *, x0=None, t: float = 0.0, params=None) -> np.ndarray:
@@ -375,7 +315,7 @@ def probe_feedthrough(sys, output, *, x0=None, t: float = 0.0, params=None) -> n
     sys : NonlinearIOSystem
         The block.
     output : callable
-        Its batched output callback ``(t, x, u, params)``.
+        Its output callback ``(t, x, u, params)``.
     x0 : ndarray, optional
         State to probe at (zeros if omitted); a second point nearby is probed too.
     t : float, optional
@@ -402,15 +342,16 @@ def probe_feedthrough(sys, output, *, x0=None, t: float = 0.0, params=None) -> n
         step = 1e-4 * (1.0 + np.abs(u0)) * rng.choice([-1.0, 1.0], p)
         U = np.repeat(u0[:, None], p + 1, axis=1)
         U[np.arange(p), np.arange(1, p + 1)] += step
-        X = np.repeat(x[:, None], p + 1, axis=1)
         try:
             with np.errstate(all="ignore"):
-                Y = _as_batch(output(t, X, U, params), q, p + 1)
+                Y = np.stack(
+                    [_as_vector(output(t, x, U[:, c], params), q) for c in range(p + 1)], axis=1
+                )
         except Exception:  # noqa: BLE001 - unknown behaviour: assume feedthrough
             return np.ones((q, p), dtype=bool)
         if not np.all(np.isfinite(Y)):
             return np.ones((q, p), dtype=bool)
-        # A threshold, not !=: BLAS kernels may round the columns of one batch differently.
+        # A threshold, not !=: a block's arithmetic may round two nearby points differently.
         result |= np.abs(Y[:, 1:] - Y[:, :1]) > 1e-10 * (1.0 + np.abs(Y[:, :1]))
     return result
 
@@ -444,7 +385,7 @@ def _find_cycle_blocks(edges: dict[int, set[int]], nodes: set[int]) -> list[int]
 def flatten(
     loop: ct.InterconnectedSystem, *, feedthrough: dict | None = None, x0=None
 ) -> FlatDiagram:
-    """Flatten an interconnected diagram: evaluation order and batched block callbacks.
+    """Flatten an interconnected diagram: evaluation order, wiring and block callbacks.
 
     Parameters
     ----------

@@ -28,6 +28,8 @@ the status (:meth:`Kernel.error`), never inside compiled code.
 
 from __future__ import annotations
 
+import dataclasses
+import importlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -325,6 +327,45 @@ class Kernel:
             f"{self.name}: kernel status {code} at t = {t:.6g} s", time=t, axis=-1, run=run
         )
 
+    def __reduce__(self):
+        # The compiled functions travel by name (module and function), so that an
+        # unpickled kernel holds the very module-level functions the compiled engine
+        # imports, not copies that it would refuse.
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for key, value in values.items():
+            if hasattr(value, "py_func"):
+                values[key] = _FunctionByName(value)
+        return (_rebuild_kernel, (values,))
+
+
+def _rebuild_kernel(values: dict) -> Kernel:
+    return Kernel(**values)
+
+
+class _FunctionByName:
+    """Pickles a module-level function as a reference (importable by module and name)."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def __reduce__(self):
+        module, name = getattr(self.fn, "__module__", None), getattr(self.fn, "__name__", None)
+        try:
+            found = getattr(importlib.import_module(module), name, None)
+        except (ImportError, TypeError, ValueError):
+            found = None
+        if found is not self.fn:
+            return (_identity, (self.fn,))  # not importable by name: numba's own pickling
+        return (_import_function, (module, name))
+
+
+def _identity(value):
+    return value
+
+
+def _import_function(module: str, name: str):
+    return getattr(importlib.import_module(module), name)
+
 
 class _Packer:
     """Packs a parameter dict, reusing the last vector while its values are the same objects.
@@ -351,6 +392,40 @@ class _Packer:
         return packed
 
 
+class _KernelCallback:
+    """A block callback ``(t, x, u, params)`` that calls one kernel function.
+
+    A class, not a closure, so that a block (and a loop of them) pickles with the standard
+    library: process pools and Dask send loops to their workers.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        The block's math.
+    role : {'output', 'state'}
+        Which function: the output, or the update / derivative.
+    """
+
+    def __init__(self, kernel: Kernel, role: str):
+        self.kernel = kernel
+        self.role = role
+        self.packer = _Packer(kernel.layout)
+
+    def __call__(self, t, x, u, params):
+        kernel = self.kernel
+        if self.role == "output":
+            fn, n = kernel.output, kernel.noutputs
+        else:
+            fn, n = kernel.state_function, kernel.nstates
+        out = np.empty(n)
+        info = np.zeros(INFO_SIZE)
+        code = fn(float(t), np.ascontiguousarray(x, dtype=float),
+                  np.ascontiguousarray(u, dtype=float), self.packer(params), out, info)  # fmt: skip
+        if code:
+            raise kernel.error(code, t, info)
+        return out
+
+
 class KernelBlock(ct.NonlinearIOSystem):
     """A python-control block whose callbacks call its :class:`Kernel`.
 
@@ -365,64 +440,17 @@ class KernelBlock(ct.NonlinearIOSystem):
 
     def __init__(self, kernel: Kernel, **kwargs):
         self.kernel = kernel
-        packer = _Packer(kernel.layout)
-        ny, nx = kernel.noutputs, kernel.nstates
-        # The batched engine keeps one list of per-run dicts until a run stops: pack (and
-        # validate) each run once per list, not at every call.
-        batch_cache: list = [None, None]
+        # (python-control's own stand-in for a stateless block is a lambda: not picklable)
+        updfcn = _no_state
+        if kernel.state_function is not None:
+            updfcn = _KernelCallback(kernel, "state")
+        else:
+            kwargs.setdefault("states", 0)
+        super().__init__(updfcn, _KernelCallback(kernel, "output"), **kwargs)
 
-        def per_run_vectors(per_run):
-            if batch_cache[0] is not per_run:
-                batch_cache[:] = [per_run, [kernel.layout.pack(d) for d in per_run]]
-            return batch_cache[1]
 
-        def call(fn, n, t, x, u, params):
-            x = np.asarray(x, dtype=float)
-            u = np.asarray(u, dtype=float)
-            info = np.zeros(INFO_SIZE)
-            if x.ndim < 2 and u.ndim < 2:
-                out = np.empty(n)
-                code = fn(float(t), np.ascontiguousarray(x), np.ascontiguousarray(u),
-                          packer(params), out, info)  # fmt: skip
-                if code:
-                    raise kernel.error(code, t, info)
-                return out
-            # A batch on a trailing axis (the batched engine): one call per run.
-            batch = u.shape[1] if u.ndim == 2 else x.shape[1]
-            # (reshape(n, -1) cannot size an empty state: stateless blocks have n = 0)
-            X = x if x.ndim == 2 else np.broadcast_to(x[:, None], (x.shape[0], batch))
-            U = u if u.ndim == 2 else np.broadcast_to(u[:, None], (u.shape[0], batch))
-            per_run = getattr(params, "per_run", None)
-            out = np.empty((n, batch))
-            col = np.empty(n)
-            vectors = None if per_run is None else per_run_vectors(per_run)
-            p_all = packer(params) if per_run is None else None
-            for b in range(batch):
-                p = p_all if vectors is None else vectors[b]
-                code = fn(float(t), np.ascontiguousarray(X[:, b]),
-                          np.ascontiguousarray(U[:, b]), p, col, info)  # fmt: skip
-                if code:
-                    raise kernel.error(code, t, info, run=b)
-                out[:, b] = col
-            return out
-
-        state_fn = kernel.state_function
-        updfcn = None
-        if state_fn is not None:
-
-            def updfcn(t, x, u, params):
-                return call(state_fn, nx, t, x, u, params)
-
-        def outfcn(t, x, u, params):
-            return call(kernel.output, ny, t, x, u, params)
-
-        # Batched values must reach the kernel one run at a time (a packed vector per
-        # run): the batched engine then hands these callbacks per-run parameter dicts.
-        for fn in (updfcn, outfcn):
-            if fn is not None:
-                fn.columnwise = True
-
-        super().__init__(updfcn, outfcn, **kwargs)
+def _no_state(t, x, u, params):
+    return np.zeros(0)
 
 
 def kernel_system(

@@ -144,6 +144,18 @@ class LoopInfo:
         return tuple(self.blocks)
 
 
+class _DiagramCallback:
+    """python-control's diagram callback (``_update_params`` then ``_rhs`` or ``_out``), as
+    an object that pickles."""
+
+    def __init__(self, loop, method: str):
+        self.loop, self.method = loop, method
+
+    def __call__(self, t, x, u, params):
+        self.loop._update_params(params)
+        return getattr(self.loop, self.method)(t, x, u)
+
+
 class Loop(ct.InterconnectedSystem):
     """An assembled closed loop: a python-control diagram with its typed metadata.
 
@@ -162,6 +174,19 @@ class Loop(ct.InterconnectedSystem):
         loop.__dict__.update(sys.__dict__)
         loop.info = info
         return loop
+
+    def __getstate__(self) -> dict:
+        # python-control's diagram callbacks are closures (not picklable): dropped here and
+        # made again by __setstate__, so that a loop pickles with the standard library.
+        state = dict(self.__dict__)
+        state.pop("updfcn", None)
+        state.pop("outfcn", None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.updfcn = _DiagramCallback(self, "_rhs")
+        self.outfcn = _DiagramCallback(self, "_out")
 
     @property
     def ftc(self) -> LoopInfo:

@@ -122,6 +122,17 @@ def _check_finite(value, key):
     return arr
 
 
+
+class _HarmonicTerm:
+    """``t -> harmonic.terms(t)[order]`` (value, rate or acceleration), as an object that
+    pickles (a lambda would not: loops travel to worker processes)."""
+
+    def __init__(self, harmonic, order: int):
+        self.harmonic, self.order = harmonic, order
+
+    def __call__(self, t):
+        return self.harmonic.terms(t)[self.order]
+
 @dataclass(frozen=True)
 class Harmonic:
     """A per-axis signal offset + a cos(ωt + φ) + b sin(ωt + φ), with its derivatives.
@@ -226,9 +237,9 @@ class ReferenceSignal:
             Human-readable formula.
         """
         return cls(
-            value=lambda t: harmonic.terms(t)[0],
-            rate=lambda t: harmonic.terms(t)[1],
-            acceleration=lambda t: harmonic.terms(t)[2],
+            value=_HarmonicTerm(harmonic, 0),
+            rate=_HarmonicTerm(harmonic, 1),
+            acceleration=_HarmonicTerm(harmonic, 2),
             description=description,
             check_derivatives=False,
             harmonic=harmonic,
@@ -287,7 +298,7 @@ class DisturbanceSignal:
         description : str
             Human-readable formula.
         """
-        return cls(lambda t: harmonic.terms(t)[0], description=description, harmonic=harmonic)
+        return cls(_HarmonicTerm(harmonic, 0), description=description, harmonic=harmonic)
 
     @classmethod
     def paper(cls) -> DisturbanceSignal:

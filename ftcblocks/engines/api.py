@@ -4,12 +4,19 @@ Engines (all give the same answers; the tests hold them to 1e-9 sampled, to the 
 tolerance continuous):
 
 - ``'compiled'`` (default): the whole diagram as one numba-compiled step
-  (:mod:`ftcblocks.compiled`); falls back to ``'fast'`` for a block without a kernel;
-- ``'fast'``: the flattened diagram, block functions on a batch axis (:mod:`ftcblocks.fastsim`);
-- ``'control'``: :func:`control.input_output_response`, the reference.
+  (:mod:`ftcblocks.engines.compiled`); a diagram with a user's Python block (no kernel)
+  runs with the interpreter instead, after a warning;
+- ``'interpreted'``: the blocks' own Python callbacks in the flattener's order, one run at
+  a time (:mod:`ftcblocks.engines.interpreted`);
+- ``'control'``: :func:`control.input_output_response`, the reference (one run).
+
+``'fast'`` (the former batched numpy engine) is a deprecated name of ``'compiled'``.
 """
 
 from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
 
 import control as ct
 import numpy as np
@@ -23,9 +30,8 @@ from ..runrules import (
     time_grid,
     times_before_failure,
 )
-from . import compiled
-from . import core as fastsim
-from .core import BatchResult
+from . import compiled, interpreted
+from .core import BatchResult, record_plan, single_run
 
 __all__ = [
     "simulate",
@@ -34,12 +40,54 @@ __all__ = [
     "trajectory_frame",
     "ENGINES",
     "BATCH_ENGINES",
+    "ENGINE_CAPABILITIES",
+    "resolve_engine",
 ]
 
+#: What each engine can do, in one place: ``batch`` (runs :func:`simulate_batch`),
+#: ``matrices`` (a batch may disperse matrix parameters such as ``plant.J``),
+#: ``parallel`` (a batch's runs are spread over threads), ``python_blocks`` (runs a
+#: diagram with a block that has no kernel: the compiled engine by handing it to the
+#: interpreter).
+ENGINE_CAPABILITIES: dict[str, dict[str, bool]] = {
+    "compiled": dict(batch=True, matrices=True, parallel=True, python_blocks=True),
+    "interpreted": dict(batch=True, matrices=True, parallel=False, python_blocks=True),
+    "control": dict(batch=False, matrices=False, parallel=False, python_blocks=True),
+}
 #: Engines of :func:`simulate`, the default first.
-ENGINES = ("compiled", "fast", "control")
+ENGINES = tuple(ENGINE_CAPABILITIES)
 #: Engines of :func:`simulate_batch`, the default first.
-BATCH_ENGINES = ("compiled", "fast")
+BATCH_ENGINES = tuple(e for e, can in ENGINE_CAPABILITIES.items() if can["batch"])
+#: Former engine names, kept for one release: name → the engine it runs now.
+_DEPRECATED = {"fast": "compiled"}
+_BATCH = {"compiled": compiled.simulate_batch, "interpreted": interpreted.simulate_batch}
+
+
+def resolve_engine(engine: str, *, batch: bool = False) -> str:
+    """The engine a name runs (a deprecated name warns), or a ValueError listing the names.
+
+    Parameters
+    ----------
+    engine : str
+        ``'compiled'``, ``'interpreted'``, ``'control'`` (not for a batch), or the
+        deprecated ``'fast'`` (runs ``'compiled'``, with a :class:`DeprecationWarning`).
+    batch : bool, optional
+        Whether the engine is asked to run a batch.
+    """
+    if engine in _DEPRECATED:
+        new = _DEPRECATED[engine]
+        warnings.warn(
+            f"engine={engine!r} is deprecated: it runs engine={new!r} (the same answers; "
+            "a diagram with a Python block runs with the interpreter)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        engine = new
+    allowed = BATCH_ENGINES if batch else ENGINES
+    if engine not in allowed:
+        what = " for a batch" if batch else ""
+        raise ValueError(f"engine must be one of {allowed}{what}; got {engine!r}")
+    return engine
 
 
 def simulate(
@@ -48,6 +96,8 @@ def simulate(
     *,
     x0: np.ndarray | None = None,
     engine: str = "compiled",
+    signals: Sequence[str] | None = None,
+    return_states: bool = False,
     output_step: float | None = None,
     method: str = "RK45",
     rtol: float = 1e-6,
@@ -66,11 +116,19 @@ def simulate(
         Horizon [s] (the scenario's if omitted).
     x0 : ndarray, optional
         Initial state (``loop.ftc.x0`` if omitted).
-    engine : {'compiled', 'fast', 'control'}
-        ``'compiled'`` (default): the diagram compiled with numba (:mod:`ftcblocks.compiled`;
-        a block without a kernel makes it fall back to ``'fast'``, with a warning);
-        ``'fast'``: the flattened simulator of :mod:`ftcblocks.fastsim`; ``'control'``:
+    engine : {'compiled', 'interpreted', 'control'}
+        ``'compiled'`` (default): the diagram compiled with numba
+        (:mod:`ftcblocks.engines.compiled`; a block without a kernel makes it run with the
+        interpreter, with a warning); ``'interpreted'``: the blocks' own callbacks in the
+        flattener's order (:mod:`ftcblocks.engines.interpreted`); ``'control'``:
         :func:`control.input_output_response`.  Same answers, in decreasing speed.
+        ``'fast'`` is a deprecated name of ``'compiled'``.
+    signals : sequence of str, optional
+        Outputs to record, by label (``'e[0]'``) or base name (``'e'``); all of the loop's
+        outputs if omitted.  Only these are kept and returned.
+    return_states : bool, optional
+        Also return the states (``response.states``); by default only the outputs are
+        recorded and ``response.states`` is empty (0 rows).
     output_step : float, optional
         Continuous model: spacing of the returned samples [s] (default 1e-3).  Ignored for
         the sampled model, which returns every step.
@@ -93,8 +151,7 @@ def simulate(
         Outputs named as the loop's (``chi1[0]``, …); ``response.violation`` is None unless
         the run was truncated.  :func:`trajectory_frame` turns it into a DataFrame.
     """
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {ENGINES}; got {engine!r}")
+    engine = resolve_engine(engine)
     check_on_violation(on_violation)
     info = getattr(loop, "ftc", None)
     if t_final is None:
@@ -106,12 +163,14 @@ def simulate(
             raise ValueError("x0 is required for a loop without a default initial state")
         x0 = info.x0
     x0 = check_initial_state(loop, x0)
-    if engine in ("compiled", "fast"):
-        run_one = compiled.simulate_compiled if engine == "compiled" else fastsim.simulate_fast
-        return run_one(
+    if engine != "control":
+        return single_run(
+            _BATCH[engine],
             loop,
             t_final,
             x0=x0,
+            signals=signals,
+            return_states=return_states,
             output_step=output_step,
             method=method,
             rtol=rtol,
@@ -124,6 +183,8 @@ def simulate(
     sampled = loop.dt not in (0, None)
     step = loop.dt if sampled else (output_step or 1e-3)
     T = time_grid(t_final, step)
+    labels = list(loop.output_labels)
+    keep = record_plan(None, signals, labels).astype(int)
 
     def run(times):
         kwargs = {}
@@ -134,8 +195,7 @@ def simulate(
             kwargs = dict(solve_ivp_method=method, solve_ivp_kwargs=solver)
         resp = ct.input_output_response(loop, times, 0, x0, params=params, **kwargs)
         first_nonfinite(resp.time, resp.outputs, resp.output_labels)
-        resp.violation = None
-        return resp
+        return _select(resp, keep, labels, return_states)
 
     try:
         return run(T)
@@ -145,6 +205,27 @@ def simulate(
         resp = run(times_before_failure(T, err, sampled))
         resp.violation = err
         return resp
+
+
+def _select(resp, keep, labels, return_states: bool) -> ct.TimeResponseData:
+    """python-control's response with only the recorded outputs (and states if asked),
+    as the other engines return it."""
+    time = np.asarray(resp.time)
+    out = ct.TimeResponseData(
+        time,
+        np.atleast_2d(resp.outputs)[keep],
+        resp.states if return_states else np.zeros((0, time.size)),
+        resp.inputs,
+        output_labels=[labels[i] for i in keep],
+        state_labels=resp.state_labels if return_states else [],
+        input_labels=resp.input_labels,
+        sysname=resp.sysname,
+        title=resp.title,
+        issiso=resp.issiso,
+        params=resp.params,
+    )
+    out.violation = None
+    return out
 
 
 def simulate_batch(
@@ -162,9 +243,11 @@ def simulate_batch(
         The diagram.
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
-    engine : {'compiled', 'fast'}
-        :func:`ftcblocks.compiled.simulate_batch` (default; every parameter batches,
-        matrices included) or :func:`ftcblocks.fastsim.simulate_batch`.
+    engine : {'compiled', 'interpreted'}
+        :func:`ftcblocks.engines.compiled.simulate_batch` (default; parallel over cores)
+        or :func:`ftcblocks.engines.interpreted.simulate_batch` (one run after the other).
+        Every parameter batches on both, matrices included.  ``'fast'`` is a deprecated
+        name of ``'compiled'``.
     **options
         The engine's keyword arguments (``params_batch``, ``x0_batch``, ``n_runs``,
         ``params``, ``output_step``, ``decimate``, ``signals``, ``keep_states``,
@@ -175,10 +258,7 @@ def simulate_batch(
     BatchResult
         Outputs (nt, ny, B), per-run errors and status.
     """
-    if engine not in BATCH_ENGINES:
-        raise ValueError(f"engine must be one of {BATCH_ENGINES} for a batch; got {engine!r}")
-    run = compiled.simulate_batch if engine == "compiled" else fastsim.simulate_batch
-    return run(loop, t_final, **options)
+    return _BATCH[resolve_engine(engine, batch=True)](loop, t_final, **options)
 
 
 def trajectory_frame(resp: ct.TimeResponseData) -> pd.DataFrame:

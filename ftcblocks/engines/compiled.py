@@ -1,4 +1,15 @@
-"""Running compiled diagrams: batches in parallel over cores, one status per run."""
+"""The compiled engine: a whole diagram as one fused, numba-compiled step.
+
+For a diagram whose every block declares a kernel (:mod:`ftcblocks.kernels`; state-space
+subsystems get a generic one), :func:`compile_diagram` writes one step in the flattener's
+evaluation order that calls the blocks' own compiled kernels on one flat signal buffer
+(:mod:`~ftcblocks.engines.codegen`), caches it on disk (:mod:`~ftcblocks.engines.cache`)
+and runs it: sampled diagrams step in compiled code, batches in parallel over cores (one
+run per thread at a time, so results do not depend on the thread count); continuous
+diagrams run a compiled right-hand side over all runs' states under SciPy's solver.  A
+diagram with a block that has no kernel (a user's Python block) runs with the interpreter
+(:mod:`~ftcblocks.engines.interpreted`) after one :class:`CompiledFallbackWarning`.
+"""
 
 from __future__ import annotations
 
@@ -11,15 +22,23 @@ from concurrent.futures import ThreadPoolExecutor
 
 import control as ct
 import numpy as np
-import scipy.integrate as integrate
 
 from ..errors import SimulationDivergedError, SimulationError
 from ..kernels import DIVERGED, INFO_SIZE
-from ..runrules import check_initial_state, check_on_violation, nonfinite_output_error
-from . import core as fastsim
+from ..runrules import nonfinite_output_error
+from . import interpreted
 from .cache import load_source
 from .codegen import DiagramPlan, generate_source, kernel_modules, missing_kernels, plan_diagram
-from .core import BatchResult, batch_response, get_flat, prepare_batch, record_plan
+from .core import (
+    BatchResult,
+    follow_solver,
+    get_flat,
+    prepare_batch,
+    progress_bar,
+    record_plan,
+    single_run,
+    solver_class,
+)
 
 __all__ = [
     "CompiledFallbackWarning",
@@ -30,9 +49,6 @@ __all__ = [
     "simulate_compiled",
 ]
 
-_SOLVERS = {
-    name: getattr(integrate, name) for name in ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
-}
 #: Environment variable setting the default number of threads of a batch.
 THREADS_ENV = "FTCBLOCKS_THREADS"
 # Where a failure was found, besides a block index: the engine's non-finite output check,
@@ -41,7 +57,7 @@ _WHERE_OUTPUT, _WHERE_SOLVER = -1, -2
 
 
 class CompiledFallbackWarning(UserWarning):
-    """A diagram has a block without a kernel: it runs with the fast engine instead."""
+    """A diagram has a block without a kernel: it runs with the interpreter instead."""
 
 
 class CompiledDiagram:
@@ -57,6 +73,11 @@ class CompiledDiagram:
     plan : DiagramPlan
         Its layout.
     """
+
+    def __reduce__(self):
+        # A cache on the loop (its generated module does not pickle): a pickled loop drops
+        # it, and it is made again (from the disk cache) on first use.
+        return (_no_cache, ())
 
     def __init__(self, loop, plan: DiagramPlan):
         self.loop = loop
@@ -81,7 +102,7 @@ class CompiledDiagram:
             Overrides common to all runs.
         batched : dict
             Key → array with a trailing batch axis (from
-            :func:`~ftcblocks.fastsim.prepare_batch`).
+            :func:`~ftcblocks.engines.core.prepare_batch`).
         n_runs : int
             B.
 
@@ -133,6 +154,10 @@ class CompiledDiagram:
         return self.plan.blocks[where].kernel.error(code, t, info, run=run)
 
 
+def _no_cache():
+    return None
+
+
 def compilable(loop: ct.InterconnectedSystem) -> dict[str, str]:
     """Blocks of ``loop`` the compiled engine cannot run, with the reason (empty: none).
 
@@ -163,16 +188,6 @@ def compile_diagram(loop: ct.InterconnectedSystem) -> CompiledDiagram:
     cd = CompiledDiagram(loop, plan_diagram(get_flat(loop)))
     loop._ftc_compiled = cd
     return cd
-
-
-def _progress(total: int, progress: bool | None, desc: str):
-    if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress:
-        return None
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, desc=desc, unit="run", leave=False)
 
 
 def default_threads() -> int:
@@ -267,7 +282,7 @@ def _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress, runne
     out = np.empty((nrec, keep.size, B))
     states = np.empty((nrec, cd.plan.nstates, B) if keep_states else (0, 0, 0))
     run = cd.module.run_sampled
-    bar = _progress(B, progress, "simulate_batch")
+    bar = progress_bar(B, progress, "simulate_batch", "run")
     # Blocks of runs only to move the progress bar: runs are independent.
     block = B if bar is None else max(1, -(-B // 20))
     for start in range(0, B, block):
@@ -287,13 +302,7 @@ def _run_sampled(cd, P, T, X0, keep, every, keep_states, status, progress, runne
 def _run_continuous(
     cd, P, T, X0, keep, every, keep_states, status, progress, runner, options, method
 ):
-    if method not in _SOLVERS and not (
-        isinstance(method, type) and issubclass(method, integrate.OdeSolver)
-    ):
-        raise ValueError(
-            f"method must be one of {sorted(_SOLVERS)} or an OdeSolver class; got {method!r}"
-        )
-    solver_cls = _SOLVERS.get(method, method)
+    solver_cls = solver_class(method)
     mod = cd.module
     B, n = X0.shape
     alive = status.alive
@@ -306,31 +315,22 @@ def _run_continuous(
         runner.map(lambda c: mod.rhs_batch(t, y, P, alive, dy, c, *status.arrays), everyone)
         return dy
 
+    def on_points(i0, ts, dense):
+        Ys = np.ascontiguousarray(dense(ts).T)
+        args = (ts, Ys, P, alive, keep, out, i0, states)
+        runner.map(lambda c: mod.outputs_at(*args, c, *status.arrays), everyone)
+
+    def on_failure(solver, message):
+        if B == 1 or not alive.any():
+            raise RuntimeError(f"solve_ivp failed: {message}")  # as python-control
+        return _drop_stiffest(solver, solver_cls, rhs, status, n, message, options)
+
     t_eval = T[::every]
     out = np.full((t_eval.size, keep.size, B), np.nan)
     states = np.full((t_eval.size, n, B) if keep_states else (0, 0, 0), np.nan)
     solver = solver_cls(rhs, float(T[0]), X0.reshape(-1).copy(), float(T[-1]), **options)
-    bar = _progress(t_eval.size, progress, "simulate_batch")
-    i_eval = 0
-    while True:
-        message = solver.step()
-        if solver.status == "failed":
-            if B == 1 or not alive.any():
-                raise RuntimeError(f"solve_ivp failed: {message}")  # as python-control
-            solver = _drop_stiffest(solver, solver_cls, rhs, status, n, message, options)
-            continue
-        # As solve_ivp does with t_eval: the points up to the new time, from dense output.
-        i_new = int(np.searchsorted(t_eval, solver.t, side="right"))
-        if i_new > i_eval:
-            ts = np.ascontiguousarray(t_eval[i_eval:i_new])
-            Ys = np.ascontiguousarray(solver.dense_output()(ts).T)
-            args = (ts, Ys, P, alive, keep, out, i_eval, states)
-            runner.map(lambda c, args=args: mod.outputs_at(*args, c, *status.arrays), everyone)
-            if bar is not None:
-                bar.update(i_new - i_eval)
-            i_eval = i_new
-        if solver.status == "finished":
-            break
+    bar = progress_bar(t_eval.size, progress, "simulate_batch", "sample")
+    follow_solver(solver, t_eval, on_points, on_failure, bar)
     if bar is not None:
         bar.close()
     return t_eval, out, (states if keep_states else None)
@@ -378,7 +378,7 @@ def _caller_level() -> int:
 def _fallback(loop, missing: dict[str, str]) -> None:
     detail = "; ".join(f"{name}: {why}" for name, why in missing.items())
     warnings.warn(
-        f"engine='compiled': {detail}. Running this diagram with the fast engine "
+        f"engine='compiled': {detail}. Running this diagram with the interpreter "
         "(same answers, slower); give the block a kernel (ftcblocks.kernels) to compile it.",
         CompiledFallbackWarning,
         stacklevel=_caller_level(),
@@ -407,10 +407,10 @@ def simulate_batch(
 ) -> BatchResult:
     """Simulate B runs of one diagram with the compiled engine (parallel over cores).
 
-    The same arguments and result as :func:`ftcblocks.fastsim.simulate_batch`; in
-    addition every parameter batches, matrices included (``'plant.J'`` of shape
-    (3, m, B)): each run's values are packed into its own parameter vector.  A diagram
-    with a block that has no kernel runs with the fast engine, after one
+    Every parameter batches, matrices included (``'plant.J'`` of shape (3, m, B)): each
+    run's values are packed into its own parameter vector.  A diagram with a block that
+    has no kernel runs with the interpreter
+    (:func:`ftcblocks.engines.interpreted.simulate_batch`), after one
     :class:`CompiledFallbackWarning`.
 
     Parameters
@@ -461,7 +461,7 @@ def simulate_batch(
     missing = compilable(loop) if isinstance(loop, ct.InterconnectedSystem) else {}
     if missing:
         _fallback(loop, missing)
-        return fastsim.simulate_batch(
+        return interpreted.simulate_batch(
             loop,
             t_final,
             params_batch=params_batch,
@@ -519,20 +519,9 @@ def simulate_batch(
 
 
 def simulate_compiled(
-    loop: ct.InterconnectedSystem,
-    t_final: float | None = None,
-    *,
-    x0: np.ndarray | None = None,
-    output_step: float | None = None,
-    method: str = "RK45",
-    rtol: float = 1e-6,
-    atol: float = 1e-8,
-    max_step: float | None = None,
-    on_violation: str = "raise",
-    params: dict | None = None,
-    progress: bool | None = False,
+    loop: ct.InterconnectedSystem, t_final: float | None = None, **options
 ) -> ct.TimeResponseData:
-    """One run with the compiled engine; the same response as :func:`~ftcblocks.simulate`.
+    """One run with the compiled engine; the same response as :func:`ftcblocks.simulate`.
 
     Parameters
     ----------
@@ -540,46 +529,9 @@ def simulate_compiled(
         The diagram.
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
-    x0 : ndarray, shape (nstates,), optional
-        Initial state (``loop.ftc.x0`` if omitted).
-    output_step : float, optional
-        Continuous model: spacing of the returned samples [s] (default 1e-3).  Ignored
-        for the sampled model, which returns every step.
-    method : str, optional
-        SciPy solver for the continuous model.
-    rtol, atol : float, optional
-        Solver tolerances (continuous model).
-    max_step : float, optional
-        Largest solver step [s] (continuous model).
-    on_violation : {'raise', 'truncate'}
-        Raise the run's :class:`~ftcblocks.errors.SimulationError`, or return the samples
-        before it with the error as ``response.violation``.
-    params : dict, optional
-        Parameter overrides (keys ``'block.name'``).
-    progress : bool, optional
-        Show a progress bar.
-
-    Returns
-    -------
-    TimeResponseData
-        Times, outputs and states with the loop's labels; ``response.violation``.
+    **options
+        As :func:`ftcblocks.engines.core.single_run` (``x0``, ``signals``,
+        ``return_states``, ``output_step``, ``method``, ``rtol``, ``atol``, ``max_step``,
+        ``on_violation``, ``params``, ``progress``).
     """
-    check_on_violation(on_violation)
-    if x0 is not None:
-        x0 = check_initial_state(loop, x0)
-    sampled = loop.dt not in (0, None)
-    res = simulate_batch(
-        loop,
-        t_final,
-        x0_batch=x0,
-        params=params,
-        output_step=None if sampled else output_step,
-        keep_states=True,
-        method=method,
-        rtol=rtol,
-        atol=atol,
-        max_step=max_step,
-        progress=progress,
-        _single=True,
-    )
-    return batch_response(loop, res, on_violation=on_violation, params=params)
+    return single_run(simulate_batch, loop, t_final, **options)
