@@ -1,7 +1,8 @@
 """The rules every simulation engine follows, written once.
 
-The engines (:mod:`ftcblocks.simulate`'s python-control path, :mod:`ftcblocks.fastsim`,
-:mod:`ftcblocks.compiled`) and the studies import these; this module imports none of them.
+The engines (:mod:`ftcblocks.engines.api`'s python-control path,
+:mod:`ftcblocks.engines.compiled`, :mod:`ftcblocks.engines.interpreted`) and the studies
+import these; this module imports none of them.
 
 - :func:`time_grid`: the sample times of a run;
 - :func:`check_on_violation`, :func:`check_initial_state`: argument checks;

@@ -1,6 +1,5 @@
 """Shared test settings."""
 
-import importlib.util
 import os
 
 import matplotlib
@@ -12,5 +11,5 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 @pytest.fixture(scope="session")
 def engine() -> str:
-    """The fastest engine available: 'fast' once ftcblocks.fastsim exists."""
-    return "fast" if importlib.util.find_spec("ftcblocks.fastsim") else "control"
+    """The default engine, the compiled one (tests that need the reference ask for "control")."""
+    return "compiled"

@@ -126,8 +126,7 @@ def test_bad_arguments_rejected(make, match):
 
 def test_lag_parameters_vary_per_run_in_a_batch():
     """A run of a batch equals the same run alone (the kernel gets its own parameters)."""
-    from ftcblocks.fastsim import simulate_batch
-
+    from ftcblocks.engines.api import simulate_batch
     from ftcblocks.paper import paper_loop
 
     loop = paper_loop().insert(actuator_lag(0.02), "u", to="fault")

@@ -9,7 +9,6 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
-from ftcblocks.fastsim import simulate_batch
 from numpy.testing import assert_allclose
 
 from ftcblocks.campaigns import (
@@ -27,6 +26,7 @@ from ftcblocks.campaigns import (
 )
 from ftcblocks.campaigns.runner import run_chunk
 from ftcblocks.campaigns.summary import run_metrics
+from ftcblocks.engines.api import simulate_batch
 from ftcblocks.paper import paper_loop
 
 H = 1e-3
@@ -157,14 +157,21 @@ def test_same_table_for_any_chunk_size_and_executor(reference, tmp_path, chunk, 
     _same(table, ref, exact=chunk == camp.chunk_size)
 
 
-def test_compiled_engine_gives_the_fast_engines_table(reference, tmp_path):
+def test_interpreter_gives_the_compiled_engines_table(reference, tmp_path):
     camp, ref, _ = reference
-    table = run_campaign(camp.with_(engine="compiled"), tmp_path, progress=False)
+    assert camp.engine == "compiled"  # the default
+    table = run_campaign(camp.with_(engine="interpreted"), tmp_path, progress=False)
     _same(table, ref, exact=False)
 
 
+def test_engine_fast_is_a_deprecated_name_of_compiled():
+    with pytest.warns(DeprecationWarning, match="engine='fast' is deprecated"):
+        camp = _campaign(engine="fast")
+    assert camp.engine == "compiled"
+
+
 def test_unknown_engine_is_named():
-    with pytest.raises(ValueError, match=r"engine 'warp' is not known; allowed: \['fast'"):
+    with pytest.raises(ValueError, match=r"engine 'warp' is not known; allowed: \['compiled'"):
         _campaign(engine="warp")
 
 
@@ -301,7 +308,7 @@ def test_thruster_matrix_dispersion_reaches_the_plant(tmp_path, monkeypatch, bat
     # either way each run is the single simulation with its own J.
     from ftcblocks.campaigns import runner
 
-    monkeypatch.setitem(runner.ENGINE_BATCHES_MATRICES, "fast", batched)
+    monkeypatch.setitem(runner.ENGINE_BATCHES_MATRICES, "compiled", batched)
     camp = _campaign(
         variants=(Variant("ppb"),),
         dispersions=Dispersions(

@@ -65,7 +65,7 @@ def _frame(out):
     return pd.read_csv(out / "trajectory.csv")
 
 
-@pytest.mark.parametrize("engine", ["fast", "control"])
+@pytest.mark.parametrize("engine", ["compiled", "control"])
 def test_set_overrides_a_block_parameter(tmp_path, engine):
     # Independent route to the same loop: the fault's dataclass default versus a --set
     # override of the block parameter; and both differ from the paper's fault.

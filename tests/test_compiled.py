@@ -20,10 +20,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks import compiled, fastsim
+from ftcblocks.engines import compiled
 from ftcblocks.engines.api import simulate
 from ftcblocks.engines.cache import load_source, source_key
 from ftcblocks.engines.compiled import CompiledFallbackWarning, compilable, simulate_batch
+from ftcblocks.engines.interpreted import simulate_interpreted
 from ftcblocks.errors import BoundViolationError, SimulationDivergedError
 from ftcblocks.kernels import (
     BOUND_LOST,
@@ -183,7 +184,7 @@ def test_every_block_compiles(sampled_loop, continuous_loop):
 
 def test_sampled_matches_python_control(sampled_loop):
     ref = _control(sampled_loop, 0.5)
-    res = simulate(sampled_loop, 0.5, x0=X0, engine="compiled")
+    res = simulate(sampled_loop, 0.5, x0=X0, engine="compiled", return_states=True)
     assert res.output_labels == ref.output_labels
     assert_allclose(res.time, ref.time, rtol=0, atol=1e-15)
     assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL)
@@ -194,7 +195,8 @@ def test_sampled_matches_python_control(sampled_loop):
 
 def test_continuous_matches_python_control(continuous_loop):
     ref = _control(continuous_loop, 0.5)
-    res = simulate(continuous_loop, 0.5, x0=X0, engine="compiled", rtol=RTOL, atol=ATOL)
+    res = simulate(continuous_loop, 0.5, x0=X0, engine="compiled", rtol=RTOL, atol=ATOL,
+                   return_states=True)  # fmt: skip
     assert_allclose(res.time, ref.time, rtol=0, atol=1e-12)
     scale = 1 + np.abs(ref.states).max(axis=1, keepdims=True)
     assert np.abs(res.states - ref.states).max() <= 10 * RTOL * scale.max()
@@ -232,7 +234,7 @@ def test_batch_equals_its_single_runs(sampled_loop, kind):
     res = simulate_batch(sampled_loop, 0.2, params_batch=pb, x0_batch=x0, keep_states=True)
     assert res.ok.all()
     for b in range(3):
-        one = simulate(sampled_loop, 0.2, x0=X0, params=_per_run(pb, b))
+        one = simulate(sampled_loop, 0.2, x0=X0, params=_per_run(pb, b), return_states=True)
         assert_allclose(res.states[:, :, b].T, one.states, rtol=0, atol=0)
     # ... and python-control agrees with the first one that differs from the defaults.
     ref = _control(sampled_loop, 0.2, params=_per_run(pb, 2))
@@ -284,8 +286,9 @@ def test_bound_loss_reports_time_axis_block_and_run(sampled_loop):
 def test_truncation_keeps_the_same_samples_as_python_control(sampled_loop):
     params = {"ctrl.limit": 0.31}
     ref = simulate(sampled_loop, 0.5, x0=X0, engine="control", params=params,
-                   on_violation="truncate")  # fmt: skip
-    res = simulate(sampled_loop, 0.5, x0=X0, params=params, on_violation="truncate")
+                   on_violation="truncate", return_states=True)  # fmt: skip
+    res = simulate(sampled_loop, 0.5, x0=X0, params=params, on_violation="truncate",
+                   return_states=True)  # fmt: skip
     assert res.violation is not None and res.violation.run is None
     assert_allclose(res.time, ref.time, rtol=0, atol=0)
     assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL)
@@ -335,14 +338,14 @@ def test_python_block_falls_back_with_one_warning():
     assert set(compilable(loop)) == {"user"}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = simulate(loop, 0.2, x0=X0)
+        res = simulate(loop, 0.2, x0=X0, return_states=True)
     ours = [w for w in caught if issubclass(w.category, CompiledFallbackWarning)]
     assert len(ours) == 1 and "user" in str(ours[0].message)
     ref = _control(loop, 0.2)
     assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL)
     assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
-    fast = fastsim.simulate_fast(loop, 0.2, x0=X0)
-    assert_allclose(res.outputs, fast.outputs, rtol=0, atol=0)
+    interpreted = simulate_interpreted(loop, 0.2, x0=X0)
+    assert_allclose(res.outputs, interpreted.outputs, rtol=0, atol=0)
 
 
 def test_summary_recording_keeps_chosen_signals_on_a_coarse_grid(sampled_loop):
@@ -486,7 +489,7 @@ def test_each_library_block_alone_sampled(role):
     diagram, x0 = _alone(role, "sampled")
     assert compilable(diagram) == {}
     ref = _control(diagram, 0.1, x0=x0)
-    res = simulate(diagram, 0.1, x0=x0)
+    res = simulate(diagram, 0.1, x0=x0, return_states=True)
     if diagram.nstates:  # (python-control has no state array for a stateless diagram)
         assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL)
     assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
@@ -498,7 +501,7 @@ def test_each_library_block_alone_continuous(role):
     diagram, x0 = _alone(role, "continuous")
     assert compilable(diagram) == {}
     ref = _control(diagram, 0.1, x0=x0)
-    res = simulate(diagram, 0.1, x0=x0, rtol=RTOL, atol=ATOL)
+    res = simulate(diagram, 0.1, x0=x0, rtol=RTOL, atol=ATOL, return_states=True)
     scale = 1 + np.abs(ref.states).max()
     assert np.abs(res.states - ref.states).max() <= 10 * RTOL * scale
     assert np.abs(res.outputs - ref.outputs).max() <= 10 * RTOL * (1 + np.abs(ref.outputs).max())
@@ -519,7 +522,7 @@ def test_paper_loops_every_variant_sampled(observer, controller):
         loop = paper_loop(variant, observer=observer, controller=controller)
         assert compilable(loop) == {}
         ref = _control(loop, 0.1, x0=loop.ftc.x0)
-        res = simulate(loop, 0.1)
+        res = simulate(loop, 0.1, return_states=True)
         assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL, err_msg=variant)
         assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL, err_msg=variant)
 
@@ -531,7 +534,7 @@ def test_paper_loops_continuous(observer, controller):
 
     loop = paper_loop(observer=observer, controller=controller, timebase="continuous")
     ref = _control(loop, 0.05, x0=loop.ftc.x0)
-    res = simulate(loop, 0.05, rtol=RTOL, atol=ATOL)
+    res = simulate(loop, 0.05, rtol=RTOL, atol=ATOL, return_states=True)
     scale = 1 + np.abs(ref.states).max()
     assert np.abs(res.states - ref.states).max() <= 10 * RTOL * scale
 
@@ -553,7 +556,7 @@ def test_paper_batch_over_J_and_inertia_equals_single_runs():
     res = simulate_batch(loop, 0.1, params_batch=pb, params=nominal, keep_states=True)
     assert res.ok.all()
     for b in range(3):
-        one = simulate(loop, 0.1, params={**nominal, **_per_run(pb, b)})
+        one = simulate(loop, 0.1, params={**nominal, **_per_run(pb, b)}, return_states=True)
         assert_allclose(res.states[:, :, b].T, one.states, rtol=0, atol=0)
     ref = _control(loop, 0.1, x0=loop.ftc.x0, params={**nominal, **_per_run(pb, 1)})
     assert_allclose(res.states[:, :, 1].T, ref.states, rtol=0, atol=SAMPLED_TOL)

@@ -1,7 +1,8 @@
-"""Tests of ftcblocks.fastsim / ftcblocks.flatten against python-control on the same diagrams.
+"""Tests of the interpreter (ftcblocks.engines.interpreted) and ftcblocks.flatten against
+python-control on the same diagrams, and of the engine front's names.
 
 Tolerances: sampled-data diagrams are stepped by the same block functions in the same
-order, so fast and python-control agree to 1e-9 (in practice bit for bit); continuous
+order, so the interpreter and python-control agree to 1e-9 (in practice bit for bit); continuous
 diagrams are integrated by the same SciPy solver with rtol = 1e-6, atol = 1e-8, so they
 agree to that tolerance.  Horizons are short (0.2-3 s) to keep the file fast.
 """
@@ -11,10 +12,11 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
-from ftcblocks.fastsim import get_flat, simulate_batch, simulate_fast
 from numpy.testing import assert_allclose
 
 from ftcblocks.engines.api import simulate
+from ftcblocks.engines.core import get_flat
+from ftcblocks.engines.interpreted import simulate_batch, simulate_interpreted
 from ftcblocks.errors import BoundViolationError
 from ftcblocks.flatten import flatten
 from ftcblocks.paper import paper_loop
@@ -48,25 +50,28 @@ def _control(loop, t_final, step=1e-3):
 
 def test_sampled_matches_python_control(sampled_loop):
     ref = _control(sampled_loop, 0.3)
-    fast = simulate_fast(sampled_loop, 0.3)
-    assert fast.output_labels == ref.output_labels
-    assert_allclose(fast.time, ref.time, rtol=0, atol=1e-15)
-    assert_allclose(fast.states, ref.states, rtol=0, atol=SAMPLED_TOL)
-    assert_allclose(fast.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
-    assert fast.violation is None
+    run = simulate_interpreted(sampled_loop, 0.3, return_states=True)
+    assert run.output_labels == ref.output_labels
+    assert_allclose(run.time, ref.time, rtol=0, atol=1e-15)
+    assert_allclose(run.states, ref.states, rtol=0, atol=SAMPLED_TOL)
+    assert_allclose(run.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
+    assert run.violation is None
 
 
 def test_continuous_matches_python_control(continuous_loop):
     ref = _control(continuous_loop, 0.3)
-    fast = simulate_fast(continuous_loop, 0.3, rtol=RTOL, atol=ATOL)
-    assert_allclose(fast.states, ref.states, rtol=RTOL, atol=10 * ATOL)
-    assert_allclose(fast.outputs, ref.outputs, rtol=RTOL, atol=10 * ATOL)
+    run = simulate_interpreted(continuous_loop, 0.3, rtol=RTOL, atol=ATOL, return_states=True)
+    assert_allclose(run.states, ref.states, rtol=RTOL, atol=10 * ATOL)
+    assert_allclose(run.outputs, ref.outputs, rtol=RTOL, atol=10 * ATOL)
 
 
-def test_simulate_engine_fast_is_simulate_fast(sampled_loop):
-    via = simulate(sampled_loop, 0.1, engine="fast")
-    direct = simulate_fast(sampled_loop, 0.1)
+def test_engine_fast_is_a_deprecated_name_of_compiled(sampled_loop):
+    with pytest.warns(DeprecationWarning, match="engine='fast' is deprecated"):
+        via = simulate(sampled_loop, 0.1, engine="fast")
+    direct = simulate(sampled_loop, 0.1, engine="compiled")
+    interpreted = simulate_interpreted(sampled_loop, 0.1)
     assert_allclose(via.outputs, direct.outputs, rtol=0, atol=0)
+    assert_allclose(interpreted.outputs, direct.outputs, rtol=0, atol=0)
 
 
 def test_evaluation_order_respects_feedthrough(sampled_loop):
@@ -98,11 +103,10 @@ def test_batch_equals_single_runs(timebase, sampled_loop, continuous_loop):
         progress=False,
     )
     assert batch.ok.all()
-    # One flat error norm over all runs: a batch takes the steps its hardest run needs,
-    # so continuous runs agree with single runs to the solver tolerance, sampled exactly.
-    rtol, atol = (1e-12, 1e-12) if timebase == "sampled" else (1e-4, 1e-5)
+    # The interpreter solves each run of a batch on its own: equal to single runs.
+    rtol, atol = 0, 0
     for b in range(3):
-        single = simulate_fast(
+        single = simulate_interpreted(
             loop,
             t_final,
             x0=x0[:, b],
@@ -122,7 +126,7 @@ def test_batch_of_model_parameters_equals_single_runs(sampled_loop):
     batch = simulate_batch(sampled_loop, t_final, params_batch=per_run, progress=False)
     assert batch.ok.all()
     for b in range(3):
-        single = simulate_fast(
+        single = simulate_interpreted(
             sampled_loop, t_final, params={key: val[b] for key, val in per_run.items()}
         )
         assert_allclose(batch.outputs[:, :, b].T, single.outputs, rtol=1e-12, atol=1e-12)
@@ -139,7 +143,7 @@ def test_batch_with_bound_violations_reports_failed_runs(sampled_loop):
     )
     status = res.status
     assert list(status.status) == ["ok", "ok", "ok", "bound_violation"]
-    single = simulate_fast(paper_loop("as-printed"), t_final, on_violation="truncate")
+    single = simulate_interpreted(paper_loop("as-printed"), t_final, on_violation="truncate")
     failed = res.errors[3]
     assert isinstance(failed, BoundViolationError) and failed.run == 3
     assert failed.time == pytest.approx(single.violation.time, abs=1e-12)
@@ -163,27 +167,27 @@ def test_single_run_violation_like_simulate(on_violation):
     loop = paper_loop("as-printed")
     params = {"performance.delta": np.full(3, 4.0)}
     if on_violation == "raise":
-        with pytest.raises(BoundViolationError) as fast_err:
-            simulate_fast(loop, 0.4, params=params)
+        with pytest.raises(BoundViolationError) as run_err:
+            simulate_interpreted(loop, 0.4, params=params)
         with pytest.raises(BoundViolationError) as ctl_err:
             simulate(loop, 0.4, params=params)
-        assert fast_err.value.time == ctl_err.value.time
-        assert str(fast_err.value) == str(ctl_err.value)
-        assert fast_err.value.run is None
+        assert run_err.value.time == ctl_err.value.time
+        assert str(run_err.value) == str(ctl_err.value)
+        assert run_err.value.run is None
         return
-    fast = simulate_fast(loop, 0.4, params=params, on_violation="truncate")
+    run = simulate_interpreted(loop, 0.4, params=params, on_violation="truncate")
     ref = simulate(loop, 0.4, params=params, on_violation="truncate")
-    assert_allclose(fast.time, ref.time, rtol=0, atol=1e-15)
-    assert_allclose(fast.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
-    assert fast.violation.time == ref.violation.time
-    assert fast.violation.axis == ref.violation.axis
+    assert_allclose(run.time, ref.time, rtol=0, atol=1e-15)
+    assert_allclose(run.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
+    assert run.violation.time == ref.violation.time
+    assert run.violation.axis == ref.violation.axis
 
 
 def _lti_diagram(dt):
     """r = sin t → summing junction (r − y) → PI as an ss block → first-order plant.
 
-    The plant is a NonlinearIOSystem written for 1-D signals only (``float(u[0])``), to
-    check that such blocks are called run by run.
+    The plant is a NonlinearIOSystem written for 1-D signals only (``float(u[0])``): a
+    Python block, run by the interpreter one run at a time.
     """
     ref = ct.nlsys(
         None, lambda t, x, u, p: np.array([np.sin(t)]), inputs=0, outputs=["r"], name="ref", dt=dt
@@ -215,10 +219,12 @@ def test_ss_and_summing_junction_diagram(dt):
     kwargs = {} if dt else dict(solve_ivp_kwargs=dict(rtol=RTOL, atol=ATOL))
     x0 = [0.1, 0.0]
     ref = ct.input_output_response(sys, T, 0, x0, **kwargs)
-    fast = simulate_fast(sys, 2.0, x0=x0, output_step=0.01, rtol=RTOL, atol=ATOL)
+    run = simulate_interpreted(
+        sys, 2.0, x0=x0, output_step=0.01, rtol=RTOL, atol=ATOL, return_states=True
+    )
     tol = SAMPLED_TOL if dt else 10 * ATOL
-    assert_allclose(fast.states, ref.states, rtol=0 if dt else RTOL, atol=tol)
-    assert_allclose(fast.outputs, ref.outputs, rtol=0 if dt else RTOL, atol=tol)
+    assert_allclose(run.states, ref.states, rtol=0 if dt else RTOL, atol=tol)
+    assert_allclose(run.outputs, ref.outputs, rtol=0 if dt else RTOL, atol=tol)
     flat = get_flat(sys)
     assert {b.name: b.feedthrough_source for b in flat.blocks}["pi"] == "D matrix"
     ks = np.array([1.0, 2.0, 0.5])
@@ -226,7 +232,7 @@ def test_ss_and_summing_junction_diagram(dt):
         sys, 2.0, x0_batch=x0, params_batch={"k": ks}, output_step=0.01, rtol=RTOL, atol=ATOL
     )
     for b, k in enumerate(ks):
-        single = simulate_fast(
+        single = simulate_interpreted(
             sys, 2.0, x0=x0, params={"k": k}, output_step=0.01, rtol=RTOL, atol=ATOL
         )
         assert_allclose(
@@ -267,7 +273,7 @@ def test_feedthrough_probe_and_declaration():
 def test_bad_inputs_raise_value_error(sampled_loop):
     n = sampled_loop.nstates
     with pytest.raises(ValueError, match="x0"):
-        simulate_fast(sampled_loop, 0.01, x0=np.zeros(n - 1))
+        simulate_interpreted(sampled_loop, 0.01, x0=np.zeros(n - 1))
     with pytest.raises(ValueError, match=r"\(129, B\)"):
         simulate_batch(sampled_loop, 0.01, x0_batch=np.zeros((3, n)))
     with pytest.raises(ValueError, match="batch sizes disagree"):
@@ -321,24 +327,23 @@ def test_cli_default_engine_is_compiled():
 
 def test_continuous_batch_stops_only_the_failing_run():
     # Run 1's bound shrinks fast: the continuous PPB loop stiffens against it until the
-    # solver's step collapses.  Alone, both engines then raise solve_ivp's RuntimeError;
-    # in a batch only that run is stopped.
+    # solver's step collapses.  Alone, the interpreter and python-control then raise
+    # solve_ivp's RuntimeError; in a batch only that run is stopped.
     loop = paper_loop("as-printed", timebase="continuous")
     delta = np.array([[0.2, 4.0]] * 3)
     params = {"performance.delta": delta[:, 1]}
-    with pytest.raises(RuntimeError, match="solve_ivp failed") as fast_err:
-        simulate_fast(loop, 0.4, params=params, rtol=RTOL, atol=ATOL)
+    with pytest.raises(RuntimeError, match="solve_ivp failed") as run_err:
+        simulate_interpreted(loop, 0.4, params=params, rtol=RTOL, atol=ATOL)
     with pytest.raises(RuntimeError, match="solve_ivp failed") as ctl_err:
         simulate(loop, 0.4, params=params, rtol=RTOL, atol=ATOL)
-    assert str(fast_err.value) == str(ctl_err.value)
+    assert str(run_err.value) == str(ctl_err.value)
     res = simulate_batch(loop, 0.4, params_batch={"performance.delta": delta}, rtol=RTOL, atol=ATOL)
     assert res.ok.tolist() == [True, False]
     assert res.errors[1].run == 1 and 0.1 < res.errors[1].time < 0.4
     assert np.isfinite(res.outputs[:, :, 0]).all()
     assert np.isnan(res.outputs[res.time >= res.errors[1].time][:, :, 1]).all()
-    alone = simulate_fast(
+    alone = simulate_interpreted(
         loop, 0.4, params={"performance.delta": delta[:, 0]}, rtol=RTOL, atol=ATOL
     )
-    # The survivor took the stiff run's tiny steps and a solver restart: it agrees with its
-    # single run to a looser 1e-4 (d̂, a high-gain output, moves most).
-    assert_allclose(res.outputs[:, :, 0].T, alone.outputs, rtol=1e-3, atol=1e-4)
+    # The interpreter solves each run alone: the survivor is its single run.
+    assert_allclose(res.outputs[:, :, 0].T, alone.outputs, rtol=0, atol=0)

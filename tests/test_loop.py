@@ -207,7 +207,7 @@ def test_roles_listed_once_and_loop_roles_needs_a_loop():
 def test_identity_insertion_changes_nothing_in_continuous_time():
     base = paper_loop(timebase="continuous")
     loop = base.insert(_identity(3), "chi2", to=["observer", "controller"])
-    r0, r1 = simulate(base, 0.05, engine="fast"), simulate(loop, 0.05, engine="fast")
+    r0, r1 = simulate(base, 0.05), simulate(loop, 0.05)
     assert_allclose(r1.outputs[: base.noutputs], r0.outputs, rtol=0, atol=1e-12)
 
 

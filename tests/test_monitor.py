@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from ftcblocks.fastsim import simulate_batch, simulate_fast
 from numpy.testing import assert_allclose
 
 from ftcblocks.controllers import ppb_controller
-from ftcblocks.engines.api import simulate
+from ftcblocks.engines.api import simulate, simulate_batch
+from ftcblocks.engines.compiled import simulate_compiled
 from ftcblocks.faults import actuator_fault
 from ftcblocks.loop import closed_loop, loop_initial_state
 from ftcblocks.monitor import tracking_monitor
@@ -37,7 +37,7 @@ def test_monitor_and_controller_read_one_bound():
     """performance.phi0 moves the monitor's reported bound AND the controller's law."""
     loop = paper_loop()
     params = {"performance.phi0": np.full(3, 3.5)}
-    resp = simulate_fast(loop, 0.05, params=params)
+    resp = simulate_compiled(loop, 0.05, params=params)
     assert_allclose(resp.outputs[resp.output_labels.index("bound[0]"), 0], 3.5, rtol=1e-15)
     # The controller saw 3.5 too: its thrust equals a controller built with phi0 = 3.5.
     ctrl = ppb_controller(PerformanceFunction(phi0=3.5))
@@ -51,7 +51,7 @@ def test_monitor_and_controller_read_one_bound():
                           ref.acceleration(t)])  # fmt: skip
     u = resp.outputs[[lab.index(f"u[{i}]") for i in range(4)], k]
     assert_allclose(u, ctrl.output(t, [], inp), rtol=1e-12)
-    default = simulate_fast(loop, 0.05)
+    default = simulate_compiled(loop, 0.05)
     assert not np.allclose(default.outputs[[lab.index(f"u[{i}]") for i in range(4)], k], u)
 
 
@@ -123,7 +123,7 @@ def test_batch_equals_single_runs_for_every_kind(key):
     batch = simulate_batch(loop, t_final, params_batch={key: values}, progress=False)
     assert batch.ok.all()
     for b in range(B):
-        single = simulate_fast(loop, t_final, params={key: values[..., b]})
+        single = simulate_compiled(loop, t_final, params={key: values[..., b]})
         assert_allclose(batch.outputs[:, :, b].T, single.outputs, rtol=1e-12, atol=1e-12)
     assert not np.allclose(batch.outputs[:, :, 0], batch.outputs[:, :, 1])
 
@@ -137,12 +137,12 @@ def test_batch_equals_single_runs_for_every_kind(key):
         ("fault.effectiveness", [2, 1, 1, 1], "fault.effectiveness must lie"),
     ],
 )
-@pytest.mark.parametrize("engine", ["python-control", "fast"])
+@pytest.mark.parametrize("engine", ["python-control", "compiled"])
 def test_bad_parameter_raises_before_any_step(key, value, match, engine):
     loop = paper_loop()
     with pytest.raises(ValueError, match=match):
-        if engine == "fast":
-            simulate_fast(loop, 0.01, params={key: value})
+        if engine == "compiled":
+            simulate_compiled(loop, 0.01, params={key: value})
         else:
             simulate(loop, 0.01, params={key: value})
 
@@ -173,6 +173,6 @@ def test_continuous_batch_over_J_equals_single_runs():
     batch = simulate_batch(loop, 0.05, params_batch={"plant.J": J}, progress=False, **tol)
     assert batch.ok.all()
     for b in range(2):
-        single = simulate_fast(loop, 0.05, params={"plant.J": J[..., b]}, **tol)
+        single = simulate_compiled(loop, 0.05, params={"plant.J": J[..., b]}, **tol)
         # Each run's own step control in a batch: agreement to the solver's tolerance.
         assert_allclose(batch.outputs[:, :, b].T, single.outputs, rtol=1e-5, atol=1e-6)

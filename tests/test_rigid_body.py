@@ -220,7 +220,7 @@ def test_paper_loop_accepts_the_rigid_body():
     loop = paper_loop(plant="rigid-body")
     assert loop.info.labels["plant"] == "rigid-body"
     assert loop.info.blocks["plant"].kernel.derivative is None  # sampled by default
-    resp = simulate(loop, 0.2, engine="fast")
+    resp = simulate(loop, 0.2)
     assert np.all(np.isfinite(resp.outputs))
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks import simulate as simulate_module
+from ftcblocks.engines import api as simulate_module
 from ftcblocks.errors import BoundViolationError, SimulationDivergedError
 from ftcblocks.runrules import (
     check_on_violation,

@@ -67,8 +67,7 @@ def test_noise_is_reproducible_and_seeded():
 
 
 def test_noise_of_a_run_does_not_depend_on_the_batch():
-    from ftcblocks.fastsim import simulate_batch
-
+    from ftcblocks.engines.api import simulate_batch
     from ftcblocks.paper import paper_loop
 
     loop = paper_loop().insert(sensor_noise(sigma=1e-3, seed=0), "chi2", to="observer")

@@ -32,7 +32,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from ..engines.api import simulate_batch
+from ..engines.api import ENGINE_CAPABILITIES, simulate_batch
 from ..engines.core import BatchResult
 from .dispersions import parse_key
 from .spec import INITIAL_STATE, Campaign
@@ -52,9 +52,12 @@ __all__ = [
     "worst_runs",
 ]
 
-#: Whether an engine batches matrix parameters (the thruster matrix J, the inertia).  For
-#: one that does not, a campaign dispersing a matrix runs those runs one at a time.
-ENGINE_BATCHES_MATRICES = {"fast": True, "compiled": True}
+#: Whether an engine batches matrix parameters (the thruster matrix J, the inertia), read
+#: from :data:`ftcblocks.engines.api.ENGINE_CAPABILITIES`.  For one that does not, a
+#: campaign dispersing a matrix runs those runs one at a time.
+ENGINE_BATCHES_MATRICES = {
+    name: can["matrices"] for name, can in ENGINE_CAPABILITIES.items() if can["batch"]
+}
 
 #: Named executors (anything else is taken as a Dask scheduler address).
 SCHEDULERS = ("inproc", "processes", "dask")
@@ -68,7 +71,7 @@ def simulate_runs(
     params: dict | None = None,
     x0_batch: np.ndarray | None = None,
     n_runs: int | None = None,
-    engine: str = "fast",
+    engine: str = "compiled",
     signals: Sequence[str] | None = None,
     output_step: float | None = None,
 ) -> BatchResult:
@@ -82,7 +85,7 @@ def simulate_runs(
         Horizon [s].
     params_batch : dict, optional
         Key → array with a trailing batch axis (see
-        :func:`~ftcblocks.fastsim.simulate_batch`).
+        :func:`~ftcblocks.engines.api.simulate_batch`).
     params : dict, optional
         Overrides common to the batch.
     x0_batch : ndarray, shape (nstates, B), optional
@@ -90,9 +93,10 @@ def simulate_runs(
     n_runs : int, optional
         Batch size when ``params_batch`` does not set it.
     engine : str, optional
-        ``'fast'`` (:func:`ftcblocks.fastsim.simulate_batch`) or ``'compiled'``
-        (:func:`ftcblocks.compiled.simulate_batch`, parallel over the cores: set
-        ``FTCBLOCKS_THREADS=1`` when several worker processes share the machine).
+        ``'compiled'`` (:func:`ftcblocks.engines.compiled.simulate_batch`, parallel over
+        the cores: set ``FTCBLOCKS_THREADS=1`` when several worker processes share the
+        machine) or ``'interpreted'`` (:func:`ftcblocks.engines.interpreted.simulate_batch`);
+        see :func:`ftcblocks.engines.api.simulate_batch`.
     signals : sequence of str, optional
         Outputs to record.
     output_step : float, optional
@@ -107,13 +111,7 @@ def simulate_runs(
         output_step=output_step,
         progress=False,
     )
-    if engine == "fast":
-        return simulate_batch(loop, t_final, **kw)
-    if engine == "compiled":
-        from ..engines.compiled import simulate_batch as compiled_batch
-
-        return compiled_batch(loop, t_final, **kw)
-    raise ValueError(f"engine {engine!r} is not known; campaigns run on 'fast' or 'compiled'")
+    return simulate_batch(loop, t_final, engine=engine, **kw)
 
 
 @dataclass

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 import control as ct
 import numpy as np
 
+from ..engines.api import BATCH_ENGINES, resolve_engine
 from .dispersions import Dispersions, parse_key
 
 __all__ = [
@@ -27,8 +28,9 @@ __all__ = [
 #: Trajectory retention modes (see :class:`Retention`).
 RETENTION_MODES = ("none", "signals", "failures", "worst")
 
-#: Engines a campaign runs on (see :func:`~ftcblocks.campaigns.runner.simulate_runs`).
-ENGINES = ("fast", "compiled")
+#: Engines a campaign runs on (see :func:`~ftcblocks.campaigns.runner.simulate_runs`): the
+#: batch engines, whose capabilities are in :data:`ftcblocks.engines.api.ENGINE_CAPABILITIES`.
+ENGINES = BATCH_ENGINES
 
 #: Pseudo-parameter key of the loop's initial state (entries ``x0[i]``).
 INITIAL_STATE = "x0"
@@ -233,7 +235,7 @@ class Campaign:
     runs: int = 100
     t_final: float = 20.0
     chunk_size: int = 100
-    engine: str = "fast"
+    engine: str = "compiled"
     output_step: float | None = 0.01
     metrics: MetricOptions = field(default_factory=MetricOptions)
     retention: Retention = field(default_factory=Retention)
@@ -249,9 +251,12 @@ class Campaign:
         if self.output_step is not None and not self.output_step > 0:
             raise ValueError(f"[campaign] output_step must be > 0 [s]; got {self.output_step!r}")
         if self.engine not in ENGINES:
-            raise ValueError(
-                f"[campaign] engine {self.engine!r} is not known; allowed: {list(ENGINES)}"
-            )
+            try:  # a deprecated name ('fast') warns and becomes the engine it runs
+                object.__setattr__(self, "engine", resolve_engine(self.engine, batch=True))
+            except ValueError:
+                raise ValueError(
+                    f"[campaign] engine {self.engine!r} is not known; allowed: {list(ENGINES)}"
+                ) from None
         if not callable(self.factory) and (
             not isinstance(self.factory, str) or self.factory.count(":") != 1
         ):

@@ -1,33 +1,18 @@
-"""The compiled engine: a whole diagram as one fused, numba-compiled step.
+"""The simulation engines: one core, the compiled engine, the interpreter.
 
-For a diagram whose every block declares a kernel (:mod:`ftcblocks.kernels`; state-space
-subsystems get a generic one), :func:`compile_diagram` writes one step in the flattener's
-evaluation order that calls the blocks' own compiled kernels on one flat signal buffer
-(:mod:`~ftcblocks.compiled.codegen`), caches it on disk (:mod:`~ftcblocks.compiled.cache`)
-and runs it (:mod:`~ftcblocks.compiled.engine`): sampled diagrams step in compiled code,
-batches in parallel over cores (one run per thread at a time, so results do not depend on
-the thread count); continuous diagrams run a compiled right-hand side over all runs'
-states under SciPy's solver.  A diagram with a block that has no kernel falls back to the
-fast engine (:mod:`ftcblocks.fastsim`) with one :class:`CompiledFallbackWarning`.
+- :mod:`~ftcblocks.engines.api`: :func:`ftcblocks.simulate`, :func:`ftcblocks.simulate_batch`
+  and :func:`ftcblocks.trajectory_frame`, the front every caller uses, and the engines'
+  capabilities (:data:`~ftcblocks.engines.api.ENGINE_CAPABILITIES`);
+- :mod:`~ftcblocks.engines.core`: what the engines share: checked batch arguments, the
+  record plan, :class:`~ftcblocks.engines.core.BatchResult`, solver stepping, one run as a
+  :class:`control.TimeResponseData`;
+- :mod:`~ftcblocks.engines.compiled`: a diagram of kernels as one fused numba step
+  (:mod:`~ftcblocks.engines.codegen` writes it, :mod:`~ftcblocks.engines.cache` keeps it
+  on disk), batches in parallel over cores;
+- :mod:`~ftcblocks.engines.interpreted`: a diagram with a user's Python block, the blocks'
+  own callbacks one run at a time.
+
+Both engines evaluate the blocks in the one order :func:`ftcblocks.flatten.flatten` finds.
 """
 
-from .cache import CACHE_ENV, cache_dir
-from .compiled import (
-    CompiledDiagram,
-    CompiledFallbackWarning,
-    compilable,
-    compile_diagram,
-    simulate_batch,
-    simulate_compiled,
-)
-
-__all__ = [
-    "CACHE_ENV",
-    "cache_dir",
-    "CompiledDiagram",
-    "CompiledFallbackWarning",
-    "compilable",
-    "compile_diagram",
-    "simulate_batch",
-    "simulate_compiled",
-]
+__all__ = ["api", "cache", "codegen", "compiled", "core", "interpreted"]

@@ -785,7 +785,7 @@ def snapshot_margins(
     loop : InterconnectedSystem
         The continuous loop that was simulated (boundary-layer robust term).
     response : TimeResponseData
-        From :func:`ftcblocks.simulate.simulate` on ``loop`` (needs ``states``).
+        From :func:`ftcblocks.simulate` on ``loop`` with ``return_states=True``.
     times : sequence of float
         Snapshot times [s]; each must be a sample of the response (within half a step).
     signal : str, optional
@@ -810,7 +810,8 @@ def snapshot_margins(
     X = np.asarray(response.states, float)
     if X.shape[0] != loop.nstates:
         raise ValueError(
-            f"the response has {X.shape[0]} states, the loop {loop.nstates}: simulate this loop"
+            f"the response has {X.shape[0]} states, the loop {loop.nstates}: simulate this loop "
+            "with return_states=True"
         )
     step = np.min(np.diff(T)) if T.size > 1 else np.inf
     frames = []

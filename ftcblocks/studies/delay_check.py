@@ -137,7 +137,7 @@ def swing_growth(steps: int, channel: int = 0, *, scenario: str = "paper",
     # The delay line at equilibrium holds the equilibrium thrust (channel-major).
     x0[slices["delay"]] = np.repeat(u_eq, loop.info.blocks["delay"].nstates // n)
     x0[slices["plant"].start + 3 : slices["plant"].start + 6] += amplitude
-    resp = simulate(loop, t_final, x0=x0, engine="fast", on_violation="truncate")
+    resp = simulate(loop, t_final, x0=x0, on_violation="truncate")
     if resp.violation is not None:
         return math.inf
     frame = trajectory_frame(resp)

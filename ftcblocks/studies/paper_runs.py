@@ -19,7 +19,14 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from ..engines.api import simulate, simulate_batch, trajectory_frame
+from ..engines.api import (
+    BATCH_ENGINES,
+    ENGINE_CAPABILITIES,
+    resolve_engine,
+    simulate,
+    simulate_batch,
+    trajectory_frame,
+)
 from ..errors import SimulationError
 from ..paper import paper_loop
 from ..runrules import kept_sample_count
@@ -93,7 +100,7 @@ class RunResult:
     case : Case
         What was run.
     frame : DataFrame
-        Trajectory (:func:`~ftcblocks.simulate.trajectory_frame`), up to the stop if any.
+        Trajectory (:func:`~ftcblocks.engines.api.trajectory_frame`), up to the stop if any.
     violation : SimulationError or None
         Why the run stopped early (bound lost or diverged), None if it ran to the end.
     wall_s : float
@@ -112,11 +119,11 @@ class RunResult:
 
 
 #: Engines whose runs are simulated in batches (one per diagram).
-BATCHED = ("compiled", "fast")
+BATCHED = BATCH_ENGINES
 
 
 def default_engine() -> str:
-    """The studies' engine: ``'compiled'`` (falls back to ``'fast'`` for a Python block)."""
+    """The studies' engine: ``'compiled'`` (the interpreter runs a diagram with a Python block)."""
     return "compiled"
 
 
@@ -149,8 +156,8 @@ def _loop(case: Case):
 
 def _param_diff(base: dict, other: dict, *, matrices: bool = False) -> dict | None:
     """Parameters of ``other`` that differ from ``base``, or None if they are not batchable
-    (different keys, or a differing matrix when ``matrices`` is False: the fast engine's
-    blocks cannot broadcast one; the compiled engine batches every kind)."""
+    (different keys, or a differing matrix when ``matrices`` is False: an engine whose
+    batches cannot disperse a matrix, see ``ENGINE_CAPABILITIES``)."""
     if set(base) != set(other):
         return None
     diff = {}
@@ -202,10 +209,10 @@ def _batches(cases: list[Case], *, matrices: bool = False) -> list[list[Case]]:
     return sorted(out, key=lambda b: -(1 + 0.1 * len(b)) / b[0].h)
 
 
-def _run_batch(members: list[Case], t_final: float, engine: str = "fast") -> list[tuple]:
+def _run_batch(members: list[Case], t_final: float, engine: str = "compiled") -> list[tuple]:
     """Simulate one batch; picklable records (for worker processes: errors pickle)."""
     base = _loop(members[0])
-    matrices = engine == "compiled"
+    matrices = ENGINE_CAPABILITIES[engine]["matrices"]
     diffs = [_param_diff(base.params, _loop(c).params, matrices=matrices) for c in members]
     start = time.perf_counter()
     batch = simulate_batch(base, t_final, engine=engine, params_batch=diffs, progress=False)
@@ -233,11 +240,11 @@ def run_cases(
     """Simulate every case to ``t_final``; runs that leave the bound or diverge are kept,
     truncated at the last good sample, with the reason.
 
-    With the compiled or the fast engine the cases that share a diagram (same controller
-    and sample time) are simulated as one batch (:func:`ftcblocks.simulate.simulate_batch`),
-    each run with its own parameters.  Compiled batches run in this process, in parallel
-    over cores; fast batches are spread over ``workers`` processes.  The python-control
-    engine runs one case at a time with :func:`~ftcblocks.simulate.simulate`.
+    With a batch engine the cases that share a diagram (same controller and sample time)
+    are simulated as one batch (:func:`ftcblocks.simulate_batch`), each run with its own
+    parameters.  Compiled batches run in this process, in parallel over cores; the
+    interpreter's batches are spread over ``workers`` processes.  The python-control
+    engine runs one case at a time with :func:`ftcblocks.simulate`.
 
     Parameters
     ----------
@@ -245,12 +252,13 @@ def run_cases(
         Runs to do.
     t_final : float
         Horizon [s].
-    engine : {'compiled', 'fast', 'control'}
-        Simulation engine of :func:`~ftcblocks.simulate.simulate`.
+    engine : {'compiled', 'interpreted', 'control'}
+        Simulation engine of :func:`ftcblocks.simulate` (``'fast'``: deprecated, runs
+        ``'compiled'``).
     progress : bool, optional
         Show a tqdm bar; None (default) shows it only when stderr is a terminal.
     workers : int, optional
-        Processes for the fast engine's batches (default: min(2, CPU count)); 1 runs
+        Processes for the interpreter's batches (default: min(2, CPU count)); 1 runs
         them in this process.  The compiled engine uses threads instead.
 
     Returns
@@ -270,12 +278,14 @@ def run_cases(
             results[case] = RunResult(case, frame, err, wall)
         bar.update(len(records))
 
+    engine = resolve_engine(engine)
     with tqdm(total=len(cases), desc="reproduce", unit="run", disable=not show) as bar:
         if engine in BATCHED:
-            batches = _batches(cases, matrices=engine == "compiled")
+            can = ENGINE_CAPABILITIES[engine]
+            batches = _batches(cases, matrices=can["matrices"])
             # Compiled batches are parallel over threads already (and numba's threading
             # layer must not be forked once started).
-            if engine == "compiled" or workers == 1 or len(batches) == 1:
+            if can["parallel"] or workers == 1 or len(batches) == 1:
                 for members in batches:
                     collect(_run_batch(members, t_final, engine))
             else:

@@ -17,7 +17,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
-from ..engines.api import ENGINES
+from ..engines.api import ENGINES, resolve_engine
 from ..scenarios import scenario_variants
 from . import paper_figures as figs
 from . import paper_tables as tabs
@@ -108,15 +108,15 @@ def run(
         Output folder (created), default ``results/paper``.
     t_final : float, optional
         Horizon [s] of every run (the scenario's 20 s if omitted).
-    engine : {'compiled', 'fast', 'control'}, optional
-        Simulation engine; default ``'compiled'``.
+    engine : {'compiled', 'interpreted', 'control'}, optional
+        Simulation engine; default ``'compiled'`` (``'fast'``: deprecated, runs it).
     variants : bool or sequence of str, optional
         True: every variant of :data:`~ftcblocks.studies.paper_runs.VARIANTS`; False: the
         paper scenario only; or a sequence of variant names.
     progress : bool, optional
         Progress bar over the runs; None (default) shows it only on a terminal.
     workers : int, optional
-        Processes for the fast engine's batches (default min(2, CPU count)).
+        Processes for the interpreter's batches (default min(2, CPU count)).
 
     Returns
     -------
@@ -126,8 +126,7 @@ def run(
     """
     start = time.perf_counter()
     engine = default_engine() if engine is None else engine
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {ENGINES}; got {engine!r}")
+    engine = resolve_engine(engine)
     chosen = _variant_list(variants)
     horizon = scenario_variants()["paper"].t_final if t_final is None else float(t_final)
     if not horizon > 0:

@@ -89,7 +89,7 @@ def run(
         Sample time of the sampled model [s].
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
-    engine : {'compiled', 'fast', 'control'}
+    engine : {'compiled', 'interpreted', 'control'}
         Simulation engine.
     plant : {'paper', 'rigid-body'}
         Truth plant: the paper's model or the exact rigid body.
