@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.engines.api import simulate
+from ftcblocks.engines.api import simulate, trajectory_frame
 from ftcblocks.engines.core import get_flat
 from ftcblocks.engines.interpreted import simulate_batch, simulate_interpreted
 from ftcblocks.errors import BoundViolationError
@@ -347,3 +347,54 @@ def test_continuous_batch_stops_only_the_failing_run():
     )
     # The interpreter solves each run alone: the survivor is its single run.
     assert_allclose(res.outputs[:, :, 0].T, alone.outputs, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "interpreted", "control"])
+def test_simulate_records_only_what_is_asked(sampled_loop, engine):
+    full = simulate(sampled_loop, 0.05, engine=engine, return_states=True)
+    assert full.states.shape == (sampled_loop.nstates, full.time.size)
+    assert full.output_labels == list(sampled_loop.output_labels)
+    default = simulate(sampled_loop, 0.05, engine=engine)
+    assert default.states.shape == (0, full.time.size)  # no states unless asked
+    assert_allclose(default.outputs, full.outputs, rtol=0, atol=0)
+    some = simulate(sampled_loop, 0.05, engine=engine, signals=["e", "u[1]"])
+    assert some.output_labels == ["e[0]", "e[1]", "e[2]", "u[1]"]
+    cols = [full.output_labels.index(lab) for lab in some.output_labels]
+    assert_allclose(some.outputs, full.outputs[cols], rtol=0, atol=0)
+    assert list(trajectory_frame(some).columns) == ["time", *some.output_labels]
+    ref = _control(sampled_loop, 0.05)
+    assert_allclose(full.states, ref.states, rtol=0, atol=SAMPLED_TOL)
+    with pytest.raises(ValueError, match=r"unknown signal 'ee'; did you mean \['e'"):
+        simulate(sampled_loop, 0.05, engine=engine, signals=["ee"])
+
+
+def test_loop_pickles_and_simulates_identically(sampled_loop, tmp_path):
+    import pickle
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    loop = paper_loop()
+    before = simulate(loop, 0.1, return_states=True)
+    blob = pickle.dumps(loop)
+    again = pickle.loads(blob)
+    after = simulate(again, 0.1, return_states=True)
+    assert_allclose(after.outputs, before.outputs, rtol=0, atol=0)
+    assert_allclose(after.states, before.states, rtol=0, atol=0)
+    # In another process (a process pool, a Dask worker): the unpickled kernels are the
+    # library's own functions, so the compiled engine takes the loop (no fallback).
+    (tmp_path / "loop.pkl").write_bytes(blob)
+    script = (
+        "import pickle, sys, warnings\n"
+        "import numpy as np\n"
+        "import ftcblocks\n"
+        "warnings.simplefilter('error')\n"
+        "loop = pickle.loads(open(sys.argv[1], 'rb').read())\n"
+        "np.save(sys.argv[2], ftcblocks.simulate(loop, 0.1).outputs)\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    subprocess.run(
+        [sys.executable, "-c", script, str(tmp_path / "loop.pkl"), str(tmp_path / "y.npy")],
+        check=True, cwd=root, capture_output=True,
+    )  # fmt: skip
+    assert_allclose(np.load(tmp_path / "y.npy"), before.outputs, rtol=0, atol=0)

@@ -27,11 +27,8 @@ def test_every_public_name_resolves(name):
     if name == "__version__":
         return
     module = sys.modules[ftcblocks._NAMES[name]]
-    if name in ftcblocks._CALLABLE_MODULES:
-        assert value is module and callable(value)
-    else:
-        # The table names the module that defines it (a moved name must update the table).
-        assert getattr(module, name) is value
+    # The table names the module that defines it (a moved name must update the table).
+    assert getattr(module, name) is value
 
 
 @pytest.mark.parametrize(
@@ -64,25 +61,53 @@ def test_import_is_lazy():
 @pytest.mark.parametrize(
     "imports",
     [
-        "import ftcblocks\nfrom ftcblocks.engines.api import trajectory_frame\n",
-        "import ftcblocks\nimport ftcblocks.simulate as sim\n",
+        "import ftcblocks\n",
+        "import ftcblocks\nfrom ftcblocks.simulate import trajectory_frame\n",
+        "import ftcblocks\nimport ftcblocks.simulate\n",
         "import ftcblocks\nfrom ftcblocks import simulate as sim\n",
-        "import ftcblocks\nftcblocks.simulate\n",
+        "import ftcblocks.engines.api\nimport ftcblocks\n",
     ],
 )
-def test_simulate_is_the_module_and_calls_the_function(imports):
-    # However it is reached first, ftcblocks.simulate is the module (its names work) and
-    # calling it runs the function.
+def test_simulate_is_a_plain_function(imports):
+    # However the old module path is reached first, ftcblocks.simulate stays the function:
+    # help() shows its docstring, and it pickles by reference.
     out = _run(
-        imports + "import inspect\n"
-        "from ftcblocks.engines.api import time_grid\n"
-        "m = ftcblocks.simulate\n"
-        "assert m.time_grid is time_grid\n"
-        "assert inspect.signature(m) == inspect.signature(m.simulate)\n"
-        "m.simulate = lambda *a, **k: ('called', a, k)\n"
-        "print(m(1, engine='x'))"
+        "import warnings\nwarnings.simplefilter('ignore', DeprecationWarning)\n"
+        + imports
+        + "import inspect, pickle, types\n"
+        "from ftcblocks.engines.api import simulate\n"
+        "f = ftcblocks.simulate\n"
+        "assert isinstance(f, types.FunctionType) and f is simulate\n"
+        "assert f.__doc__.startswith('Simulate an assembled loop')\n"
+        "assert pickle.loads(pickle.dumps(f)) is f\n"
+        "assert 'engine' in inspect.signature(f).parameters\n"
+        "print('ok')"
     )
-    assert out == "('called', (1,), {'engine': 'x'})"
+    assert out == "ok"
+
+
+@pytest.mark.parametrize(
+    ("old", "names"),
+    [
+        ("ftcblocks.simulate", ("simulate", "trajectory_frame", "simulate_batch", "time_grid")),
+        ("ftcblocks.fastsim", ("simulate_fast", "simulate_batch", "BatchResult", "get_flat")),
+        ("ftcblocks.compiled", ("compile_diagram", "compilable", "CompiledFallbackWarning")),
+        ("ftcblocks.compiled.cache", ("cache_dir", "load_source", "source_key")),
+        ("ftcblocks.compiled.codegen", ("plan_diagram", "generate_source")),
+        ("ftcblocks.compiled.engine", ("simulate_compiled", "simulate_batch")),
+    ],
+)
+def test_old_module_paths_warn_and_forward(old, names):
+    out = _run(
+        "import warnings\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        f"    from {old} import {', '.join(names)}\n"
+        "print(sum(issubclass(w.category, DeprecationWarning) and"
+        f" str(w.message).startswith('{old} is deprecated') for w in caught))\n"
+        f"print(all(callable(n) for n in ({', '.join(names)},)))"
+    )
+    assert out.split() == ["1", "True"]
 
 
 def test_version_matches_pyproject():
