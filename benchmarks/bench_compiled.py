@@ -3,8 +3,11 @@
 Prints, side by side and measured in one run (medians of ``--repeats``):
 
 1. one sampled run (h = 1e-3): the limit (tests/oracles/limit.py, a hand-written monolithic
-   numba loop), the compiled engine, the fast engine and python-control (targets: compiled
-   <= 2x the limit and >= 300x python-control);
+   numba loop), the compiled engine, the interpreter and python-control.  Two pairs, each
+   recording the same kind of thing: ``simulate(loop, t)`` (every output, no states, the
+   default) against the limit recording e and its 9 states, and ``simulate(loop, t,
+   signals=["e"])`` against the limit recording e only (targets: <= 1.5x the limit, >= 300x
+   python-control);
 2. ``--runs`` dispersed sampled runs (fault magnitudes and J misalignment), recording only
    the tracking error every 10 ms: the compiled batch against the limit's own parallel batch,
    per run (target <= 1.5x), and the process's peak memory (target < 1 GiB);
@@ -46,11 +49,11 @@ HERE = Path(__file__).resolve().parent
 # This checkout's ftcblocks (not an installed copy), and the test oracle (the limit).
 sys.path[:0] = [str(HERE.parent), str(HERE.parent / "tests" / "oracles")]
 
-from ftcblocks.fastsim import simulate_fast  # noqa: E402
 from limit import PAPER, simulate_limit, simulate_limit_batch  # noqa: E402
 
 from ftcblocks.engines.api import simulate, simulate_batch  # noqa: E402
 from ftcblocks.engines.compiled import compile_diagram  # noqa: E402
+from ftcblocks.engines.interpreted import simulate_interpreted  # noqa: E402
 from ftcblocks.paper import paper_loop  # noqa: E402
 
 RTOL, ATOL = 1e-6, 1e-8
@@ -137,13 +140,17 @@ def bench_batch(t_final, runs, repeats):
                            output_step=0.01, progress=False)
         )  # fmt: skip
 
-    t_eng, all_eng = _median(engine, repeats)
+    def limit():
+        simulate_limit_batch(t_final, disp["effectiveness"], disp["bias"], disp["J"])
+
+    # Interleaved, so that a change in the machine's load hits both sides.
+    all_eng, all_lim = [], []
+    for _ in range(repeats):
+        all_eng.append(_median(engine, 1)[0])
+        all_lim.append(_median(limit, 1)[0])
+    t_eng, t_lim = statistics.median(all_eng), statistics.median(all_lim)
     rss1 = _peak_rss_mib()
     res = keep[0]
-    t_lim, all_lim = _median(
-        lambda: simulate_limit_batch(t_final, disp["effectiveness"], disp["bias"], disp["J"]),
-        repeats,
-    )
     e_lim, status_lim = simulate_limit_batch(
         t_final, disp["effectiveness"], disp["bias"], disp["J"]
     )
@@ -160,10 +167,24 @@ def bench_single(t_final, repeats, control_horizon):
     loop = paper_loop()
     simulate(loop, 0.01)  # compile (or load)
     simulate_limit(0.01)
-    t_lim, all_lim = _median(lambda: simulate_limit(t_final, keep_states=True), repeats)
-    t_cmp, all_cmp = _median(lambda: simulate(loop, t_final), repeats)
-    t_fast, _ = _median(lambda: simulate_fast(loop, min(t_final, 2.0)), 1)
-    t_fast *= t_final / min(t_final, 2.0)
+    # Interleaved, so that a change in the machine's load hits both sides of a pair.
+    t_lim, all_lim, t_cmp, all_cmp = [], [], [], []
+    t_lim_e, t_cmp_e = [], []
+    for _ in range(repeats):
+        for side, fn in (
+            (t_lim, lambda: simulate_limit(t_final, keep_states=True)),
+            (t_cmp, lambda: simulate(loop, t_final)),
+            (t_lim_e, lambda: simulate_limit(t_final, keep_states=False)),
+            (t_cmp_e, lambda: simulate(loop, t_final, signals=["e"])),
+        ):
+            start = time.perf_counter()
+            fn()
+            side.append(time.perf_counter() - start)
+    all_lim, all_cmp = list(t_lim), list(t_cmp)
+    t_lim, t_cmp = statistics.median(t_lim), statistics.median(t_cmp)
+    t_lim_e, t_cmp_e = statistics.median(t_lim_e), statistics.median(t_cmp_e)
+    t_int, _ = _median(lambda: simulate_interpreted(loop, min(t_final, 0.5)), 1)
+    t_int *= t_final / min(t_final, 0.5)
     start = time.perf_counter()
     _control_run(loop, control_horizon)
     t_ctl = (time.perf_counter() - start) * t_final / control_horizon
@@ -172,8 +193,8 @@ def bench_single(t_final, repeats, control_horizon):
     labels = list(resp.output_labels)
     e_eng = resp.outputs[[labels.index(f"e[{i}]") for i in range(3)]].T
     return dict(
-        t_lim=t_lim, all_lim=all_lim, t_cmp=t_cmp, all_cmp=all_cmp, t_fast=t_fast, t_ctl=t_ctl,
-        diff=float(np.abs(e_eng - e_lim).max()),
+        t_lim=t_lim, all_lim=all_lim, t_cmp=t_cmp, all_cmp=all_cmp, t_int=t_int, t_ctl=t_ctl,
+        t_lim_e=t_lim_e, t_cmp_e=t_cmp_e, diff=float(np.abs(e_eng - e_lim).max()),
     )  # fmt: skip
 
 
@@ -272,9 +293,14 @@ def main(argv=None) -> int:
     b = bench_batch(t_final, runs, args.repeats)  # first: the peak RSS is then the batch's
     s = bench_single(t_final, args.repeats, ctl_h)
     print(f"one sampled run, {t_final:g} s at h = 1e-3 (ILO + PPB):")
-    print(f"  limit {s['t_lim'] * 1e3:.1f} ms, compiled {s['t_cmp'] * 1e3:.1f} ms, fast "
-          f"{s['t_fast']:.2f} s, python-control {s['t_ctl']:.1f} s")  # fmt: skip
-    _row("compiled / limit", s["t_cmp"] / s["t_lim"], "x", "<= 2", s["t_cmp"] <= 2 * s["t_lim"])
+    print(f"  limit {s['t_lim'] * 1e3:.1f} ms, compiled {s['t_cmp'] * 1e3:.1f} ms, interpreter "
+          f"{s['t_int']:.1f} s (0.5 s timed, scaled), python-control "
+          f"{s['t_ctl']:.1f} s")  # fmt: skip
+    _row("compiled (all outputs) / limit (e + 9 states)", s["t_cmp"] / s["t_lim"], "x", "<= 1.5",
+         s["t_cmp"] <= 1.5 * s["t_lim"])  # fmt: skip
+    _row("compiled (e) / limit (e)", s["t_cmp_e"] / s["t_lim_e"], "x", "<= 1.5",
+         s["t_cmp_e"] <= 1.5 * s["t_lim_e"])  # fmt: skip
+    print(f"  (e only: limit {s['t_lim_e'] * 1e3:.1f} ms, compiled {s['t_cmp_e'] * 1e3:.1f} ms)")
     _row("python-control / compiled", s["t_ctl"] / s["t_cmp"], "x", ">= 300",
          s["t_ctl"] >= 300 * s["t_cmp"])  # fmt: skip
     print(f"  max abs(e_compiled - e_limit) over 1 s: {s['diff']:.2e}")

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.engines import compiled
+from ftcblocks.engines import cache, compiled
 from ftcblocks.engines.api import simulate
 from ftcblocks.engines.cache import load_source, source_key
 from ftcblocks.engines.compiled import CompiledFallbackWarning, compilable, simulate_batch
@@ -358,8 +358,8 @@ def test_summary_recording_keeps_chosen_signals_on_a_coarse_grid(sampled_loop):
 
 
 def test_cache_key_follows_the_source(tmp_path, monkeypatch):
-    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
-    assert compiled.cache_dir() == tmp_path
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path))
+    assert cache.cache_dir() == tmp_path
     src = "VALUE = 1\n"
     assert source_key(src) != source_key(src.replace("1", "2"))
     module = load_source(src)

@@ -83,6 +83,9 @@ class DiagramPlan:
         Per diagram output: (buffer index, gain) pairs (``output_map``).
     sampled : bool
         Sampled-data (update kernels) or continuous (derivative kernels).
+    for_update : tuple of int
+        The blocks the state update needs (the flattener's ``needed_for_update``): between
+        recorded samples only these are evaluated.
     """
 
     blocks: list
@@ -93,6 +96,7 @@ class DiagramPlan:
     nparams: int
     outputs: tuple
     sampled: bool
+    for_update: tuple = ()
 
 
 def block_kernel(blk, sampled: bool) -> Kernel | None:
@@ -210,6 +214,7 @@ def plan_diagram(flat: FlatDiagram) -> DiagramPlan:
         offset,
         _rows(loop.output_map),
         flat.sampled,
+        tuple(sorted(flat.needed_for_update)),
     )
 
 
@@ -354,9 +359,10 @@ def _views(plan: DiagramPlan) -> list[str]:
     return lines
 
 
-def _calls(plan: DiagramPlan, alias, *, views: bool, indent: str, fail: list[str]):
+def _calls(plan: DiagramPlan, alias, *, views: bool, indent: str, fail: list[str], only=None):
     """Lines of the outputs pass and of the state pass (``fail``: lines run on a failure,
-    with ``{i}`` the block index)."""
+    with ``{i}`` the block index; ``only``: the blocks the outputs pass evaluates, all if
+    None)."""
 
     def ref(bp, kind):
         if views:
@@ -378,6 +384,8 @@ def _calls(plan: DiagramPlan, alias, *, views: bool, indent: str, fail: list[str
 
     out = []
     for i in plan.order:
+        if only is not None and i not in only:
+            continue
         bp = plan.blocks[i]
         out.append(f"{indent}# block {bp.index}")
         out += _gather_lines(bp, indent)
@@ -386,7 +394,8 @@ def _calls(plan: DiagramPlan, alias, *, views: bool, indent: str, fail: list[str
     if plan.late:
         out.append(f"{indent}# inputs read before their sources were computed (no feedthrough)")
         for i in plan.late:
-            out += _gather_lines(plan.blocks[i], indent)
+            if only is None or i in only:
+                out += _gather_lines(plan.blocks[i], indent)
     state = []
     for bp in plan.blocks:
         if bp.kernel.nstates:
@@ -421,9 +430,15 @@ def generate_source(plan: DiagramPlan) -> str:
     state = ["", "", "@numba.njit(cache=True, nogil=True)"]
     state.append("def state_pass(t, x, p, buf, xn, info, where):")
     state += state_lines + ["    return 0"]
-    # The sampled run: views made once, the passes inlined in the time loop.
+    # The sampled run: views made once, the passes inlined in the time loop.  At a recorded
+    # sample every block runs and the diagram's outputs are checked; between samples only
+    # the blocks the update needs (a non-finite output is then caught at the next sample,
+    # or by the block whose state it reaches).
     fail = ["blk = {i}", "break"]
-    out_lines, state_lines = _calls(plan, alias, views=True, indent="            ", fail=fail)
+    out_lines, state_lines = _calls(plan, alias, views=True, indent="                ", fail=fail)
+    update_lines, _ = _calls(
+        plan, alias, views=True, indent="                ", fail=fail, only=set(plan.for_update)
+    )
     run = [
         "",
         "",
@@ -441,13 +456,18 @@ def generate_source(plan: DiagramPlan) -> str:
         "        t = T[k]",
         "        code = 0",
         "        blk = -1",
+        "        record = k % every == 0",
         "        while True:  # one pass; break at the first failure",
+        "            if record:",
         *out_lines,
-        "            diagram_outputs(buf, y)",
-        "            code = check_outputs(y, info)",
-        "            if code != 0:",
-        "                break",
-        *state_lines,
+        "                diagram_outputs(buf, y)",
+        "                code = check_outputs(y, info)",
+        "                if code != 0:",
+        "                    break",
+        "            else:",
+        *update_lines,
+        "                pass",
+        *[line[4:] for line in state_lines],
         "            break",
         "        if code != 0:",
         "            status[r] = code",
@@ -462,7 +482,7 @@ def generate_source(plan: DiagramPlan) -> str:
         "                    for i in range(NSTATES):",
         "                        states[jj, i, r] = np.nan",
         "            return",
-        "        if k % every == 0:",
+        "        if record:",
         "            for i in range(keep.size):",
         "                out[j, i, r] = y[keep[i]]",
         "            if keep_states:",
