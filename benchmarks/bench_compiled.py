@@ -53,7 +53,6 @@ from limit import PAPER, simulate_limit, simulate_limit_batch  # noqa: E402
 
 from ftcblocks.engines.api import simulate, simulate_batch  # noqa: E402
 from ftcblocks.engines.compiled import compile_diagram  # noqa: E402
-from ftcblocks.engines.interpreted import simulate_interpreted  # noqa: E402
 from ftcblocks.paper import paper_loop  # noqa: E402
 
 RTOL, ATOL = 1e-6, 1e-8
@@ -183,7 +182,7 @@ def bench_single(t_final, repeats, control_horizon):
     all_lim, all_cmp = list(t_lim), list(t_cmp)
     t_lim, t_cmp = statistics.median(t_lim), statistics.median(t_cmp)
     t_lim_e, t_cmp_e = statistics.median(t_lim_e), statistics.median(t_cmp_e)
-    t_int, _ = _median(lambda: simulate_interpreted(loop, min(t_final, 0.5)), 1)
+    t_int, _ = _median(lambda: simulate(loop, min(t_final, 0.5), engine="interpreted"), 1)
     t_int *= t_final / min(t_final, 0.5)
     start = time.perf_counter()
     _control_run(loop, control_horizon)

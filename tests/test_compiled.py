@@ -24,7 +24,6 @@ from ftcblocks.engines import cache, compiled
 from ftcblocks.engines.api import simulate
 from ftcblocks.engines.cache import load_source, source_key
 from ftcblocks.engines.compiled import CompiledFallbackWarning, compilable, simulate_batch
-from ftcblocks.engines.interpreted import simulate_interpreted
 from ftcblocks.errors import BoundViolationError, SimulationDivergedError
 from ftcblocks.kernels import (
     BOUND_LOST,
@@ -344,7 +343,7 @@ def test_python_block_falls_back_with_one_warning():
     ref = _control(loop, 0.2)
     assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL)
     assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
-    interpreted = simulate_interpreted(loop, 0.2, x0=X0)
+    interpreted = simulate(loop, 0.2, x0=X0, engine="interpreted")
     assert_allclose(res.outputs, interpreted.outputs, rtol=0, atol=0)
 
 

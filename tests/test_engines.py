@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose
 
 from ftcblocks.engines.api import simulate, trajectory_frame
 from ftcblocks.engines.core import get_flat
-from ftcblocks.engines.interpreted import simulate_batch, simulate_interpreted
+from ftcblocks.engines.interpreted import simulate_batch
 from ftcblocks.errors import BoundViolationError
 from ftcblocks.flatten import flatten
 from ftcblocks.paper import paper_loop
@@ -28,6 +28,10 @@ SAMPLED_TOL = 1e-9
 EFFECTIVENESS = np.array(
     [[0.5, 0.8, 0.4, 0.5], [1.0, 0.9, 0.8, 0.0], [1.0, 1.0, 0.9, 0.0], [0.7, 0.9, 0.6, 0.3]]
 )
+
+
+def simulate_interpreted(loop, t_final, **kw):
+    return simulate(loop, t_final, engine="interpreted", **kw)
 
 
 @pytest.fixture(scope="module")

@@ -521,7 +521,7 @@ def simulate_batch(
 def simulate_compiled(
     loop: ct.InterconnectedSystem, t_final: float | None = None, **options
 ) -> ct.TimeResponseData:
-    """One run with the compiled engine; the same response as :func:`ftcblocks.simulate`.
+    """One run with the compiled engine: ``ftcblocks.simulate(loop, t_final, **options)``.
 
     Parameters
     ----------
@@ -530,8 +530,6 @@ def simulate_compiled(
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
     **options
-        As :func:`ftcblocks.engines.core.single_run` (``x0``, ``signals``,
-        ``return_states``, ``output_step``, ``method``, ``rtol``, ``atol``, ``max_step``,
-        ``on_violation``, ``params``, ``progress``).
+        The keyword arguments of :func:`ftcblocks.simulate` but ``engine``.
     """
     return single_run(simulate_batch, loop, t_final, **options)

@@ -33,11 +33,10 @@ from .core import (
     progress_bar,
     record_plan,
     run_overrides,
-    single_run,
     solver_class,
 )
 
-__all__ = ["simulate_batch", "simulate_interpreted"]
+__all__ = ["simulate_batch"]
 
 
 class _Run:
@@ -220,21 +219,3 @@ def simulate_batch(
         wall,
     )
 
-
-def simulate_interpreted(
-    loop: ct.InterconnectedSystem, t_final: float | None = None, **options
-) -> ct.TimeResponseData:
-    """One run with the interpreter; the same response as :func:`ftcblocks.simulate`.
-
-    Parameters
-    ----------
-    loop : InterconnectedSystem
-        The diagram.
-    t_final : float, optional
-        Horizon [s] (the scenario's if omitted).
-    **options
-        As :func:`ftcblocks.engines.core.single_run` (``x0``, ``signals``,
-        ``return_states``, ``output_step``, ``method``, ``rtol``, ``atol``, ``max_step``,
-        ``on_violation``, ``params``, ``progress``).
-    """
-    return single_run(simulate_batch, loop, t_final, **options)
