@@ -1,6 +1,6 @@
 """The python-control internals ftcblocks reads, checked for shape and meaning.
 
-:mod:`ftcblocks.flatten` (and so the fast and compiled engines) reads an interconnected
+:mod:`ftcblocks.flatten` (and so the compiled engine and the interpreter) reads an interconnected
 system's ``syslist``, ``syslist_index``, ``connect_map``, ``input_map``, ``output_map``,
 ``state_offset``, ``input_offset``, ``output_offset`` and each nonlinear block's
 ``updfcn`` / ``outfcn``.  They are not python-control's public API, so pyproject pins

@@ -15,4 +15,3 @@
 Both engines evaluate the blocks in the one order :func:`ftcblocks.flatten.flatten` finds.
 """
 
-__all__ = ["api", "cache", "codegen", "compiled", "core", "interpreted"]

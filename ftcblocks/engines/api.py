@@ -42,6 +42,7 @@ __all__ = [
     "BATCH_ENGINES",
     "ENGINE_CAPABILITIES",
     "resolve_engine",
+    "DEPRECATED_ENGINES",
 ]
 
 #: What each engine can do, in one place: ``batch`` (runs :func:`simulate_batch`),
@@ -58,8 +59,9 @@ ENGINE_CAPABILITIES: dict[str, dict[str, bool]] = {
 ENGINES = tuple(ENGINE_CAPABILITIES)
 #: Engines of :func:`simulate_batch`, the default first.
 BATCH_ENGINES = tuple(e for e, can in ENGINE_CAPABILITIES.items() if can["batch"])
-#: Former engine names, kept for one release: name → the engine it runs now.
-_DEPRECATED = {"fast": "compiled"}
+#: Former engine names, accepted (with a DeprecationWarning) for one release: name → the
+#: engine it runs now.
+DEPRECATED_ENGINES = {"fast": "compiled"}
 _BATCH = {"compiled": compiled.simulate_batch, "interpreted": interpreted.simulate_batch}
 
 
@@ -74,8 +76,8 @@ def resolve_engine(engine: str, *, batch: bool = False) -> str:
     batch : bool, optional
         Whether the engine is asked to run a batch.
     """
-    if engine in _DEPRECATED:
-        new = _DEPRECATED[engine]
+    if engine in DEPRECATED_ENGINES:
+        new = DEPRECATED_ENGINES[engine]
         warnings.warn(
             f"engine={engine!r} is deprecated: it runs engine={new!r} (the same answers; "
             "a diagram with a Python block runs with the interpreter)",

@@ -17,7 +17,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
-from ..engines.api import ENGINES, resolve_engine
+from ..engines.api import DEPRECATED_ENGINES, ENGINES, resolve_engine
 from ..scenarios import scenario_variants
 from . import paper_figures as figs
 from . import paper_tables as tabs
@@ -238,7 +238,7 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "--engine",
         default=None,
-        choices=list(ENGINES),
+        choices=[*ENGINES, *DEPRECATED_ENGINES],
         help="simulation engine (default: compiled)",
     )
     p.set_defaults(func=_main)

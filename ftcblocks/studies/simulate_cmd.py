@@ -9,7 +9,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
-from ..engines.api import ENGINES, simulate, trajectory_frame
+from ..engines.api import DEPRECATED_ENGINES, ENGINES, simulate, trajectory_frame
 from ..errors import BoundViolationError
 from ..loop import LOOP_OUTPUTS
 from ..metrics import tracking_metrics
@@ -212,7 +212,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
-    p.add_argument("--engine", default="compiled", choices=list(ENGINES))
+    p.add_argument("--engine", default="compiled", choices=[*ENGINES, *DEPRECATED_ENGINES])
     p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
     p.add_argument(
         "--robust",
