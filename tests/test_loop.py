@@ -6,6 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks.actuators import transport_delay
+from ftcblocks.engines.api import simulate, trajectory_frame
 from ftcblocks.errors import BoundViolationError
 from ftcblocks.loop import (
     LOOP_OUTPUTS,
@@ -20,7 +21,6 @@ from ftcblocks.observers import LearningObserverGains, learning_observer
 from ftcblocks.paper import paper_loop
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.scenarios import paper_scenario
-from ftcblocks.simulate import simulate, trajectory_frame
 
 
 def test_loop_outputs_and_initial_state():
@@ -207,7 +207,7 @@ def test_roles_listed_once_and_loop_roles_needs_a_loop():
 def test_identity_insertion_changes_nothing_in_continuous_time():
     base = paper_loop(timebase="continuous")
     loop = base.insert(_identity(3), "chi2", to=["observer", "controller"])
-    r0, r1 = simulate(base, 0.05, engine="fast"), simulate(loop, 0.05, engine="fast")
+    r0, r1 = simulate(base, 0.05), simulate(loop, 0.05)
     assert_allclose(r1.outputs[: base.noutputs], r0.outputs, rtol=0, atol=1e-12)
 
 

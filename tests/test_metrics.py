@@ -35,11 +35,11 @@ def test_tracking_metrics_refuses_what_is_not_a_trajectory_frame():
     """Before: a TimeResponseData gave a bare IndexError from python-control."""
     import pandas as pd
 
+    from ftcblocks import simulate
     from ftcblocks.metrics import tracking_metrics
     from ftcblocks.paper import paper_loop
-    from ftcblocks.simulate import simulate
 
-    resp = simulate(paper_loop(), 0.005, engine="fast")
+    resp = simulate(paper_loop(), 0.005)
     with pytest.raises(ValueError, match=r"got TimeResponseData \(pass trajectory_frame\(resp\)"):
         tracking_metrics(resp)
     with pytest.raises(ValueError, match="needs a 'time' column and at least one sample"):

@@ -214,13 +214,13 @@ def test_gimbal_lock_is_reported_not_nan():
 
 
 def test_paper_loop_accepts_the_rigid_body():
+    from ftcblocks.engines.api import simulate
     from ftcblocks.paper import paper_loop
-    from ftcblocks.simulate import simulate
 
     loop = paper_loop(plant="rigid-body")
     assert loop.info.labels["plant"] == "rigid-body"
     assert loop.info.blocks["plant"].kernel.derivative is None  # sampled by default
-    resp = simulate(loop, 0.2, engine="fast")
+    resp = simulate(loop, 0.2)
     assert np.all(np.isfinite(resp.outputs))
 
 

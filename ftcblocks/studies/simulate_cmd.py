@@ -10,6 +10,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..cli_options import positive_float
+from ..engines.api import DEPRECATED_ENGINES, ENGINES, simulate, trajectory_frame
 from ..errors import BoundViolationError
 from ..loop import LOOP_OUTPUTS
 from ..metrics import tracking_metrics
@@ -17,7 +18,6 @@ from ..overrides import loop_parameters, parse_overrides
 from ..paper import PLANTS, paper_loop
 from ..scenario_files import resolve_scenario
 from ..scenarios import Scenario
-from ..simulate import ENGINES, simulate, trajectory_frame
 
 __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
 
@@ -90,7 +90,7 @@ def run(
         Sample time of the sampled model [s].
     t_final : float, optional
         Horizon [s] (the scenario's if omitted).
-    engine : {'compiled', 'fast', 'control'}
+    engine : {'compiled', 'interpreted', 'control'}
         Simulation engine.
     plant : {'paper', 'rigid-body'}
         Truth plant: the paper's model or the exact rigid body.
@@ -215,7 +215,7 @@ def add_parser(subparsers) -> None:
         "--h", type=positive_float, default=1e-3, help="sample time of the sampled model [s]"
     )
     p.add_argument("--t-final", type=positive_float, default=None, help="horizon [s] (default 20)")
-    p.add_argument("--engine", default="compiled", choices=list(ENGINES))
+    p.add_argument("--engine", default="compiled", choices=[*ENGINES, *DEPRECATED_ENGINES])
     p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
     p.add_argument(
         "--robust",
