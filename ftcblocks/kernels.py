@@ -44,8 +44,12 @@ __all__ = [
     "INFO_SIZE",
     "kernel",
     "inline_kernel",
+    "BUILD",
     "Param",
     "ParamLayout",
+    "LayoutTemplate",
+    "SignalState",
+    "rk4_update",
     "Kernel",
     "KernelBlock",
     "kernel_system",
@@ -125,6 +129,11 @@ class Param:
     @property
     def size(self) -> int:
         """Number of floats the entry takes in ``p``."""
+        if any(isinstance(d, str) for d in self.shape):
+            raise ValueError(
+                f"entry {self.key!r} has a size named {self.shape}: build the layout from its "
+                "LayoutTemplate with that size given"
+            )
         return int(np.prod(self.shape, dtype=int))
 
     @property
@@ -230,6 +239,189 @@ class ParamLayout:
         return {e.key: np.asarray(p[self.offsets[e.key]]).reshape(e.shape) for e in self.params}
 
 
+    def offset(self, key: str) -> int:
+        """Index in ``p`` where entry ``key`` starts.
+
+        Parameters
+        ----------
+        key : str
+            An entry's key.
+        """
+        if key not in self.offsets:
+            raise ValueError(
+                f"no entry {key!r} in this layout; its entries are {list(self.offsets)}"
+            )
+        return self.offsets[key].start
+
+
+class _BuildTime:
+    """The marker of a template constant whose value the block's builder gives."""
+
+    def __repr__(self):
+        return "BUILD"
+
+    def __reduce__(self):
+        return "BUILD"
+
+
+#: ``Param(key, constant=BUILD)`` in a :class:`LayoutTemplate`: a build-time constant (the
+#: step h, a sub-step count) whose value :meth:`LayoutTemplate.build` receives.
+BUILD = _BuildTime()
+
+
+class _Relative:
+    """A template entry's ``derive`` called with the entries by their template keys."""
+
+    def __init__(self, fn: Callable, keys: Mapping[str, str]):
+        self.fn, self.keys = fn, dict(keys)
+
+    def __call__(self, values: Mapping) -> np.ndarray:
+        return self.fn({rel: values[full] for rel, full in self.keys.items() if full in values})
+
+
+class LayoutTemplate:
+    """A block's parameter layout, declared once at module level, read by its kernels.
+
+    The entries are written with keys relative to the block (``'k'``, ``'J'``); shapes may
+    name a size known only when the block is built (``(3, 'm')`` for m thrusters), and
+    build-time constants are marked ``constant=BUILD``.  Kernels take their offsets from the
+    template as module constants::
+
+        PARAMS = LayoutTemplate([Param("k", (3,)), Param("h", constant=BUILD),
+                                 Param("J", (3, "m"))])
+        _K, _H, _J = PARAMS.offset("k"), PARAMS.offset("h"), PARAMS.offset("J")
+
+    and the builder makes the block's :class:`ParamLayout` from the same template
+    (``PARAMS.build(name, sizes={"m": m}, constants={"h": h})``), so the offsets a kernel
+    reads are the ones the layout packs: there is no second copy to keep in step.  Entries
+    after one with a named size start at an offset that depends on it
+    (:meth:`affine`); placing named-size entries last keeps every offset a constant.
+
+    Parameters
+    ----------
+    params : sequence of Param
+        Entries in the order they appear in ``p``; keys relative to the block.  Parameter
+        and derived entries become ``name + '.' + key`` in the built layout, constants keep
+        their key (a label).  A ``derive`` receives the entries before it by these keys.
+    """
+
+    def __init__(self, params: Sequence[Param]):
+        self.params = tuple(params)
+        keys = [p.key for p in self.params]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"duplicate keys in a parameter layout: {keys}")
+        self._affine: dict[str, tuple[int, dict]] = {}
+        const, per = 0, {}
+        for p in self.params:
+            self._affine[p.key] = (const, dict(per))
+            fixed = 1
+            named = []
+            for d in p.shape:
+                if isinstance(d, str):
+                    named.append(d)
+                else:
+                    fixed *= int(d)
+            if not named:
+                const += fixed
+            elif len(named) == 1:
+                per[named[0]] = per.get(named[0], 0) + fixed
+            else:
+                raise ValueError(
+                    f"entry {p.key!r}: at most one named size per shape; got {p.shape}"
+                )
+
+    @property
+    def size_names(self) -> tuple[str, ...]:
+        """The named sizes the shapes use."""
+        return tuple(dict.fromkeys(d for p in self.params for d in p.shape if isinstance(d, str)))
+
+    def affine(self, key: str) -> tuple[int, dict]:
+        """Start of entry ``key`` as ``(constant, {size name: coefficient})``.
+
+        Parameters
+        ----------
+        key : str
+            A template key.
+        """
+        if key not in self._affine:
+            raise ValueError(
+                f"no entry {key!r} in this template; its entries are {list(self._affine)}"
+            )
+        const, per = self._affine[key]
+        return const, dict(per)
+
+    def offset(self, key: str) -> int:
+        """Start of entry ``key`` in ``p``, a constant for the kernels to read.
+
+        Parameters
+        ----------
+        key : str
+            A template key.
+
+        Raises
+        ------
+        ValueError
+            If the start depends on a named size (an entry after a named-size one).
+        """
+        const, per = self.affine(key)
+        if per:
+            raise ValueError(
+                f"entry {key!r} starts after entries sized by {sorted(per)}: its offset is not "
+                "a constant; place named-size entries last, or read affine()"
+            )
+        return const
+
+    def build(self, name: str, *, sizes: Mapping | None = None,
+              constants: Mapping | None = None) -> ParamLayout:  # fmt: skip
+        """The :class:`ParamLayout` of one block.
+
+        Parameters
+        ----------
+        name : str
+            Block name: parameter keys become ``name + '.' + key``.
+        sizes : mapping, optional
+            Value of every named size (``{'m': 4}``).
+        constants : mapping, optional
+            Value of every ``constant=BUILD`` entry, by key.
+        """
+        sizes, constants = dict(sizes or {}), dict(constants or {})
+        missing = [n for n in self.size_names if n not in sizes]
+        unknown = sorted(set(sizes) - set(self.size_names))
+        if missing or unknown:
+            raise ValueError(
+                f"{name}: the layout needs sizes {list(self.size_names)}; missing {missing}, "
+                f"unknown {unknown}"
+            )
+        wanted = [p.key for p in self.params if p.constant is BUILD]
+        missing = [k for k in wanted if k not in constants]
+        unknown = sorted(set(constants) - set(wanted))
+        if missing or unknown:
+            raise ValueError(
+                f"{name}: the layout's build-time constants are {wanted}; missing {missing}, "
+                f"unknown {unknown}"
+            )
+        full = {p.key: p.key if p.constant is not None else f"{name}.{p.key}"
+                for p in self.params}  # fmt: skip
+        entries = []
+        for p in self.params:
+            shape = tuple(sizes[d] if isinstance(d, str) else int(d) for d in p.shape)
+            changes = dict(key=full[p.key], shape=shape)
+            if p.constant is BUILD:
+                changes["constant"] = constants[p.key]
+            if p.derive is not None:
+                changes["derive"] = _Relative(p.derive, full)
+            if p.fallback is not None:
+                changes["fallback"] = p.fallback
+            entries.append(Param(**{**p.__dict__, **changes}))
+        layout = ParamLayout(entries)
+        for p in self.params:
+            const, per = self._affine[p.key]
+            start = const + sum(c * sizes[n] for n, c in per.items())
+            if layout.offset(full[p.key]) != start:  # an invariant of the two packings
+                raise AssertionError(f"{name}: template and layout disagree on {p.key!r}")
+        return layout
+
+
 def _bound_error(name: str, t: float, info: np.ndarray, run: int | None) -> SimulationError:
     axis, err, edge = int(info[0]), float(info[1]), float(info[2])
     # The run is data on the error (str() appends it), never formatted in here.
@@ -275,6 +467,11 @@ class Kernel:
         Compiled ``derivative(t, x, u, p, dx, info) -> int`` (continuous blocks).
     feedthrough : ndarray of bool, shape (noutputs, ninputs)
         Which outputs depend directly on which inputs.
+    initial_state : callable, optional
+        ``initial_state(conditions) -> x0``: the block's initial state from named initial
+        conditions of the loop (``{'chi1': ..., 'chi2': ...}``), e.g. a :class:`SignalState`;
+        :meth:`~ftcblocks.loop.Loop.initial_state` calls it.  Without it the block starts at
+        zero.
     """
 
     name: str
@@ -286,6 +483,7 @@ class Kernel:
     update: Callable | None = None
     derivative: Callable | None = None
     feedthrough: np.ndarray = field(default=None)
+    initial_state: Callable | None = None
 
     def __post_init__(self):
         if self.update is not None and self.derivative is not None:
@@ -324,6 +522,108 @@ class Kernel:
         return SimulationError(
             f"{self.name}: kernel status {code} at t = {t:.6g} s", time=t, axis=-1, run=run
         )
+
+
+@dataclass(frozen=True)
+class SignalState:
+    """An initial state made of named initial conditions, then zeros.
+
+    ``SignalState((("chi1", 3), ("chi2", 3)))`` is the plant's: its state is (χ₁, χ₂).
+    ``SignalState((("chi2", 3),), nstates=n)`` starts the first three states at χ₂(0) and
+    the other n − 3 at zero.
+
+    Parameters
+    ----------
+    parts : tuple of (str, int)
+        Condition name and its length, in the order they fill the state.
+    nstates : int, optional
+        Length of the state (default: the sum of the parts).
+    """
+
+    parts: tuple
+    nstates: int | None = None
+
+    def __call__(self, conditions: Mapping) -> np.ndarray:
+        """The initial state from ``conditions`` (name → array).
+
+        Parameters
+        ----------
+        conditions : mapping
+            Initial values by name; every part's name must be present.
+        """
+        values = []
+        for name, n in self.parts:
+            if name not in conditions:
+                raise ValueError(
+                    f"this block's initial state needs the initial {name!r} ({n} values); "
+                    f"given: {sorted(conditions)}"
+                )
+            arr = np.asarray(conditions[name], dtype=float)
+            arr = np.full(n, float(arr)) if arr.ndim == 0 else arr
+            if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"initial {name!r} must be {n} finite values; got {arr!r}")
+            values.append(arr)
+        x0 = np.concatenate(values) if values else np.zeros(0)
+        total = x0.size if self.nstates is None else self.nstates
+        return np.concatenate([x0, np.zeros(total - x0.size)])
+
+
+@inline_kernel
+def rk4_update(derivative, t, x, u, p, xn, info, h, substeps):
+    """``xn`` = ``x`` advanced over ``h`` by classical RK4 on ``derivative`` (inputs held).
+
+    The sampled update of a block whose physics is a derivative kernel: the block's update
+    kernel is one line, ``return rk4_update(my_derivative, t, x, u, p, xn, info, h, n)``,
+    with ``h`` and the sub-step count read from its layout.  A non-OK status of any stage
+    stops the step and is returned.
+
+    Parameters
+    ----------
+    derivative : kernel
+        ``derivative(t, x, u, p, dx, info) -> int`` of the block.
+    t : float
+        Time at the start of the step [s].
+    x, u, p : ndarray
+        State, held input and parameter vector.
+    xn : ndarray
+        Written with the state at t + h.
+    info : ndarray, shape (INFO_SIZE,)
+        Filled by a failing stage.
+    h : float
+        Step [s].
+    substeps : int
+        Number of RK4 sub-steps of h / substeps.
+    """
+    n = x.size
+    work = np.empty(5 * n)
+    k1, k2, k3, k4, tmp = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], \
+        work[4 * n:5 * n]  # fmt: skip
+    for i in range(n):
+        xn[i] = x[i]
+    dt = h / substeps
+    for s in range(substeps):
+        ts = t + s * dt
+        code = derivative(ts, xn, u, p, k1, info)
+        if code != OK:
+            return code
+        for i in range(n):
+            tmp[i] = xn[i] + 0.5 * dt * k1[i]
+        code = derivative(ts + 0.5 * dt, tmp, u, p, k2, info)
+        if code != OK:
+            return code
+        for i in range(n):
+            tmp[i] = xn[i] + 0.5 * dt * k2[i]
+        code = derivative(ts + 0.5 * dt, tmp, u, p, k3, info)
+        if code != OK:
+            return code
+        for i in range(n):
+            tmp[i] = xn[i] + dt * k3[i]
+        code = derivative(ts + dt, tmp, u, p, k4, info)
+        if code != OK:
+            return code
+        for i in range(n):
+            xn[i] = xn[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+    return OK
 
 
 class _Packer:
@@ -447,8 +747,9 @@ def kernel_system(
     params : dict, optional
         Default parameter values (every key the layout reads without a fallback).
     dt : float, optional
-        python-control timebase: 0 continuous, h for a sampled block, None for a static
-        block that adopts its neighbours' timebase.
+        python-control timebase: 0 continuous, h for a sampled block, None (the default)
+        for a stateless block that adopts its neighbours' timebase (see
+        :func:`~ftcblocks.validation.static_timebase`).  A continuous kernel needs 0.
     """
     if len(inputs) != kernel.ninputs or len(outputs) != kernel.noutputs:
         raise ValueError(
@@ -457,15 +758,21 @@ def kernel_system(
         )
     if kernel.update is not None and not dt:
         raise ValueError(f"{kernel.name}: a sampled kernel (update) needs dt = h > 0")
-    if kernel.derivative is not None and dt not in (0, None):
-        raise ValueError(f"{kernel.name}: a continuous kernel (derivative) needs dt = 0")
+    if kernel.derivative is not None and dt != 0:
+        raise ValueError(
+            f"{kernel.name}: a continuous kernel (derivative) needs dt = 0; got dt = {dt!r}"
+        )
+    if dt is None and kernel.nstates:
+        raise ValueError(
+            f"{kernel.name}: a block with states needs a timebase (dt = 0 continuous, h > 0 "
+            "sampled); dt = None is for stateless blocks"
+        )
     params = dict(params or {})
     kernel.layout.pack(params)  # every default present and valid before any run
     kwargs = dict(inputs=list(inputs), outputs=list(outputs), params=params, name=kernel.name)
     if kernel.nstates:
         kwargs["states"] = list(states) if states is not None else kernel.nstates
-    if dt is not None:
-        kwargs["dt"] = dt
+    kwargs["dt"] = dt  # None: timebase-free (python-control's "any timebase")
     return KernelBlock(kernel, **kwargs)
 
 

@@ -22,14 +22,17 @@ from numpy.typing import ArrayLike
 
 from ._validation import as_integer, as_positive_scalar, as_vector
 from .kernels import (
+    BUILD,
     DIVERGED,
     OK,
     Kernel,
+    LayoutTemplate,
     Param,
-    ParamLayout,
+    SignalState,
     inline_kernel,
     kernel,
     kernel_system,
+    rk4_update,
 )
 from .signals import signal_names
 
@@ -47,6 +50,11 @@ __all__ = [
     "validate_thruster_matrix",
     "attitude_plant",
     "model_params",
+    "check_omega0",
+    "check_sigma",
+    "check_thruster_matrix",
+    "PLANT_PARAMS",
+    "PLANT_INITIAL_STATE",
     "rk4_step",
     "plant_integration",
 ]
@@ -104,6 +112,53 @@ def thruster_pseudo_inverse(J: ArrayLike) -> np.ndarray:
     return J.T @ np.linalg.inv(J @ J.T)
 
 
+def check_omega0(value, key: str = "omega0") -> float:
+    """An orbit rate ω₀ as a float, finite and ≥ 0 [rad/s], else ValueError naming ``key``.
+
+    The one check of ω₀: the model dataclasses run it on construction and the blocks'
+    parameter layouts on a value given at run time.
+
+    Parameters
+    ----------
+    value : float or array_like of size 1
+        The value.
+    key : str, optional
+        Name used in the message (a parameter key such as ``'plant.omega0'``).
+    """
+    val = float(np.asarray(value, dtype=float).reshape(-1)[0]) if np.size(value) == 1 else None
+    if val is None or not np.isfinite(val) or val < 0:
+        raise ValueError(f"{key} must be a finite orbit rate >= 0 rad/s; got {value!r}")
+    return val
+
+
+def check_sigma(value, key: str = "sigma") -> float:
+    """The sign σ of f₃'s last term, −1 (as printed) or +1 (derived), else ValueError.
+
+    Parameters
+    ----------
+    value : float or array_like of size 1
+        The value.
+    key : str, optional
+        Name used in the message.
+    """
+    if np.size(value) != 1 or float(np.asarray(value).reshape(-1)[0]) not in (-1.0, 1.0):
+        raise ValueError(f"{key} must be -1 (as printed) or +1 (derived); got {value!r}")
+    return float(np.asarray(value).reshape(-1)[0])
+
+
+def check_thruster_matrix(value, key: str = "J") -> np.ndarray:
+    """:func:`validate_thruster_matrix` in the ``check(value, key)`` form of a :class:`Param`.
+
+    Parameters
+    ----------
+    value : array_like
+        Thruster matrix, 3 × m.
+    key : str, optional
+        Name used in the message.
+    """
+    return validate_thruster_matrix(value, name=key)
+
+
 @dataclass(frozen=True)
 class PlantModel:
     """Parameters of the attitude model f(χ) and the thruster matrix.
@@ -126,16 +181,11 @@ class PlantModel:
     J: ArrayLike = field(default_factory=lambda: DEFAULT_THRUSTER_MATRIX.copy())
 
     def __post_init__(self):
-        inertia = as_vector(self.inertia, 3, "inertia", positive=True)
-        omega0 = float(self.omega0)
-        if not np.isfinite(omega0) or omega0 < 0:
-            raise ValueError(f"omega0 must be a finite orbit rate >= 0 rad/s; got {self.omega0!r}")
-        if self.sigma not in (-1, 1, -1.0, 1.0):
-            raise ValueError(f"sigma must be -1 (as printed) or +1 (derived); got {self.sigma!r}")
-        object.__setattr__(self, "inertia", inertia)
-        object.__setattr__(self, "omega0", omega0)
-        object.__setattr__(self, "sigma", float(self.sigma))
-        object.__setattr__(self, "J", validate_thruster_matrix(self.J))
+        # The same checks the block's parameter layout runs on a value given at run time.
+        object.__setattr__(self, "inertia", as_vector(self.inertia, 3, "inertia", positive=True))
+        object.__setattr__(self, "omega0", check_omega0(self.omega0, "omega0"))
+        object.__setattr__(self, "sigma", check_sigma(self.sigma, "sigma"))
+        object.__setattr__(self, "J", check_thruster_matrix(self.J, "J"))
 
     @property
     def k(self) -> np.ndarray:
@@ -310,9 +360,25 @@ def rk4_step(fun, x: np.ndarray, h: float, substeps: int = 1) -> np.ndarray:
     return x
 
 
-# Parameter vector of the plant kernels: k (3), ω₀, σ, J (3m), then the build-time
-# constants divergence limit, h, substeps.
-_P_K, _P_W, _P_SIGMA, _P_J = 0, 3, 4, 5
+#: The plant's parameter layout (keys relative to the block's name); its kernels read their
+#: offsets from it.  J, sized by the thruster count m, comes last so every offset is constant.
+PLANT_PARAMS = LayoutTemplate(
+    [
+        Param("k", (3,)),
+        Param("omega0", (), check=check_omega0),
+        Param("sigma", (), check=check_sigma),
+        Param("divergence_limit", (), constant=BUILD),
+        Param("h", (), constant=BUILD),
+        Param("substeps", (), constant=BUILD),
+        Param("J", (3, "m"), check=check_thruster_matrix),
+    ]
+)
+_P_K, _P_W, _P_SIGMA, _P_LIMIT, _P_H, _P_SUBSTEPS, _P_J = (
+    PLANT_PARAMS.offset(k)
+    for k in ("k", "omega0", "sigma", "divergence_limit", "h", "substeps", "J")
+)
+#: Initial state of a plant block from the loop's initial χ₁(0), χ₂(0).
+PLANT_INITIAL_STATE = SignalState((("chi1", 3), ("chi2", 3)))
 
 
 @inline_kernel
@@ -383,8 +449,7 @@ def plant_rates(x, u, p, dx):
 @kernel
 def plant_derivative(t, x, u, p, dx, info):
     """Continuous plant kernel: the rates, after the divergence check."""
-    m = u.size - 3
-    code = check_state(x, p[_P_J + 3 * m], info)
+    code = check_state(x, p[_P_LIMIT], info)
     if code != OK:
         return code
     plant_rates(x, u, p, dx)
@@ -393,46 +458,8 @@ def plant_derivative(t, x, u, p, dx, info):
 
 @kernel
 def plant_update(t, x, u, p, xn, info):
-    """Sampled plant kernel: RK4 over one step h with inputs held (ZOH), in substeps.
-
-    On scalars (no arrays made or sliced per step: this runs at every sample), with the
-    held input's acceleration J u_a + d formed once.
-    """
-    m = u.size - 3
-    base = _P_J + 3 * m
-    code = check_state(x, p[base], info)
-    if code != OK:
-        return code
-    substeps = int(p[base + 2])
-    dt = p[base + 1] / substeps
-    g0, g1, g2 = _input_acceleration(u, p)
-    k1, k2, k3, w, sigma = p[_P_K], p[_P_K + 1], p[_P_K + 2], p[_P_W], p[_P_SIGMA]
-    s0, s1, s2, s3, s4, s5 = x[0], x[1], x[2], x[3], x[4], x[5]
-    for _ in range(substeps):
-        a0, a1, a2, a3, a4, a5 = _rates_terms(s0, s1, s2, s3, s4, s5, g0, g1, g2,
-                                              k1, k2, k3, w, sigma)  # fmt: skip
-        b0, b1, b2, b3, b4, b5 = _rates_terms(
-            s0 + 0.5 * dt * a0, s1 + 0.5 * dt * a1, s2 + 0.5 * dt * a2,
-            s3 + 0.5 * dt * a3, s4 + 0.5 * dt * a4, s5 + 0.5 * dt * a5,
-            g0, g1, g2, k1, k2, k3, w, sigma,
-        )  # fmt: skip
-        c0, c1, c2, c3, c4, c5 = _rates_terms(
-            s0 + 0.5 * dt * b0, s1 + 0.5 * dt * b1, s2 + 0.5 * dt * b2,
-            s3 + 0.5 * dt * b3, s4 + 0.5 * dt * b4, s5 + 0.5 * dt * b5,
-            g0, g1, g2, k1, k2, k3, w, sigma,
-        )  # fmt: skip
-        d0, d1, d2, d3, d4, d5 = _rates_terms(
-            s0 + dt * c0, s1 + dt * c1, s2 + dt * c2, s3 + dt * c3, s4 + dt * c4, s5 + dt * c5,
-            g0, g1, g2, k1, k2, k3, w, sigma,
-        )  # fmt: skip
-        s0 = s0 + dt / 6.0 * (a0 + 2 * b0 + 2 * c0 + d0)
-        s1 = s1 + dt / 6.0 * (a1 + 2 * b1 + 2 * c1 + d1)
-        s2 = s2 + dt / 6.0 * (a2 + 2 * b2 + 2 * c2 + d2)
-        s3 = s3 + dt / 6.0 * (a3 + 2 * b3 + 2 * c3 + d3)
-        s4 = s4 + dt / 6.0 * (a4 + 2 * b4 + 2 * c4 + d4)
-        s5 = s5 + dt / 6.0 * (a5 + 2 * b5 + 2 * c5 + d5)
-    xn[0], xn[1], xn[2], xn[3], xn[4], xn[5] = s0, s1, s2, s3, s4, s5
-    return OK
+    """Sampled plant kernel: RK4 over one step h with inputs held (ZOH), in substeps."""
+    return rk4_update(plant_derivative, t, x, u, p, xn, info, p[_P_H], int(p[_P_SUBSTEPS]))
 
 
 @kernel
@@ -512,17 +539,12 @@ def attitude_plant(
     model = PlantModel() if model is None else model
     m = model.n_thrusters
     sampled, h, substeps, limit = plant_integration(timebase, h, substeps, divergence_limit)
-    layout = ParamLayout(
-        [
-            Param(f"{name}.k", (3,)),
-            Param(f"{name}.omega0", (), check=_check_omega0),
-            Param(f"{name}.sigma", (), check=_check_sigma),
-            Param(f"{name}.J", (3, m), check=_check_J),
-            Param("divergence_limit", (), constant=limit),
-            Param("h", (), constant=h if sampled else 0.0),
-            Param("substeps", (), constant=float(substeps)),
-        ]
-    )
+    layout = PLANT_PARAMS.build(
+        name,
+        sizes={"m": m},
+        constants={"divergence_limit": limit, "h": h if sampled else 0.0,
+                   "substeps": float(substeps)},
+    )  # fmt: skip
     feedthrough = np.zeros((6, m + 3), bool)  # outputs are the state
     kern = Kernel(
         name,
@@ -534,6 +556,7 @@ def attitude_plant(
         update=plant_update if sampled else None,
         derivative=None if sampled else plant_derivative,
         feedthrough=feedthrough,
+        initial_state=PLANT_INITIAL_STATE,
     )
     return kernel_system(
         kern,
@@ -545,21 +568,8 @@ def attitude_plant(
     )
 
 
-def _check_omega0(value, key):
-    val = float(np.asarray(value, dtype=float).reshape(-1)[0]) if np.size(value) == 1 else None
-    if val is None or not np.isfinite(val) or val < 0:
-        raise ValueError(f"{key} must be a finite orbit rate >= 0 rad/s; got {value!r}")
-    return val
-
-
-def _check_sigma(value, key):
-    if np.size(value) != 1 or float(np.asarray(value).reshape(-1)[0]) not in (-1.0, 1.0):
-        raise ValueError(f"{key} must be -1 (as printed) or +1 (derived); got {value!r}")
-    return float(np.asarray(value).reshape(-1)[0])
-
-
-def _check_J(value, key):
-    return validate_thruster_matrix(value, name=key)
+# Old private names of the checks (other modules import them).
+_check_omega0, _check_sigma, _check_J = check_omega0, check_sigma, check_thruster_matrix
 
 
 def _pseudo_inverse_of_model(values):

@@ -43,14 +43,26 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .kernels import DIVERGED, OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .kernels import (
+    BUILD,
+    DIVERGED,
+    OK,
+    Kernel,
+    LayoutTemplate,
+    Param,
+    kernel,
+    kernel_system,
+    rk4_update,
+)
 from .plant import (
     DEFAULT_THRUSTER_MATRIX,
     PAPER_OMEGA0,
+    PLANT_INITIAL_STATE,
     PlantModel,
+    check_omega0,
     check_state,
+    check_thruster_matrix,
     plant_integration,
-    validate_thruster_matrix,
 )
 from .signals import signal_names
 
@@ -62,6 +74,8 @@ __all__ = [
     "rigid_body_accel",
     "rigid_body_plant",
     "GIMBAL_LOCK_COS",
+    "RIGID_BODY_PARAMS",
+    "check_inertia",
 ]
 
 #: The run stops when abs(cos θ) falls below this (3-2-1 Euler angles are singular there).
@@ -132,12 +146,10 @@ class RigidBodyModel:
     J: ArrayLike = field(default_factory=lambda: DEFAULT_THRUSTER_MATRIX.copy())
 
     def __post_init__(self):
-        omega0 = float(self.omega0)
-        if not np.isfinite(omega0) or omega0 < 0:
-            raise ValueError(f"omega0 must be a finite orbit rate >= 0 rad/s; got {self.omega0!r}")
-        object.__setattr__(self, "inertia", validate_inertia(self.inertia))
-        object.__setattr__(self, "omega0", omega0)
-        object.__setattr__(self, "J", validate_thruster_matrix(self.J))
+        # The same checks the block's parameter layout runs on a value given at run time.
+        object.__setattr__(self, "inertia", check_inertia(self.inertia, "inertia"))
+        object.__setattr__(self, "omega0", check_omega0(self.omega0, "omega0"))
+        object.__setattr__(self, "J", check_thruster_matrix(self.J, "J"))
 
     @classmethod
     def from_plant_model(cls, model: PlantModel) -> RigidBodyModel:
@@ -292,8 +304,40 @@ def rigid_body_accel(x, u, inertia, inertia_inv, w0, J, out):
     return cth
 
 
-# Parameter vector: inertia (9), inverse inertia (9), ω₀, J (3m), divergence limit, h, substeps.
-_P_I, _P_IINV, _P_W, _P_J = 0, 9, 18, 19
+def check_inertia(value, key: str = "inertia") -> np.ndarray:
+    """:func:`validate_inertia` in the ``check(value, key)`` form of a :class:`Param`.
+
+    Parameters
+    ----------
+    value : array_like, shape (3,) or (3, 3)
+        Principal inertias or the tensor [kg m²].
+    key : str, optional
+        Name used in the message.
+    """
+    return validate_inertia(value, name=key)
+
+
+def _inverse_inertia(values):
+    return np.linalg.inv(values["inertia"])
+
+
+#: The rigid body's parameter layout (keys relative to the block's name); its kernels read
+#: their offsets from it.  J, sized by the thruster count m, comes last.
+RIGID_BODY_PARAMS = LayoutTemplate(
+    [
+        Param("inertia", (3, 3), check=check_inertia),
+        Param("inertia_inv", (3, 3), derive=_inverse_inertia),
+        Param("omega0", (), check=check_omega0),
+        Param("divergence_limit", (), constant=BUILD),
+        Param("h", (), constant=BUILD),
+        Param("substeps", (), constant=BUILD),
+        Param("J", (3, "m"), check=check_thruster_matrix),
+    ]
+)
+_P_I, _P_IINV, _P_W, _P_LIMIT, _P_H, _P_SUBSTEPS, _P_J = (
+    RIGID_BODY_PARAMS.offset(k)
+    for k in ("inertia", "inertia_inv", "omega0", "divergence_limit", "h", "substeps", "J")
+)
 
 
 @kernel
@@ -319,8 +363,7 @@ def _lock(x, info):
 @kernel
 def rigid_body_derivative(t, x, u, p, dx, info):
     """Continuous kernel: the rates, after the divergence and 3-2-1 singularity checks."""
-    m = u.size - 3
-    code = check_state(x, p[_P_J + 3 * m], info)
+    code = check_state(x, p[_P_LIMIT], info)
     if code != OK:
         return code
     if abs(_rates(x, u, p, dx)) < GIMBAL_LOCK_COS:
@@ -331,31 +374,8 @@ def rigid_body_derivative(t, x, u, p, dx, info):
 @kernel
 def rigid_body_update(t, x, u, p, xn, info):
     """Sampled kernel: RK4 over one step h with inputs held (ZOH), in substeps."""
-    m = u.size - 3
-    base = _P_J + 3 * m
-    code = check_state(x, p[base], info)
-    if code != OK:
-        return code
-    substeps = int(p[base + 2])
-    dt = p[base + 1] / substeps
-    k1, k2, k3, k4, tmp = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-    xn[:] = x
-    for _ in range(substeps):
-        c = abs(_rates(xn, u, p, k1))
-        for i in range(6):
-            tmp[i] = xn[i] + 0.5 * dt * k1[i]
-        c = min(c, abs(_rates(tmp, u, p, k2)))
-        for i in range(6):
-            tmp[i] = xn[i] + 0.5 * dt * k2[i]
-        c = min(c, abs(_rates(tmp, u, p, k3)))
-        for i in range(6):
-            tmp[i] = xn[i] + dt * k3[i]
-        c = min(c, abs(_rates(tmp, u, p, k4)))
-        if c < GIMBAL_LOCK_COS:
-            return _lock(xn, info)
-        for i in range(6):
-            xn[i] = xn[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
-    return OK
+    return rk4_update(rigid_body_derivative, t, x, u, p, xn, info, p[_P_H],
+                      int(p[_P_SUBSTEPS]))  # fmt: skip
 
 
 @kernel
@@ -379,21 +399,6 @@ def body_rate(chi1: ArrayLike, chi2: ArrayLike, omega0: float) -> np.ndarray:
     C, wr, w = np.empty((3, 3)), np.empty(3), np.empty(3)
     _relative_and_body_rate(x, float(omega0), C, wr, w)
     return w
-
-
-def _check_inertia(value, key):
-    return validate_inertia(value, name=key)
-
-
-def _check_omega0(value, key):
-    val = float(np.asarray(value, dtype=float).reshape(-1)[0]) if np.size(value) == 1 else None
-    if val is None or not np.isfinite(val) or val < 0:
-        raise ValueError(f"{key} must be a finite orbit rate >= 0 rad/s; got {value!r}")
-    return val
-
-
-def _check_J(value, key):
-    return validate_thruster_matrix(value, name=key)
 
 
 def rigid_body_plant(
@@ -436,18 +441,12 @@ def rigid_body_plant(
     model = RigidBodyModel() if model is None else model
     m = model.n_thrusters
     sampled, h, substeps, limit = plant_integration(timebase, h, substeps, divergence_limit)
-    key = f"{name}.inertia"
-    layout = ParamLayout(
-        [
-            Param(key, (3, 3), check=_check_inertia),
-            Param(f"{name}.inertia_inv", (3, 3), derive=lambda v: np.linalg.inv(v[key])),
-            Param(f"{name}.omega0", (), check=_check_omega0),
-            Param(f"{name}.J", (3, m), check=_check_J),
-            Param("divergence_limit", (), constant=limit),
-            Param("h", (), constant=h if sampled else 0.0),
-            Param("substeps", (), constant=float(substeps)),
-        ]
-    )
+    layout = RIGID_BODY_PARAMS.build(
+        name,
+        sizes={"m": m},
+        constants={"divergence_limit": limit, "h": h if sampled else 0.0,
+                   "substeps": float(substeps)},
+    )  # fmt: skip
     kern = Kernel(
         name,
         6,
@@ -458,6 +457,7 @@ def rigid_body_plant(
         update=rigid_body_update if sampled else None,
         derivative=None if sampled else rigid_body_derivative,
         feedthrough=np.zeros((6, m + 3), bool),
+        initial_state=PLANT_INITIAL_STATE,
     )
     return kernel_system(
         kern,
