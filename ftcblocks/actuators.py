@@ -24,10 +24,17 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_integer, as_vector, step_count, timebase_dt
-from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .kernels import BUILD, OK, Kernel, LayoutTemplate, Param, kernel, kernel_system
 from .observers import pade_realization
 from .signals import signal_names
+from .validation import (
+    EntryCheck,
+    as_integer,
+    as_vector,
+    static_timebase,
+    step_count,
+    timebase_dt,
+)
 
 __all__ = [
     "actuator_lag",
@@ -39,17 +46,7 @@ __all__ = [
 ]
 
 
-def static_timebase(sys: ct.NonlinearIOSystem) -> ct.NonlinearIOSystem:
-    """Mark a stateless block timebase-free (dt = None), so it fits a loop of either kind.
-
-    Parameters
-    ----------
-    sys : NonlinearIOSystem
-        A block without states.
-    """
-    # kernel_system leaves dt to python-control's default (0, continuous) when given None.
-    sys.dt = None
-    return sys
+# static_timebase moved to ftcblocks.validation (imported above, still importable from here).
 
 
 def _names(signal: str, output: str | None, name: str, n: int):
@@ -66,11 +63,18 @@ def _lag_output(t, x, u, p, y, info):
     return OK
 
 
+#: The lag's parameter layout: h, then τ per channel; the kernels read the offsets.
+LAG_PARAMS = LayoutTemplate(
+    [Param("h", (), constant=BUILD), Param("tau", ("n",), check=EntryCheck(positive=True))]
+)
+_LAG_H, _LAG_TAU = LAG_PARAMS.offset("h"), LAG_PARAMS.offset("tau")
+
+
 @kernel
 def _lag_update(t, x, u, p, xn, info):
     n = x.size
     for i in range(n):
-        a = math.exp(-p[n] / p[i])
+        a = math.exp(-p[_LAG_H] / p[_LAG_TAU + i])
         xn[i] = a * x[i] + (1.0 - a) * u[i]
     return OK
 
@@ -78,7 +82,7 @@ def _lag_update(t, x, u, p, xn, info):
 @kernel
 def _lag_derivative(t, x, u, p, dx, info):
     for i in range(x.size):
-        dx[i] = (u[i] - x[i]) / p[i]
+        dx[i] = (u[i] - x[i]) / p[_LAG_TAU + i]
     return OK
 
 
@@ -118,12 +122,8 @@ def actuator_lag(
     tau = as_vector(tau, n, "tau", positive=True)
     dt = timebase_dt(timebase, h)
     sampled = timebase == "sampled"
-    layout = ParamLayout(
-        [
-            Param(f"{name}.tau", (n,), check=_positive(n)),
-            Param("h", (), constant=float(dt) if sampled else 0.0),
-        ]
-    )
+    layout = LAG_PARAMS.build(name, sizes={"n": n},
+                              constants={"h": float(dt) if sampled else 0.0})  # fmt: skip
     kern = Kernel(
         name, n, n, n, layout, _lag_output,
         update=_lag_update if sampled else None,
@@ -135,19 +135,19 @@ def actuator_lag(
                          params={f"{name}.tau": tau}, dt=dt)  # fmt: skip
 
 
-def _positive(n):
-    def check(value, key):
-        return as_vector(value, n, key, positive=True)
-
-    return check
-
-
 # ---------------------------------------------------------------- rate limit
+
+
+#: The rate limiter's parameter layout: h, then the rate per channel.
+RATE_PARAMS = LayoutTemplate(
+    [Param("h", (), constant=BUILD), Param("rate", ("n",), check=EntryCheck(positive=True))]
+)
+_RATE_H, _RATE_R = RATE_PARAMS.offset("h"), RATE_PARAMS.offset("rate")
 
 
 @kernel
 def _rate_step(x, u, p, i):
-    step = p[i] * p[x.size]
+    step = p[_RATE_R + i] * p[_RATE_H]
     return x[i] + min(max(u[i] - x[i], -step), step)
 
 
@@ -197,9 +197,7 @@ def rate_limiter(
     n = as_integer(n, "n")
     rate = as_vector(rate, n, "rate", positive=True)
     dt = timebase_dt("sampled", h)
-    layout = ParamLayout(
-        [Param(f"{name}.rate", (n,), check=_positive(n)), Param("h", (), constant=dt)]
-    )
+    layout = RATE_PARAMS.build(name, sizes={"n": n}, constants={"h": dt})
     kern = Kernel(name, n, n, n, layout, _rate_output, update=_rate_update,
                   feedthrough=np.eye(n, dtype=bool))  # fmt: skip
     ins, outs = _names(signal, output, name, n)
@@ -210,11 +208,17 @@ def rate_limiter(
 # ---------------------------------------------------------------- saturation
 
 
+#: The saturation's parameter layout: the lower then the upper limits (n each).
+SATURATION_PARAMS = LayoutTemplate([Param("lower", ("n",)), Param("upper", ("n",))])
+_SAT_LO, _SAT_HI = (SATURATION_PARAMS.linear_offset(k, "n") for k in ("lower", "upper"))
+
+
 @kernel
 def _saturation_output(t, x, u, p, y, info):
     n = u.size
+    lo, hi = _SAT_LO[0] + _SAT_LO[1] * n, _SAT_HI[0] + _SAT_HI[1] * n
     for i in range(n):
-        y[i] = min(max(u[i], p[i]), p[n + i])
+        y[i] = min(max(u[i], p[lo + i]), p[hi + i])
     return OK
 
 
@@ -244,26 +248,30 @@ def saturation(
     lo, hi = as_vector(lower, n, "lower"), as_vector(upper, n, "upper")
     if np.any(lo >= hi):
         raise ValueError(f"saturation needs lower < upper on every channel; got {lo} and {hi}")
-    layout = ParamLayout([Param(f"{name}.lower", (n,)), Param(f"{name}.upper", (n,))])
+    layout = SATURATION_PARAMS.build(name, sizes={"n": n})
     kern = Kernel(name, 0, n, n, layout, _saturation_output, feedthrough=np.eye(n, dtype=bool))
     ins, outs = _names(signal, output, name, n)
-    sys = kernel_system(kern, inputs=ins, outputs=outs,
-                        params={f"{name}.lower": lo, f"{name}.upper": hi})  # fmt: skip
-    return static_timebase(sys)
+    # dt=None: static, it adopts the loop's timebase
+    return kernel_system(kern, inputs=ins, outputs=outs,
+                         params={f"{name}.lower": lo, f"{name}.upper": hi})  # fmt: skip
 
 
 # ---------------------------------------------------------------- transport delay
 
-# Sampled delay parameters: the steps Nᵢ (n), then the register length L.  The state holds,
-# per channel i, x[i L + j] = u_i at step k − 1 − j.
+#: The sampled delay's parameter layout: the register length L, then the steps Nᵢ (n).
+#: The state holds, per channel i, x[i L + j] = u_i at step k − 1 − j.
+SHIFT_PARAMS = LayoutTemplate(
+    [Param("length", (), constant=BUILD), Param("steps", ("n",), constant=BUILD)]
+)
+_SHIFT_L, _SHIFT_N = SHIFT_PARAMS.offset("length"), SHIFT_PARAMS.offset("steps")
 
 
 @kernel
 def _shift_output(t, x, u, p, y, info):
     n = u.size
-    L = int(p[n])
+    L = int(p[_SHIFT_L])
     for i in range(n):
-        N = int(p[i])
+        N = int(p[_SHIFT_N + i])
         y[i] = u[i] if N == 0 else x[i * L + N - 1]
     return OK
 
@@ -271,7 +279,7 @@ def _shift_output(t, x, u, p, y, info):
 @kernel
 def _shift_update(t, x, u, p, xn, info):
     n = u.size
-    L = int(p[n])
+    L = int(p[_SHIFT_L])
     for i in range(n):
         for j in range(L - 1, 0, -1):
             xn[i * L + j] = x[i * L + j - 1]
@@ -279,7 +287,10 @@ def _shift_update(t, x, u, p, xn, info):
     return OK
 
 
-# Continuous (Padé) delay parameters: per channel, A (q×q), B (q), C (q), D, q per channel.
+#: The continuous delay's parameter layout: one realization per channel, each A (q×q),
+#: B (q), C (q), D flattened (the kernels read a channel's block from ``_PADE``).
+PADE_PARAMS = LayoutTemplate([Param("pade", ("size",), constant=BUILD)])
+_PADE = PADE_PARAMS.offset("pade")
 
 
 @kernel
@@ -288,7 +299,7 @@ def _pade_output(t, x, u, p, y, info):
     q = x.size // n
     size = q * q + 2 * q + 1
     for i in range(n):
-        base = i * size
+        base = _PADE + i * size
         acc = p[base + q * q + 2 * q] * u[i]
         for j in range(q):
             acc += p[base + q * q + q + j] * x[i * q + j]
@@ -302,7 +313,7 @@ def _pade_derivative(t, x, u, p, dx, info):
     q = x.size // n
     size = q * q + 2 * q + 1
     for i in range(n):
-        base = i * size
+        base = _PADE + i * size
         for r in range(q):
             acc = p[base + q * q + r] * u[i]
             for c in range(q):
@@ -382,12 +393,8 @@ def transport_delay(
                 raise ValueError(f"steps must be integers >= 0 per channel; got {steps!r}")
             N = N.astype(int)
         L = max(int(N.max()), 1)
-        layout = ParamLayout(
-            [
-                Param(f"{name}.steps", (n,), constant=N.astype(float)),
-                Param("length", (), constant=float(L)),
-            ]
-        )
+        constants = {"steps": N.astype(float), "length": float(L)}
+        layout = SHIFT_PARAMS.build(name, sizes={"n": n}, constants=constants)
         kern = Kernel(name, n * L, n, n, layout, _shift_output, update=_shift_update,
                       feedthrough=np.diag(N == 0))  # fmt: skip
         states = [f"{name}_{i}[{j}]" for i in range(n) for j in range(L)]
@@ -403,8 +410,8 @@ def transport_delay(
         else:
             A, B, C, D = np.zeros((q, q)), np.zeros(q), np.zeros(q), 1.0
         blocks.append(np.concatenate([A.ravel(), B, C, [D]]))
-    layout = ParamLayout([Param(f"{name}.pade", (n * (q * q + 2 * q + 1),),
-                                constant=np.concatenate(blocks))])  # fmt: skip
+    layout = PADE_PARAMS.build(name, sizes={"size": n * (q * q + 2 * q + 1)},
+                               constants={"pade": np.concatenate(blocks)})  # fmt: skip
     kern = Kernel(name, n * q, n, n, layout, _pade_output, derivative=_pade_derivative,
                   feedthrough=np.eye(n, dtype=bool))  # fmt: skip
     states = [f"{name}_{i}[{j}]" for i in range(n) for j in range(q)]

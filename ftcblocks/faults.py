@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector, timebase_dt
-from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
+from .kernels import OK, Kernel, LayoutTemplate, Param, inline_kernel, kernel, kernel_system
 from .plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
 from .signals import signal_names
 
@@ -320,8 +320,24 @@ def fault_fraction_value(t, onset, ramp):
     return 1.0
 
 
-# Parameter vector: the FAULT_FIELDS (m each, in order), limit (m), plant.J (3m).
-_F_LAM, _F_BIAS, _F_ON, _F_RAMP, _F_DRIFT, _F_STUCK, _F_WIN, _F_DUTY, _F_SEED, _F_LIMIT = range(10)
+#: The fault block's parameter layout: the FAULT_FIELDS (m each, in order), limit (m) and the
+#: true plant's J (3 × m, another block's key); every entry starts at a multiple of m, read
+#: by the kernels from here.
+FAULT_PARAMS = LayoutTemplate(
+    [Param(key, ("m",), check=_CHECKS[key]) for key in FAULT_FIELDS]
+    + [Param("limit", ("m",), check=_check_limit), Param("plant.J", (3, "m"), check=_check_J)]
+)
+
+
+def _stride(key):
+    const, per_m = FAULT_PARAMS.linear_offset(key, "m")
+    assert const == 0  # every entry is sized by m: it starts at per_m * m
+    return per_m
+
+
+_F_LAM, _F_BIAS, _F_ON, _F_RAMP, _F_DRIFT, _F_STUCK, _F_WIN, _F_DUTY, _F_SEED, _F_LIMIT, _F_J = (
+    _stride(k) for k in (*FAULT_FIELDS, "limit", "plant.J")
+)
 
 
 @inline_kernel
@@ -344,7 +360,7 @@ def _unstuck_thrust(t, i, ui, p, m):
 @inline_kernel
 def _fault_outputs(t, x, u, p, y, stateful):
     m = u.size - 3
-    jt = 10 * m
+    jt = _F_J * m
     for i in range(m):
         if stateful and x[m + i] != 0.0:  # locked: the thrust held since onset
             y[i] = x[i]
@@ -437,21 +453,17 @@ def actuator_fault(
     if lock_in_place and dt == 0:
         _check_no_stuck_continuous(np.ones(1), "lock_in_place")
     stateful = bool(lock_in_place)
-    checks = dict(_CHECKS)
+    checks = {}
     if not stateful:
         checks["stuck"] = _check_no_stuck_stateless if dt else _check_no_stuck_continuous
-    entries = [Param(f"{name}.{key}", (m,), check=checks[key]) for key in FAULT_FIELDS]
-    entries += [
-        Param(f"{name}.limit", (m,), check=_check_limit),
-        Param("plant.J", (3, m), check=_check_J, default=J),
-    ]
+    layout = FAULT_PARAMS.build(name, sizes={"m": m}, checks=checks, defaults={"plant.J": J})
     params = {**fault.params(name), f"{name}.limit": limit}
     nx = 2 * m if stateful else 0
     # u_a,i reads u_i only; d_l reads every command and d.
     feedthrough = np.zeros((m + 3, m + 3), bool)
     feedthrough[:m, :m] = np.eye(m, dtype=bool)
     feedthrough[m:, :] = True
-    kern = Kernel(name, nx, m + 3, m + 3, ParamLayout(entries), fault_output,
+    kern = Kernel(name, nx, m + 3, m + 3, layout, fault_output,
                   update=fault_update if stateful else None, feedthrough=feedthrough)  # fmt: skip
     states = (
         [f"ua_held[{i}]" for i in range(m)] + [f"locked[{i}]" for i in range(m)]

@@ -371,20 +371,50 @@ class LayoutTemplate:
             )
         return const
 
+    def linear_offset(self, key: str, size: str) -> tuple[int, int]:
+        """Start of entry ``key`` as ``(a, b)``: it starts at ``a + b * size`` in ``p``.
+
+        For layouts of per-channel entries (n values each): a kernel computes the start
+        from n (``u.size``) and these two generated constants.
+
+        Parameters
+        ----------
+        key : str
+            A template key.
+        size : str
+            The one named size the offset may depend on.
+        """
+        const, per = self.affine(key)
+        other = sorted(set(per) - {size})
+        if other:
+            raise ValueError(f"entry {key!r} starts after entries sized by {other}, not {size!r}")
+        return const, per.get(size, 0)
+
     def build(self, name: str, *, sizes: Mapping | None = None,
-              constants: Mapping | None = None) -> ParamLayout:  # fmt: skip
+              constants: Mapping | None = None, checks: Mapping | None = None,
+              defaults: Mapping | None = None) -> ParamLayout:  # fmt: skip
         """The :class:`ParamLayout` of one block.
 
         Parameters
         ----------
         name : str
-            Block name: parameter keys become ``name + '.' + key``.
+            Block name: parameter keys become ``name + '.' + key``; a template key with a dot
+            (``'plant.J'``, another block's parameter) is kept as it is.
         sizes : mapping, optional
             Value of every named size (``{'m': 4}``).
         constants : mapping, optional
             Value of every ``constant=BUILD`` entry, by key.
+        checks : mapping, optional
+            Template key → check replacing the template's for this block.
+        defaults : mapping, optional
+            Template key → value used when the key is absent (a block reading another
+            block's parameter, used alone).
         """
         sizes, constants = dict(sizes or {}), dict(constants or {})
+        checks, defaults = dict(checks or {}), dict(defaults or {})
+        unknown = sorted((set(checks) | set(defaults)) - {p.key for p in self.params})
+        if unknown:
+            raise ValueError(f"{name}: checks or defaults given for keys {unknown} not in it")
         missing = [n for n in self.size_names if n not in sizes]
         unknown = sorted(set(sizes) - set(self.size_names))
         if missing or unknown:
@@ -400,7 +430,7 @@ class LayoutTemplate:
                 f"{name}: the layout's build-time constants are {wanted}; missing {missing}, "
                 f"unknown {unknown}"
             )
-        full = {p.key: p.key if p.constant is not None else f"{name}.{p.key}"
+        full = {p.key: p.key if p.constant is not None or "." in p.key else f"{name}.{p.key}"
                 for p in self.params}  # fmt: skip
         entries = []
         for p in self.params:
@@ -410,8 +440,10 @@ class LayoutTemplate:
                 changes["constant"] = constants[p.key]
             if p.derive is not None:
                 changes["derive"] = _Relative(p.derive, full)
-            if p.fallback is not None:
-                changes["fallback"] = p.fallback
+            if p.key in checks:
+                changes["check"] = checks[p.key]
+            if p.key in defaults:
+                changes["default"] = defaults[p.key]
             entries.append(Param(**{**p.__dict__, **changes}))
         layout = ParamLayout(entries)
         for p in self.params:

@@ -30,12 +30,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector
-from .kernels import Param, inline_kernel
+from .kernels import LayoutTemplate, Param, inline_kernel
 
 __all__ = [
     "PERFORMANCE_PREFIX",
     "PerformanceFunction",
     "performance_params",
+    "PERFORMANCE_PARAMS",
     "phi_terms",
     "phi_terms_of",
     "decay_factors",
@@ -170,7 +171,7 @@ def _check_scale(value, key):
 
 def _check_shrinking(values):
     p = PERFORMANCE_PREFIX
-    phi0, phi_inf = values[f"{p}.phi0"], values[f"{p}.phi_inf"]
+    phi0, phi_inf = values["phi0"], values["phi_inf"]
     if np.any(phi0 < phi_inf):
         raise ValueError(
             f"{p}.phi0 must be >= {p}.phi_inf on every axis (a shrinking bound); "
@@ -179,25 +180,34 @@ def _check_shrinking(values):
     return 0.0
 
 
+#: The bound's entries of a block's parameter layout (keys relative to ``performance``); the
+#: monitor's and the PPB controller's kernels read the offsets below, generated from it.
+PERFORMANCE_PARAMS = LayoutTemplate(
+    [
+        Param("phi0", (3,), check=_check_positive),
+        Param("phi_inf", (3,), check=_check_positive),
+        Param("delta", (3,), check=_check_nonnegative),
+        Param("lower", (3,), check=_check_scale),
+        Param("upper", (3,), check=_check_scale),
+        Param("shrinking", (), derive=_check_shrinking),
+    ]
+)
+
+
 def performance_params() -> list[Param]:
     """The bound's entries of a block's parameter layout (16 floats, in this order).
 
     ``performance.phi0``, ``.phi_inf``, ``.delta``, ``.lower``, ``.upper`` (3 each), then a
-    derived entry that checks φ₀ ≥ φ∞ at packing time.
+    derived entry that checks φ₀ ≥ φ∞ at packing time (:data:`PERFORMANCE_PARAMS`).
     """
-    p = PERFORMANCE_PREFIX
-    return [
-        Param(f"{p}.phi0", (3,), check=_check_positive),
-        Param(f"{p}.phi_inf", (3,), check=_check_positive),
-        Param(f"{p}.delta", (3,), check=_check_nonnegative),
-        Param(f"{p}.lower", (3,), check=_check_scale),
-        Param(f"{p}.upper", (3,), check=_check_scale),
-        Param(f"{p}.shrinking", (), derive=_check_shrinking),
-    ]
+    return list(PERFORMANCE_PARAMS.build(PERFORMANCE_PREFIX).params)
 
 
 #: Offsets of the bound's entries inside a block's layout, relative to its first entry.
-PERF_PHI0, PERF_PHI_INF, PERF_DELTA, PERF_LOWER, PERF_UPPER, PERF_SIZE = 0, 3, 6, 9, 12, 16
+PERF_PHI0, PERF_PHI_INF, PERF_DELTA, PERF_LOWER, PERF_UPPER = (
+    PERFORMANCE_PARAMS.offset(k) for k in ("phi0", "phi_inf", "delta", "lower", "upper")
+)
+PERF_SIZE = PERFORMANCE_PARAMS.build(PERFORMANCE_PREFIX).size
 
 
 # --- the formulas, each written once (compiled scalars) ----------------------------------

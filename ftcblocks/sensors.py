@@ -18,10 +18,10 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_integer, as_vector, timebase_dt
-from .actuators import static_timebase, transport_delay
-from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .actuators import transport_delay
+from .kernels import BUILD, OK, Kernel, LayoutTemplate, Param, kernel, kernel_system
 from .signals import signal_names
+from .validation import EntryCheck, as_integer, as_vector, timebase_dt
 
 __all__ = [
     "counter_uniform",
@@ -73,7 +73,6 @@ def counter_normal(seed, step, channel, stream):
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-# Parameters: seed, σ (n), bias (n), walk q (n), then h.
 _WHITE, _WALK = 0, 1
 
 
@@ -85,23 +84,25 @@ def _step_index(t, h):
 @kernel
 def _noise_output(t, x, u, p, y, info):
     n = u.size
-    h = p[1 + 3 * n]
-    seed = int(p[0])
+    h = p[_N_H]
+    seed = int(p[_N_SEED])
     k = _step_index(t, h)
+    sigma, bias = _N_SIGMA[0] + _N_SIGMA[1] * n, _N_BIAS[0] + _N_BIAS[1] * n
     for i in range(n):
-        w = counter_normal(seed, k, i, _WHITE) if p[1 + i] != 0.0 else 0.0
-        y[i] = u[i] + p[1 + n + i] + x[i] + p[1 + i] * w
+        w = counter_normal(seed, k, i, _WHITE) if p[sigma + i] != 0.0 else 0.0
+        y[i] = u[i] + p[bias + i] + x[i] + p[sigma + i] * w
     return OK
 
 
 @kernel
 def _noise_update(t, x, u, p, xn, info):
     n = u.size
-    h = p[1 + 3 * n]
-    seed = int(p[0])
+    h = p[_N_H]
+    seed = int(p[_N_SEED])
     k = _step_index(t, h)
+    walk = _N_WALK[0] + _N_WALK[1] * n
     for i in range(n):
-        q = p[1 + 2 * n + i]
+        q = p[walk + i]
         xn[i] = x[i] + (q * math.sqrt(h) * counter_normal(seed, k, i, _WALK) if q != 0.0 else 0.0)
     return OK
 
@@ -111,6 +112,20 @@ def _check_seed(value, key):
     if val.size != 1 or not (0 <= float(val.reshape(-1)[0]) < 2**53) or float(val) != int(val):
         raise ValueError(f"{key} must be an integer seed in [0, 2**53); got {value!r}")
     return float(val)
+
+
+#: The noise block's parameter layout (n channels); its kernels read the offsets below.
+NOISE_PARAMS = LayoutTemplate(
+    [
+        Param("seed", (), check=_check_seed),
+        Param("h", (), constant=BUILD),
+        Param("sigma", ("n",), check=EntryCheck(nonnegative=True)),
+        Param("bias", ("n",)),
+        Param("walk", ("n",), check=EntryCheck(nonnegative=True)),
+    ]
+)
+_N_SEED, _N_H = NOISE_PARAMS.offset("seed"), NOISE_PARAMS.offset("h")
+_N_SIGMA, _N_BIAS, _N_WALK = (NOISE_PARAMS.linear_offset(k, "n") for k in ("sigma", "bias", "walk"))
 
 
 def sensor_noise(
@@ -160,16 +175,7 @@ def sensor_noise(
         f"{name}.bias": as_vector(bias, n, "bias"),
         f"{name}.walk": as_vector(walk, n, "walk", nonnegative=True),
     }
-    nonneg = {k: _nonnegative(n) for k in ("sigma", "walk")}
-    layout = ParamLayout(
-        [
-            Param(f"{name}.seed", (), check=_check_seed),
-            Param(f"{name}.sigma", (n,), check=nonneg["sigma"]),
-            Param(f"{name}.bias", (n,)),
-            Param(f"{name}.walk", (n,), check=nonneg["walk"]),
-            Param("h", (), constant=dt),
-        ]
-    )
+    layout = NOISE_PARAMS.build(name, sizes={"n": n}, constants={"h": dt})
     kern = Kernel(name, n, n, n, layout, _noise_output, update=_noise_update,
                   feedthrough=np.eye(n, dtype=bool))  # fmt: skip
     return kernel_system(
@@ -182,17 +188,15 @@ def sensor_noise(
     )
 
 
-def _nonnegative(n):
-    def check(value, key):
-        return as_vector(value, n, key, nonnegative=True)
-
-    return check
+#: The quantizer's parameter layout: the quantum per channel.
+QUANTIZER_PARAMS = LayoutTemplate([Param("step", ("n",), check=EntryCheck(positive=True))])
+_Q_STEP = QUANTIZER_PARAMS.offset("step")
 
 
 @kernel
 def _quantizer_output(t, x, u, p, y, info):
     for i in range(u.size):
-        y[i] = p[i] * math.floor(u[i] / p[i] + 0.5)
+        y[i] = p[_Q_STEP + i] * math.floor(u[i] / p[_Q_STEP + i] + 0.5)
     return OK
 
 
@@ -219,19 +223,14 @@ def quantizer(
     """
     n = as_integer(n, "n")
     step = as_vector(step, n, "step", positive=True)
-
-    def check(value, key):
-        return as_vector(value, n, key, positive=True)
-
-    layout = ParamLayout([Param(f"{name}.step", (n,), check=check)])
+    layout = QUANTIZER_PARAMS.build(name, sizes={"n": n})
     kern = Kernel(name, 0, n, n, layout, _quantizer_output, feedthrough=np.eye(n, dtype=bool))
-    sys = kernel_system(
+    return kernel_system(  # dt=None: static, it adopts the loop's timebase
         kern,
         inputs=signal_names(signal, n),
         outputs=signal_names(output or f"{signal}_{name}", n),
         params={f"{name}.step": step},
     )
-    return static_timebase(sys)
 
 
 def measurement_delay(

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_vector, timebase_dt
-from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
+from .kernels import OK, Kernel, LayoutTemplate, Param, inline_kernel, kernel, kernel_system
 from .signals import signal_names
 
 __all__ = [
@@ -94,7 +94,8 @@ def harmonic_terms(t, offset, a, b, w, phase):
 def _harmonic_into(t, p, out, derivatives):
     # out = (s, ṡ, s̈) per axis for derivatives = 3, (s,) for 1; p = offset, a, b, ω, φ.
     for i in range(3):
-        v, dv, ddv = harmonic_terms(t, p[i], p[3 + i], p[6 + i], p[9 + i], p[12 + i])
+        v, dv, ddv = harmonic_terms(t, p[_H_OFFSET + i], p[_H_COS + i], p[_H_SIN + i],
+                                    p[_H_FREQUENCY + i], p[_H_PHASE + i])  # fmt: skip
         out[i] = v
         if derivatives == 3:
             out[3 + i] = dv
@@ -120,6 +121,13 @@ def _check_finite(value, key):
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{key} must be finite on every axis; got {value!r}")
     return arr
+
+
+#: A harmonic source's parameter layout (3 values per field); its kernels read the offsets.
+HARMONIC_PARAMS = LayoutTemplate([Param(key, (3,), check=_check_finite) for key in HARMONIC_FIELDS])
+_H_OFFSET, _H_COS, _H_SIN, _H_FREQUENCY, _H_PHASE = (
+    HARMONIC_PARAMS.offset(k) for k in HARMONIC_FIELDS
+)
 
 
 @dataclass(frozen=True)
@@ -335,8 +343,7 @@ def _source_block(
         return ct.nlsys(
             None, lambda t, x, u, params: fn(t), inputs=0, outputs=outputs, name=name, dt=dt
         )
-    layout = ParamLayout([Param(f"{name}.{key}", (3,), check=_check_finite)
-                          for key in HARMONIC_FIELDS])  # fmt: skip
+    layout = HARMONIC_PARAMS.build(name)
     kern = Kernel(name, 0, 0, len(outputs), layout, output_kernel)
     return kernel_system(kern, inputs=[], outputs=outputs, params=harmonic.params(name), dt=dt)
 
