@@ -27,7 +27,7 @@ _NAMES: dict[str, str] = {
     "paper_loop": "ftcblocks.paper",
     "closed_loop": "ftcblocks.loop",
     "tracking_monitor": "ftcblocks.monitor",
-    "loop_initial_state": "ftcblocks.loop",
+    "loop_initial_state": "ftcblocks.paper",
     "LoopInfo": "ftcblocks.loop",
     # engines and results
     "simulate": "ftcblocks.simulate",

@@ -1,13 +1,13 @@
-"""Loop assembly: a closed loop is blocks plus signal names (design principle 8).
+"""Loop assembly: a closed loop is blocks plus signal names.
 
-Blocks connect by signal name (python-control's implicit interconnection).  The paper's
-loop has seven roles (:data:`ROLES`)::
-
-    reference ─ yd, yd_dot, yd_ddot ─┬─────────────► controller ─ u ─┬─► fault ─ ua ─► plant
-    disturbance ─ d ─────────────────┼──► fault, plant               └─► observer
-    plant ─ chi1, chi2 ──────────────┴──► controller, observer, monitor
-    observer ─ dhat ─► controller;   fault ─ d_l (true lumped disturbance, for judging d̂)
-    monitor ─ e, bound, bound_lo, bound_hi (tracking error and the prescribed band)
+Blocks connect by signal name (python-control's implicit interconnection): every input
+reads the output of the same name.  The assembly knows no particular loop — roles are
+whatever names the blocks are given under (the paper's seven are in
+:mod:`ftcblocks.paper`), the outputs are the ones asked for (default: every block's), a
+block that reads another block's parameters (a controller's nominal model reading the
+plant's ``plant.J``) is bound to it explicitly (``bindings=``), and each block's initial
+state comes from its kernel (:attr:`~ftcblocks.kernels.Kernel.initial_state`) or from the
+assembly (``initial=``).
 
 The assembly is open: any block can be replaced by another with the same signals
 (:meth:`Loop.replace`), any number of extra blocks can be added under roles of their own
@@ -15,7 +15,8 @@ The assembly is open: any block can be replaced by another with the same signals
 (:meth:`Loop.insert`: a delay between the controller's ``u`` and the fault while the observer
 keeps reading the commanded ``u``).  The result is a :class:`Loop`, a
 :class:`control.InterconnectedSystem` whose typed :class:`LoopInfo` (``loop.info``) records
-its blocks by role and how they were wired, so every engine and linear tool takes it.
+its blocks by role and how they were wired (:class:`Wiring`), so every engine and linear
+tool takes it.
 """
 
 from __future__ import annotations
@@ -27,41 +28,20 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .observers import observer_initial_state
+from .kernels import ParamLayout, kernel_of, kernel_system
 from .performance import PerformanceFunction
 from .scenarios import Scenario
+from .wiring import Connection, Wiring, resolve_wiring
 
 __all__ = [
-    "ROLES",
-    "LOOP_OUTPUTS",
     "Insertion",
     "LoopInfo",
     "Loop",
+    "Connection",
+    "Wiring",
     "closed_loop",
     "loop_roles",
-    "loop_initial_state",
 ]
-
-#: The roles of the paper's loop, in the order of the loop's state vector.
-ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
-
-#: Signals every paper loop outputs, by base name (length 3 unless thrust: m).  A loop with
-#: extra or inserted blocks outputs these (those present) and then the extra blocks' outputs.
-LOOP_OUTPUTS = (
-    "chi1",
-    "chi2",
-    "e",
-    "bound",
-    "bound_lo",
-    "bound_hi",
-    "u",
-    "ua",
-    "dhat",
-    "d_l",
-    "chi2hat",
-    "yd",
-    "d",
-)
 
 
 def _base(label: str) -> str:
@@ -75,8 +55,9 @@ class Insertion:
     Parameters
     ----------
     block : InputOutputSystem
-        The block; it gets one input per element of ``signal`` and as many outputs.  Its
-        inputs are renamed ``signal[i]`` and its outputs ``output[i]``.
+        The block; it gets one input per element of ``signal`` and at least as many
+        outputs.  Its inputs are renamed ``signal[i]`` and its first outputs ``output[i]``;
+        further outputs (a wheel's momentum) keep their names and are logged.
     signal : str
         Base name of the signal it reads (``'u'``, ``'chi2'``...).
     to : str or tuple of str, optional
@@ -86,6 +67,8 @@ class Insertion:
         Base name of its output signal (default ``signal + '_' + role``).
     role : str, optional
         Its role in the loop (default the block's name).
+    x0 : array_like, optional
+        Its initial state (default: its kernel's ``initial_state``, else zero).
     """
 
     block: object
@@ -93,6 +76,7 @@ class Insertion:
     to: str | tuple | None = None
     output: str | None = None
     role: str | None = None
+    x0: object = None
 
 
 @dataclass
@@ -124,6 +108,21 @@ class LoopInfo:
         The insertions, resolved (role, output and readers filled in), in order.
     name : str
         Name of the loop.
+    outputs : tuple of str or None
+        Base names the loop outputs first, as given to :func:`closed_loop` (None: every
+        block's outputs).
+    logged : tuple of str
+        Roles all of whose outputs follow (blocks added or inserted later).
+    bindings : dict
+        Role → {namespace read: namespace meant}: how each block's reads of another block's
+        parameters were resolved (``{'controller': {'plant': 'plant'}}``).
+    initial : dict
+        Role → initial state (array) or rule (``rule(conditions) -> x0``) given at assembly.
+    conditions : dict
+        The named initial conditions ``loop.info.x0`` was made from (``chi1``, ``chi2``...).
+    wiring : Wiring or None
+        The resolved connections: which block output feeds which block input, with the
+        offsets of every block's states, inputs and outputs.
     """
 
     blocks: dict
@@ -137,6 +136,12 @@ class LoopInfo:
     given: dict = field(default_factory=dict)
     insertions: tuple = ()
     name: str = "closed_loop"
+    outputs: tuple | None = None
+    logged: tuple = ()
+    bindings: dict = field(default_factory=dict)
+    initial: dict = field(default_factory=dict)
+    conditions: dict = field(default_factory=dict)
+    wiring: Wiring | None = None
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -170,11 +175,47 @@ class Loop(ct.InterconnectedSystem):
 
     def state_slices(self) -> dict[str, slice]:
         """Role → slice of the loop's state vector."""
-        out = {}
+        return dict(self.info.wiring.states)
+
+    def initial_state(self, overrides: dict | None = None, **conditions) -> np.ndarray:
+        """The loop's initial state from named initial conditions.
+
+        Each block's part is, in this order: ``overrides[role]``; the state given at
+        assembly (``initial=`` of :func:`closed_loop`, ``x0=`` of :meth:`add` /
+        :meth:`insert`: an array, or a rule called with the conditions); its kernel's
+        :attr:`~ftcblocks.kernels.Kernel.initial_state` called with the conditions; zero.
+
+        Parameters
+        ----------
+        overrides : dict, optional
+            Role → initial state of that block.
+        **conditions
+            Named initial values the blocks' rules read (``chi1=[...]``, ``chi2=[...]``).
+
+        Returns
+        -------
+        ndarray
+            The state vector, in the loop's order.
+        """
+        overrides = overrides or {}
+        parts = []
         for role, sys in loop_roles(self):
-            start = self.state_offset[self.syslist.index(sys)]
-            out[role] = slice(start, start + sys.nstates)
-        return out
+            rule = overrides.get(role, self.info.initial.get(role))
+            if rule is None:
+                kern = kernel_of(sys)
+                rule = None if kern is None else kern.initial_state
+            if rule is None:
+                part = np.zeros(sys.nstates)
+            else:
+                part = rule(conditions) if callable(rule) else rule
+                part = np.asarray(part, dtype=float).reshape(-1)
+            if part.shape != (sys.nstates,):
+                raise ValueError(
+                    f"the initial state of {role!r} has {part.size} values; the block has "
+                    f"{sys.nstates} states"
+                )
+            parts.append(part)
+        return np.concatenate(parts) if parts else np.zeros(0)
 
     def signals(self) -> dict[str, dict]:
         """Signal table: base name → ``{'source': role, 'destinations': [roles], 'size': n}``."""
@@ -192,7 +233,8 @@ class Loop(ct.InterconnectedSystem):
                     table[base]["destinations"].append(role)
         return table
 
-    def _rebuild(self, given: dict, insertions: Sequence[Insertion]) -> Loop:
+    def _rebuild(self, given: dict, insertions: Sequence[Insertion], *, logged=(),
+                 initial=None) -> Loop:  # fmt: skip
         info = self.info
         new = closed_loop(
             insertions=insertions,
@@ -201,10 +243,15 @@ class Loop(ct.InterconnectedSystem):
             name=info.name,
             scenario=info.scenario,
             labels=info.labels,
+            outputs=info.outputs,
+            logged=(*info.logged, *logged),
+            bindings=info.bindings,
+            initial={**info.initial, **(initial or {})},
             **given,
         )
+        new.info.conditions = dict(info.conditions)
         if info.x0 is not None:
-            new.info.x0 = _carry_state(self, new)
+            new.info.x0 = _carry_state(self, new, renew=set(initial or {}))
         return new
 
     def replace(self, **blocks) -> Loop:
@@ -229,7 +276,7 @@ class Loop(ct.InterconnectedSystem):
         ]
         return self._rebuild(given, insertions)
 
-    def add(self, role: str, block) -> Loop:
+    def add(self, role: str, block, *, x0: ArrayLike | None = None) -> Loop:
         """The loop with an extra block, connected by its signal names.
 
         Parameters
@@ -238,12 +285,16 @@ class Loop(ct.InterconnectedSystem):
             Its role (a new one).
         block : InputOutputSystem
             The block; its inputs read the loop's signals of the same names, and its outputs
-            become loop outputs (and feed any block that reads them).
+            become loop outputs (logged: ``resp.outputs`` rows named by them; they also feed
+            any block that reads them).
+        x0 : array_like, optional
+            Its initial state (default: its kernel's ``initial_state``, else zero).
         """
         if role in self.info.blocks:
             raise ValueError(f"role {role!r} is taken; use replace() to swap that block")
         given = {**self.info.given, role: block}
-        return self._rebuild(given, self.info.insertions)
+        initial = {} if x0 is None else {role: np.asarray(x0, dtype=float)}
+        return self._rebuild(given, self.info.insertions, logged=(role,), initial=initial)
 
     def insert(
         self,
@@ -253,13 +304,14 @@ class Loop(ct.InterconnectedSystem):
         to: str | Sequence[str] | None = None,
         output: str | None = None,
         role: str | None = None,
+        x0: ArrayLike | None = None,
     ) -> Loop:
         """The loop with ``block`` inserted on ``signal`` for the readers ``to``.
 
         Parameters
         ----------
         block : InputOutputSystem
-            As many inputs and outputs as ``signal`` has elements.
+            As many inputs as ``signal`` has elements, and at least as many outputs.
         signal : str
             Base name of the signal (``'u'``, ``'ua'``, ``'chi2'``...).
         to : str or sequence of str, optional
@@ -270,15 +322,21 @@ class Loop(ct.InterconnectedSystem):
             Base name of the block's output (default ``signal + '_' + role``).
         role : str, optional
             Role of the block (default its name).
+        x0 : array_like, optional
+            Its initial state (default: its kernel's ``initial_state``, else zero).
 
         Returns
         -------
         Loop
             A new loop; the initial state keeps every existing block's part, the new block
-            starts at zero.
+            starts at ``x0``.  The block may have more outputs than ``signal`` has elements:
+            the first ones replace ``signal`` for ``to``, the others (a wheel's momentum) keep
+            their names; all are logged.
         """
-        ins = Insertion(block, signal, to=to, output=output, role=role)
-        return self._rebuild(self.info.given, (*self.info.insertions, ins))
+        ins = Insertion(block, signal, to=to, output=output, role=role,
+                        x0=None if x0 is None else np.asarray(x0, dtype=float))  # fmt: skip
+        role = ins.role or block.name
+        return self._rebuild(self.info.given, (*self.info.insertions, ins), logged=(role,))
 
 
 def loop_roles(loop: ct.InterconnectedSystem) -> list[tuple[str, ct.InputOutputSystem]]:
@@ -309,17 +367,32 @@ def loop_roles(loop: ct.InterconnectedSystem) -> list[tuple[str, ct.InputOutputS
     return pairs
 
 
-def _carry_state(old: Loop, new: Loop) -> np.ndarray:
-    """The new loop's initial state: each role's part from the old loop where it fits."""
+def _carry_state(old: Loop, new: Loop, *, renew: set = frozenset()) -> np.ndarray:
+    """The new loop's initial state: each role's part from the old loop where it fits, the
+    others from their own initial state (given, their kernel's rule, else zero)."""
     old_x0, old_sl = old.info.x0, old.state_slices()
+    fresh = new.initial_state(**new.info.conditions) if _has_rules(new) else None
+    new_sl = new.state_slices()
     parts = []
     for role, sys in loop_roles(new):
         sl = old_sl.get(role)
-        if sl is not None and sl.stop - sl.start == sys.nstates:
+        if sl is not None and sl.stop - sl.start == sys.nstates and role not in renew:
             parts.append(old_x0[sl])
+        elif fresh is not None:
+            parts.append(fresh[new_sl[role]])
         else:
             parts.append(np.zeros(sys.nstates))
     return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _has_rules(loop: Loop) -> bool:
+    # Whether initial_state can run with the recorded conditions (rules needing conditions
+    # that were never given would raise; their blocks keep the old part or zero then).
+    try:
+        loop.initial_state(**loop.info.conditions)
+    except ValueError:
+        return False
+    return True
 
 
 def _check_role(role) -> str:
@@ -368,20 +441,28 @@ def _wire(given: dict, insertions: Sequence[Insertion]):
                 f"block to {bad or list(to)}. Give to= one or more of {readers} (or None for all)"
             )
         n = len(names)
-        if sys.ninputs != n or sys.noutputs != n:
+        if sys.ninputs != n or sys.noutputs < n:
             raise ValueError(
-                f"the block inserted on {ins.signal!r} needs {n} inputs and {n} outputs "
-                f"(one per element); {sys.name!r} has {sys.ninputs} and {sys.noutputs}"
+                f"the block inserted on {ins.signal!r} needs {n} inputs and at least {n} "
+                f"outputs (one per element, then any extra outputs); {sys.name!r} has "
+                f"{sys.ninputs} and {sys.noutputs}"
             )
         out = ins.output or f"{ins.signal}_{role}"
         out_names = [lab.replace(ins.signal, out, 1) for lab in names]
         if out in produced:
             raise ValueError(f"signal {out!r} already exists in the loop; give another output=")
+        extra = list(sys.output_labels)[n:]
+        clash = sorted({_base(lab) for lab in extra} & (set(produced) | {out}))
+        if clash:
+            raise ValueError(
+                f"the extra outputs of {sys.name!r} reuse signal names of the loop {clash}; "
+                "rename them (block.update_names(outputs=...))"
+            )
         rename = dict(zip(names, out_names, strict=True))
         for r in to:
             inputs[r] = [rename.get(lab, lab) for lab in inputs[r]]
-        inputs[role], outputs[role], blocks[role] = list(names), out_names, sys
-        resolved.append(Insertion(sys, ins.signal, to=to, output=out, role=role))
+        inputs[role], outputs[role], blocks[role] = list(names), out_names + extra, sys
+        resolved.append(replace(ins, to=to, output=out, role=role))
     wired = {}
     for role, sys in blocks.items():
         if list(sys.input_labels) == inputs[role] and list(sys.output_labels) == outputs[role]:
@@ -402,6 +483,10 @@ def closed_loop(
     x0: ArrayLike | None = None,
     scenario: Scenario | None = None,
     labels: dict | None = None,
+    outputs: Sequence[str] | None = None,
+    logged: Sequence[str] = (),
+    bindings: dict | None = None,
+    initial: dict | None = None,
     **blocks,
 ) -> Loop:
     """Interconnect blocks by signal name into a :class:`Loop`.
@@ -423,18 +508,35 @@ def closed_loop(
         Scenario the blocks were built from.
     labels : dict, optional
         Names of the variants used.
+    outputs : sequence of str, optional
+        Base names of the signals the loop outputs, in this order (those some block
+        produces); default every output of every block, in role order.
+    logged : sequence of str, optional
+        Roles (with ``outputs``) whose every output follows the selected ones.
+    bindings : dict, optional
+        Role → {namespace: block name or None}: the block's reads of parameter keys
+        ``namespace.*`` (another block's: a controller's nominal model falls back to
+        ``plant.*``, a fault reads ``plant.J``) are read from that block's keys instead;
+        None keeps the keys and lets the block use its own default where no block gives
+        one (a nominal model that stays the paper's while the truth plant is another).  A
+        read no block answers, not bound to None, is an error rather than a silent
+        fallback to the reading block's default.  Every read is recorded in
+        ``loop.info.bindings``: role → {key read: key that answers it, or None for the
+        block's default}.
+    initial : dict, optional
+        Role → initial state (array) or rule ``rule(conditions) -> x0``
+        (:meth:`Loop.initial_state`), for blocks whose kernel declares none.
     **blocks
-        Role → block, e.g. the seven of :data:`ROLES` and any extra ones; all in one
-        timebase (python-control cannot mix them; static blocks with ``dt=None`` adopt it).
+        Role → block; all in one timebase (python-control cannot mix them; stateless blocks
+        with ``dt=None`` adopt it).
 
     Returns
     -------
     Loop
-        No external inputs; outputs :data:`LOOP_OUTPUTS` (those some block produces), then
-        every output of the blocks outside :data:`ROLES`.
+        No external inputs; the outputs above.
     """
     if not blocks:
-        raise ValueError(f"a loop needs blocks, given by role ({', '.join(ROLES)}, ...)")
+        raise ValueError("a loop needs blocks, given by role (plant=..., controller=..., ...)")
     for role in blocks:
         _check_role(role)
     wired, resolved = _wire(blocks, insertions)
@@ -446,18 +548,20 @@ def closed_loop(
             f"continuous and discrete blocks); got dt by role {dts}"
         )
     dt = distinct.pop() if distinct else 0
+    wired, resolved_bindings = _bind(wired, bindings or {})
     _check_shared_defaults(wired)
-    produced = {}
-    for sys in wired.values():
-        for lab in sys.output_labels:
-            produced.setdefault(_base(lab), []).append(lab)
-    outputs = [lab for base in LOOP_OUTPUTS for lab in produced.get(base, [])]
-    for role, sys in wired.items():
-        if role not in ROLES:
-            outputs += [lab for lab in sys.output_labels if lab not in outputs]
+    initial = dict(initial or {})
+    for ins in resolved:
+        if ins.x0 is not None:
+            initial[ins.role] = ins.x0
+    unknown = sorted(set(initial) - set(wired))
+    if unknown:
+        raise ValueError(f"initial states given for roles {unknown} not in the loop {list(wired)}")
+    labels_out = _select_outputs(wired, outputs, logged)
     sys = ct.interconnect(
-        list(wired.values()), inputs=[], outputs=outputs, name=name, dt=dt, check_unused=False
-    )
+        list(wired.values()), inputs=[], outputs=labels_out, name=name, dt=dt,
+        check_unused=False,
+    )  # fmt: skip
     info = LoopInfo(
         blocks=wired,
         timebase="continuous" if dt == 0 else "sampled",
@@ -470,8 +574,111 @@ def closed_loop(
         given=dict(blocks),
         insertions=resolved,
         name=name,
+        outputs=None if outputs is None else tuple(outputs),
+        logged=tuple(logged),
+        bindings=resolved_bindings,
+        initial=initial,
+        wiring=resolve_wiring(wired, labels_out),
     )
     return Loop._wrap(sys, info)
+
+
+def _select_outputs(wired: dict, outputs, logged) -> list[str]:
+    if outputs is None:
+        return list(dict.fromkeys(lab for sys in wired.values() for lab in sys.output_labels))
+    unknown = sorted(set(logged) - set(wired))
+    if unknown:
+        raise ValueError(f"logged roles {unknown} are not in the loop {list(wired)}")
+    produced: dict[str, list] = {}
+    for sys in wired.values():
+        for lab in sys.output_labels:
+            produced.setdefault(_base(lab), []).append(lab)
+    out = [lab for base in outputs for lab in produced.get(base, [])]
+    for role, sys in wired.items():
+        if role in logged:
+            out += [lab for lab in sys.output_labels if lab not in out]
+    return out
+
+
+def _namespace(key: str) -> str:
+    return key.split(".", 1)[0]
+
+
+def _bind(wired: dict, bindings: dict) -> tuple[dict, dict]:
+    """Resolve every block's reads of other blocks' parameter keys (see closed_loop)."""
+    unknown = sorted(set(bindings) - set(wired))
+    if unknown:
+        raise ValueError(f"bindings given for roles {unknown} not in the loop {list(wired)}")
+    names = {sys.name for sys in wired.values()}
+    for role, spaces in bindings.items():
+        if not isinstance(spaces, dict):
+            raise ValueError(
+                f"bindings[{role!r}] must map a namespace to a block name, e.g. "
+                f"{{'plant': 'truth'}}; got {spaces!r}"
+            )
+        bad = sorted(v for v in spaces.values() if v is not None and v not in names)
+        if bad:
+            raise ValueError(
+                f"bindings[{role!r}] names blocks {bad} not in the loop; its blocks are "
+                f"{sorted(names)}"
+            )
+    out, record = dict(wired), {}
+    for role, sys in wired.items():
+        kern = kernel_of(sys)
+        if kern is None:
+            continue
+        spaces = dict(bindings.get(role, {}))
+        given = {}
+        for other, blk in wired.items():
+            if other != role:
+                given.update(getattr(blk, "params", {}))
+        reads = {}
+        changed = False
+        for entry in kern.layout.params:
+            if not entry.is_parameter or entry.default is None:
+                continue  # the block's own key (its defaults are in its params)
+            keys = [k for k in (entry.key, entry.fallback) if k]
+            mapped = [_rebind(k, spaces) for k in keys]
+            changed |= mapped != keys
+            answer = next((m for m in mapped if m in given), None)
+            reads[entry.key] = answer
+            if answer is None and spaces.get(_namespace(mapped[-1]), "") is not None:
+                raise ValueError(
+                    f"block {role!r} reads parameter {' or '.join(mapped)}, which no other "
+                    "block of this loop gives (it would silently use its own default); bind "
+                    f"the namespace to the block that owns it: bindings={{{role!r}: "
+                    f"{{{_namespace(keys[-1])!r}: '<block name>'}}}} (blocks: "
+                    f"{sorted(names)}), or to None to use its default"
+                )
+        if reads:
+            record[role] = reads
+        if changed:
+            out[role] = _rebound(sys, kern, spaces)
+    return out, record
+
+
+def _rebind(key: str, spaces: dict) -> str:
+    space, _, rest = key.partition(".")
+    target = spaces.get(space)
+    return f"{target}.{rest}" if rest and target is not None else key
+
+
+def _rebound(sys, kern, spaces: dict):
+    """A copy of a kernel block whose layout reads the bound namespaces."""
+    params = [
+        replace(e, key=_rebind(e.key, spaces) if e.default is not None else e.key,
+                fallback=_rebind(e.fallback, spaces) if e.fallback else e.fallback)
+        for e in kern.layout.params
+    ]  # fmt: skip
+    new = replace(kern, layout=ParamLayout(params))
+    return kernel_system(
+        new,
+        inputs=list(sys.input_labels),
+        outputs=list(sys.output_labels),
+        states=list(sys.state_labels) if sys.nstates else None,
+        params=dict(sys.params),
+        dt=sys.dt,
+    )
 
 
 def _check_shared_defaults(blocks: dict) -> None:
@@ -496,28 +703,8 @@ def _check_shared_defaults(blocks: dict) -> None:
                 )
 
 
-def loop_initial_state(loop: Loop, chi1_0: ArrayLike, chi2_0: ArrayLike) -> np.ndarray:
-    """Initial state of a loop: plant at (χ₁(0), χ₂(0)), observer χ̂₂(0) = χ₂(0), others 0.
-
-    Parameters
-    ----------
-    loop : Loop
-        A loop made by :func:`closed_loop`.
-    chi1_0, chi2_0 : array_like, shape (3,)
-        Initial attitude [rad] and rates [rad/s].
-    """
-    parts = []
-    for role, sys in loop_roles(loop):
-        if role == "plant":
-            parts.append(np.concatenate([np.asarray(chi1_0, float), np.asarray(chi2_0, float)]))
-        elif role == "observer":
-            parts.append(observer_initial_state(sys, chi2_0))
-        else:
-            parts.append(np.zeros(sys.nstates))
-    return np.concatenate(parts) if parts else np.zeros(0)
-
-
-_MOVED = ("paper_loop", "PLANTS", "OBSERVERS", "CONTROLLERS")
+_MOVED = ("paper_loop", "PLANTS", "OBSERVERS", "CONTROLLERS", "loop_initial_state")
+_RENAMED = {"ROLES": "PAPER_ROLES", "LOOP_OUTPUTS": "PAPER_OUTPUTS"}
 
 
 def __getattr__(name: str):
@@ -535,4 +722,16 @@ def __getattr__(name: str):
             stacklevel=2,
         )
         return getattr(paper, name)
+    if name in _RENAMED:
+        import warnings
+
+        from . import paper
+
+        warnings.warn(
+            f"ftcblocks.loop.{name} is the paper's: use ftcblocks.paper.{_RENAMED[name]} (the "
+            "generic assembly has no fixed roles or outputs)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(paper, _RENAMED[name])
     raise AttributeError(f"module 'ftcblocks.loop' has no attribute {name!r}")

@@ -1,7 +1,18 @@
 """The paper's closed loop as one call: :func:`paper_loop` builds the loop of Chen et al.
 
 The generic assembly (:mod:`ftcblocks.loop`) knows no paper; this module binds the paper's
-scenario, its blocks and their variant names to it.
+scenario, its blocks and their variant names to it.  The paper's loop has seven roles
+(:data:`PAPER_ROLES`)::
+
+    reference ─ yd, yd_dot, yd_ddot ─┬─────────────► controller ─ u ─┬─► fault ─ ua ─► plant
+    disturbance ─ d ─────────────────┼──► fault, plant               └─► observer
+    plant ─ chi1, chi2 ──────────────┴──► controller, observer, monitor
+    observer ─ dhat ─► controller;   fault ─ d_l (true lumped disturbance, for judging d̂)
+    monitor ─ e, bound, bound_lo, bound_hi (tracking error and the prescribed band)
+
+and outputs :data:`PAPER_OUTPUTS`, then the outputs of any block added or inserted later.
+The controller's and observer's nominal model and the fault's true J are bound to the plant
+block explicitly (``loop.info.bindings``).
 """
 
 from __future__ import annotations
@@ -9,19 +20,51 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import control as ct
+import numpy as np
+from numpy.typing import ArrayLike
 
-from ._validation import TIMEBASES
 from .controllers import ControllerGains, backstepping_controller, ppb_controller
 from .faults import actuator_fault
-from .loop import Insertion, Loop, closed_loop, loop_initial_state
+from .kernels import kernel_of
+from .loop import Insertion, Loop, closed_loop
 from .monitor import tracking_monitor
-from .observers import DEFAULT_PADE_ORDER, learning_observer
+from .observers import DEFAULT_PADE_ORDER, learning_observer, observer_initial_state
 from .plant import attitude_plant
 from .rigid_body import RigidBodyModel, rigid_body_plant
 from .scenarios import Scenario, get_scenario
 from .sources import disturbance_source, reference_source
+from .validation import TIMEBASES
 
-__all__ = ["PLANTS", "OBSERVERS", "CONTROLLERS", "paper_loop"]
+__all__ = [
+    "PAPER_ROLES",
+    "PAPER_OUTPUTS",
+    "PLANTS",
+    "OBSERVERS",
+    "CONTROLLERS",
+    "paper_loop",
+    "loop_initial_state",
+]
+
+#: The roles of the paper's loop, in the order of the loop's state vector.
+PAPER_ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
+
+#: Signals the paper's loop outputs, by base name (length 3 unless thrust: m), in this order;
+#: blocks added or inserted later follow with all their outputs.
+PAPER_OUTPUTS = (
+    "chi1",
+    "chi2",
+    "e",
+    "bound",
+    "bound_lo",
+    "bound_hi",
+    "u",
+    "ua",
+    "dhat",
+    "d_l",
+    "chi2hat",
+    "yd",
+    "d",
+)
 
 #: Plant variants :func:`paper_loop` builds by name.
 PLANTS = ("paper", "rigid-body")
@@ -64,7 +107,7 @@ def paper_loop(
 ) -> Loop:
     """Build the paper's closed loop (or a variant) in one call.
 
-    Every role of :data:`ROLES` is a keyword taking either a variant name or a block of
+    Every role of :data:`PAPER_ROLES` is a keyword taking either a variant name or a block of
     one's own with the same signals.
 
     Parameters
@@ -161,6 +204,16 @@ def paper_loop(
         epsilon=cg.epsilon,
         pade_order=pade_order if timebase == "continuous" else None,
     )
+    # The nominal model reads the truth plant's keys if it has the paper model's; a plant
+    # without them (the exact rigid body has no k or sigma) leaves the model the paper's.
+    has_model = all(f"{plant_block.name}.{k}" in plant_block.params
+                    for k in ("k", "omega0", "sigma", "J"))  # fmt: skip
+    model = plant_block.name if has_model else None
+    bindings = {
+        "controller": {"plant": model},
+        "observer": {"plant": model},
+        "fault": {"plant": plant_block.name},
+    }
     loop = closed_loop(
         **parts,
         insertions=insertions,
@@ -169,6 +222,36 @@ def paper_loop(
         name=f"{sc.name}-{labels['observer']}-{labels['controller']}-{timebase}",
         scenario=sc,
         labels=labels,
+        outputs=PAPER_OUTPUTS,
+        bindings={r: b for r, b in bindings.items() if kernel_of(parts[r]) is not None},
     )
     loop.info.x0 = loop_initial_state(loop, sc.chi1_0, sc.chi2_0)
     return loop
+
+
+def loop_initial_state(loop: Loop, chi1_0: ArrayLike, chi2_0: ArrayLike) -> np.ndarray:
+    """Initial state of an attitude loop: plant at (χ₁(0), χ₂(0)), observer χ̂₂(0) = χ₂(0).
+
+    :meth:`~ftcblocks.loop.Loop.initial_state` with the conditions ``chi1`` and ``chi2``
+    (recorded in ``loop.info.conditions``); a block under the role ``'observer'`` whose
+    kernel declares no initial state starts as a learning observer does
+    (:func:`~ftcblocks.observers.observer_initial_state`).  Other blocks follow their own
+    rule, else start at zero.
+
+    Parameters
+    ----------
+    loop : Loop
+        A loop made by :func:`~ftcblocks.loop.closed_loop`.
+    chi1_0, chi2_0 : array_like, shape (3,)
+        Initial attitude [rad] and rates [rad/s].
+    """
+    conditions = {"chi1": np.asarray(chi1_0, float), "chi2": np.asarray(chi2_0, float)}
+    overrides = {}
+    obs = loop.info.blocks.get("observer")
+    kern = None if obs is None else kernel_of(obs)
+    if obs is not None and "observer" not in loop.info.initial and (
+        kern is None or kern.initial_state is None
+    ):
+        overrides["observer"] = observer_initial_state(obs, chi2_0)
+    loop.info.conditions = conditions
+    return loop.initial_state(overrides, **conditions)

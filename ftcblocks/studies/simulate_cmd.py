@@ -10,9 +10,9 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import BoundViolationError
-from ..loop import LOOP_OUTPUTS
 from ..metrics import tracking_metrics
 from ..overrides import loop_parameters, parse_overrides
+from ..paper import PAPER_OUTPUTS as LOOP_OUTPUTS
 from ..paper import PLANTS, paper_loop
 from ..scenario_files import resolve_scenario
 from ..scenarios import Scenario
