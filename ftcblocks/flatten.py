@@ -1,9 +1,9 @@
 """Flatten a python-control interconnected diagram once, for fast batched evaluation.
 
-:func:`flatten` reads an :class:`~control.InterconnectedSystem`'s connection maps
-(``connect_map``, ``input_map``, ``output_map``), finds which subsystem outputs depend
-directly on which inputs (direct feedthrough), and orders the subsystems so that every
-output is computed exactly once per evaluation, after the outputs it depends on.  The
+:func:`flatten` reads a diagram's resolved wiring (:func:`~ftcblocks.wiring.wiring_of`: a
+Loop's own, python-control's connection maps for a bare interconnect), finds which subsystem
+outputs depend directly on which inputs (direct feedthrough), and orders the subsystems so that
+every output is computed exactly once per evaluation, after the outputs it depends on.  The
 subsystems' own functions (``updfcn``, ``outfcn``; ``A, B, C, D`` for state-space blocks)
 are then called on a trailing batch axis: no equation is rewritten here.
 """
@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
+
+from .wiring import wiring_of
 
 __all__ = ["FlatBlock", "FlatDiagram", "BatchedParams", "flatten", "probe_feedthrough"]
 
@@ -182,12 +184,15 @@ class FlatDiagram:
         self.dt = loop.dt
         self.sampled = loop.dt not in (0, None)
         self.nstates = loop.nstates
-        self.noutputs_sub = loop.connect_map.shape[1]
-        self.ninputs_sub = loop.connect_map.shape[0]
+        # The resolved wiring (a Loop's own; python-control's matrices for a bare diagram).
+        wiring = wiring_of(loop)
+        self.connect_map, self.output_map = wiring.connect_map(), wiring.output_map()
+        self.noutputs_sub = self.connect_map.shape[1]
+        self.ninputs_sub = self.connect_map.shape[0]
         # External inputs are held at 0 (simulate() passes U = 0 to python-control), so
         # input_map contributes nothing to the subsystem inputs.
-        self._in_gather = [_Gather(loop.connect_map[b.inputs], self.noutputs_sub) for b in blocks]
-        self._out_gather = _Gather(loop.output_map, self.noutputs_sub + self.ninputs_sub)
+        self._in_gather = [_Gather(self.connect_map[b.inputs], self.noutputs_sub) for b in blocks]
+        self._out_gather = _Gather(self.output_map, self.noutputs_sub + self.ninputs_sub)
         self.stateful = [i for i, b in enumerate(blocks) if b.nstates]
         ny, nu = self.noutputs_sub, self.ninputs_sub
         self._nbuf = ny + nu + 1
@@ -198,7 +203,7 @@ class FlatDiagram:
         self._plan, self._late = [], []
         for i in order:
             b = blocks[i]
-            cols = np.flatnonzero(np.any(loop.connect_map[b.inputs] != 0, axis=0))
+            cols = np.flatnonzero(np.any(self.connect_map[b.inputs] != 0, axis=0))
             complete = all(position[int(owner[c])] < position[i] for c in cols)
             inputs = slice(ny + b.inputs.start, ny + b.inputs.stop)
             gather = self._in_gather[i] if b.ninputs else None
@@ -213,7 +218,7 @@ class FlatDiagram:
         needed, frontier = set(self.stateful), list(self.stateful)
         while frontier:
             j = frontier.pop()
-            cols = np.flatnonzero(np.any(loop.connect_map[blocks[j].inputs] != 0, axis=0))
+            cols = np.flatnonzero(np.any(self.connect_map[blocks[j].inputs] != 0, axis=0))
             for c in cols:
                 src = int(owner[c])
                 if src not in needed:
@@ -478,13 +483,12 @@ def flatten(
         info = getattr(loop, "ftc", None)
         x0 = getattr(info, "x0", None)
     x0 = np.zeros(loop.nstates) if x0 is None else np.asarray(x0, dtype=float)
-    names = {idx: name for name, idx in loop.syslist_index.items()}
+    wiring = wiring_of(loop)
+    cmap = wiring.connect_map()
     blocks = []
     for idx, sys in enumerate(loop.syslist):
-        name = names.get(idx, sys.name)
-        states = slice(loop.state_offset[idx], loop.state_offset[idx] + sys.nstates)
-        inputs = slice(loop.input_offset[idx], loop.input_offset[idx] + sys.ninputs)
-        outputs = slice(loop.output_offset[idx], loop.output_offset[idx] + sys.noutputs)
+        role, name = wiring.roles[idx], wiring.names[idx]
+        states, inputs, outputs = wiring.states[role], wiring.inputs[role], wiring.outputs[role]
         # python-control's own merge (InterconnectedSystem._update_params).
         params = {**sys.params, **loop.params}
         if isinstance(sys, ct.StateSpace):
@@ -534,13 +538,13 @@ def flatten(
 
     # Block j must wait for block i when an input of j that feeds j's outputs directly is
     # connected to an output of i.
-    owner = np.empty(loop.connect_map.shape[1], dtype=int)
+    owner = np.empty(cmap.shape[1], dtype=int)
     for i, b in enumerate(blocks):
         owner[b.outputs] = i
     edges: dict[int, set[int]] = {i: set() for i in range(len(blocks))}
     for j, b in enumerate(blocks):
         direct = b.feedthrough.any(axis=0)
-        rows = loop.connect_map[b.inputs][direct]
+        rows = cmap[b.inputs][direct]
         for col in np.flatnonzero(np.any(rows != 0, axis=0)):
             edges[int(owner[col])].add(j)
     indeg = {j: 0 for j in edges}

@@ -49,6 +49,7 @@ __all__ = [
     "ParamLayout",
     "LayoutTemplate",
     "SignalState",
+    "ConstantState",
     "rk4_update",
     "Kernel",
     "KernelBlock",
@@ -598,6 +599,29 @@ class SignalState:
         x0 = np.concatenate(values) if values else np.zeros(0)
         total = x0.size if self.nstates is None else self.nstates
         return np.concatenate([x0, np.zeros(total - x0.size)])
+
+
+@dataclass(frozen=True)
+class ConstantState:
+    """An initial state fixed when the block is built (a wheel's initial momentum).
+
+    Parameters
+    ----------
+    values : array_like
+        The state.
+    """
+
+    values: tuple
+
+    def __call__(self, conditions: Mapping) -> np.ndarray:
+        """The state (the loop's conditions are not read).
+
+        Parameters
+        ----------
+        conditions : mapping
+            Ignored.
+        """
+        return np.array(self.values, dtype=float)
 
 
 @inline_kernel

@@ -31,14 +31,12 @@ from numpy.typing import ArrayLike
 from .kernels import ParamLayout, kernel_of, kernel_system
 from .performance import PerformanceFunction
 from .scenarios import Scenario
-from .wiring import Connection, Wiring, resolve_wiring
+from .wiring import Wiring, resolve_wiring
 
 __all__ = [
     "Insertion",
     "LoopInfo",
     "Loop",
-    "Connection",
-    "Wiring",
     "closed_loop",
     "loop_roles",
 ]

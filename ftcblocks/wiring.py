@@ -54,6 +54,8 @@ class Wiring:
     ----------
     roles : tuple of str
         The blocks, in the order of the diagram's state vector (``syslist``).
+    names : tuple of str
+        Their names (a Loop's block may have a role other than its name).
     states, inputs, outputs : dict
         Role → slice of the stacked state, input and output vectors of the blocks.
     connections : tuple of Connection
@@ -63,6 +65,7 @@ class Wiring:
     """
 
     roles: tuple
+    names: tuple
     states: Mapping
     inputs: Mapping
     outputs: Mapping
@@ -148,7 +151,8 @@ def resolve_wiring(blocks: Mapping, outputs: Sequence[str]) -> Wiring:
             raise ValueError(f"output {lab!r} is produced by no block")
         src, j = producer[lab]
         loop_outputs.append(((src, j, 1.0),))
-    return Wiring(roles, st, ins, outs, tuple(connections), tuple(loop_outputs))
+    names = tuple(sys.name for sys in systems)
+    return Wiring(roles, names, st, ins, outs, tuple(connections), tuple(loop_outputs))
 
 
 def _read_interconnect(sys: ct.InterconnectedSystem) -> Wiring:
@@ -174,7 +178,7 @@ def _read_interconnect(sys: ct.InterconnectedSystem) -> Wiring:
               for c in np.flatnonzero(omap[k, : len(owner_out)]))
         for k in range(omap.shape[0])
     )  # fmt: skip
-    return Wiring(roles, st, ins, outs, connections, loop_outputs)
+    return Wiring(roles, roles, st, ins, outs, connections, loop_outputs)
 
 
 def wiring_of(sys: ct.InterconnectedSystem) -> Wiring:

@@ -46,8 +46,8 @@ def test_undocumented_data_is_not_counted(tmp_path):
     page = tmp_path / "p.rst"
     page.write_text(".. automodule:: ftcblocks.controllers\n   :members: ROBUST_TERMS\n")
     assert "ftcblocks.controllers.ROBUST_TERMS" not in COVERAGE.documented_in_rst([page])
-    page.write_text(".. automodule:: ftcblocks.loop\n   :members: LOOP_OUTPUTS\n")
-    assert "ftcblocks.loop.LOOP_OUTPUTS" in COVERAGE.documented_in_rst([page])  # has #:
+    page.write_text(".. automodule:: ftcblocks.paper\n   :members: PAPER_OUTPUTS\n")
+    assert "ftcblocks.paper.PAPER_OUTPUTS" in COVERAGE.documented_in_rst([page])  # has #:
 
 
 def test_rst_parser_reads_member_lists(tmp_path):

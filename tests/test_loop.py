@@ -8,8 +8,6 @@ from numpy.testing import assert_allclose
 from ftcblocks.actuators import transport_delay
 from ftcblocks.errors import BoundViolationError
 from ftcblocks.loop import (
-    LOOP_OUTPUTS,
-    ROLES,
     Insertion,
     Loop,
     LoopInfo,
@@ -17,6 +15,8 @@ from ftcblocks.loop import (
     loop_roles,
 )
 from ftcblocks.observers import LearningObserverGains, learning_observer
+from ftcblocks.paper import PAPER_OUTPUTS as LOOP_OUTPUTS
+from ftcblocks.paper import PAPER_ROLES as ROLES
 from ftcblocks.paper import paper_loop
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.scenarios import paper_scenario

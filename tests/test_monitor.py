@@ -7,10 +7,10 @@ from numpy.testing import assert_allclose
 from ftcblocks.controllers import ppb_controller
 from ftcblocks.fastsim import simulate_batch, simulate_fast
 from ftcblocks.faults import actuator_fault
-from ftcblocks.loop import closed_loop, loop_initial_state
+from ftcblocks.loop import closed_loop
 from ftcblocks.monitor import tracking_monitor
 from ftcblocks.observers import learning_observer
-from ftcblocks.paper import paper_loop
+from ftcblocks.paper import loop_initial_state, paper_loop
 from ftcblocks.performance import PerformanceFunction
 from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, attitude_plant
 from ftcblocks.simulate import simulate
@@ -91,7 +91,11 @@ def test_loop_from_every_block_default_runs():
     resp = simulate(loop, 0.005, x0=x0)
     assert resp.outputs.shape[1] == 6 and np.all(np.isfinite(resp.outputs))
     paper = simulate(paper_loop(fault=actuator_fault()), 0.005)  # the paper's, healthy
-    assert_allclose(resp.outputs, paper.outputs, rtol=1e-13, atol=1e-13)
+    # The generic loop outputs every block's signals (in role order), the paper's loop its
+    # selection: compare every signal the paper's loop records, by name.
+    labels = list(resp.output_labels)
+    rows = [labels.index(lab) for lab in paper.output_labels]
+    assert_allclose(resp.outputs[rows], paper.outputs, rtol=1e-13, atol=1e-13)
 
 
 def _misaligned(rng, B):

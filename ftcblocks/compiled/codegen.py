@@ -171,8 +171,7 @@ def plan_diagram(flat: FlatDiagram) -> DiagramPlan:
     missing = missing_kernels(flat)
     if missing:
         raise ValueError(f"blocks without a usable kernel: {missing}")
-    loop = flat.loop
-    cmap = np.asarray(loop.connect_map, dtype=float)
+    cmap = flat.connect_map  # the resolved wiring (ftcblocks.wiring)
     ny = cmap.shape[1]
     blocks, offset = [], 0
     owner = np.full(ny, -1)
@@ -216,7 +215,7 @@ def plan_diagram(flat: FlatDiagram) -> DiagramPlan:
         flat.nstates,
         ny + cmap.shape[0],
         offset,
-        _rows(loop.output_map),
+        _rows(flat.output_map),
         flat.sampled,
     )
 
