@@ -112,8 +112,11 @@ class LoopInfo:
     logged : tuple of str
         Roles all of whose outputs follow (blocks added or inserted later).
     bindings : dict
-        Role → {namespace read: namespace meant}: how each block's reads of another block's
-        parameters were resolved (``{'controller': {'plant': 'plant'}}``).
+        Role → {namespace: block name or None}, as given to :func:`closed_loop` (the paper's:
+        ``{'controller': {'plant': 'plant'}, ...}``).
+    reads : dict
+        Role → {key read: key that answers it, or None for the block's own default}: how
+        every read of another block's parameter was resolved.
     initial : dict
         Role → initial state (array) or rule (``rule(conditions) -> x0``) given at assembly.
     conditions : dict
@@ -137,6 +140,7 @@ class LoopInfo:
     outputs: tuple | None = None
     logged: tuple = ()
     bindings: dict = field(default_factory=dict)
+    reads: dict = field(default_factory=dict)
     initial: dict = field(default_factory=dict)
     conditions: dict = field(default_factory=dict)
     wiring: Wiring | None = None
@@ -518,9 +522,8 @@ def closed_loop(
         None keeps the keys and lets the block use its own default where no block gives
         one (a nominal model that stays the paper's while the truth plant is another).  A
         read no block answers, not bound to None, is an error rather than a silent
-        fallback to the reading block's default.  Every read is recorded in
-        ``loop.info.bindings``: role → {key read: key that answers it, or None for the
-        block's default}.
+        fallback to the reading block's default.  The bindings are kept in
+        ``loop.info.bindings`` and every read's resolution in ``loop.info.reads``.
     initial : dict, optional
         Role → initial state (array) or rule ``rule(conditions) -> x0``
         (:meth:`Loop.initial_state`), for blocks whose kernel declares none.
@@ -546,7 +549,7 @@ def closed_loop(
             f"continuous and discrete blocks); got dt by role {dts}"
         )
     dt = distinct.pop() if distinct else 0
-    wired, resolved_bindings = _bind(wired, bindings or {})
+    wired, reads = _bind(wired, bindings or {})
     _check_shared_defaults(wired)
     initial = dict(initial or {})
     for ins in resolved:
@@ -574,7 +577,8 @@ def closed_loop(
         name=name,
         outputs=None if outputs is None else tuple(outputs),
         logged=tuple(logged),
-        bindings=resolved_bindings,
+        bindings={r: dict(b) for r, b in (bindings or {}).items()},
+        reads=reads,
         initial=initial,
         wiring=resolve_wiring(wired, labels_out),
     )

@@ -54,6 +54,8 @@ __all__ = [
     "check_sigma",
     "check_thruster_matrix",
     "PLANT_PARAMS",
+    "PLANT_INTEGRATION",
+    "integration_constants",
     "PLANT_INITIAL_STATE",
     "rk4_step",
     "plant_integration",
@@ -360,6 +362,13 @@ def rk4_step(fun, x: np.ndarray, h: float, substeps: int = 1) -> np.ndarray:
     return x
 
 
+#: The build-time constants of a plant block's layout (see :func:`plant_integration`).
+PLANT_INTEGRATION = (
+    Param("divergence_limit", (), constant=BUILD),
+    Param("h", (), constant=BUILD),
+    Param("substeps", (), constant=BUILD),
+)
+
 #: The plant's parameter layout (keys relative to the block's name); its kernels read their
 #: offsets from it.  J, sized by the thruster count m, comes last so every offset is constant.
 PLANT_PARAMS = LayoutTemplate(
@@ -367,16 +376,12 @@ PLANT_PARAMS = LayoutTemplate(
         Param("k", (3,)),
         Param("omega0", (), check=check_omega0),
         Param("sigma", (), check=check_sigma),
-        Param("divergence_limit", (), constant=BUILD),
-        Param("h", (), constant=BUILD),
-        Param("substeps", (), constant=BUILD),
+        *PLANT_INTEGRATION,
         Param("J", (3, "m"), check=check_thruster_matrix),
     ]
 )
-_P_K, _P_W, _P_SIGMA, _P_LIMIT, _P_H, _P_SUBSTEPS, _P_J = (
-    PLANT_PARAMS.offset(k)
-    for k in ("k", "omega0", "sigma", "divergence_limit", "h", "substeps", "J")
-)
+_P_K, _P_W, _P_SIGMA, _P_J = (PLANT_PARAMS.offset(k) for k in ("k", "omega0", "sigma", "J"))
+_P_LIMIT, _P_H, _P_SUBSTEPS = (PLANT_PARAMS.offset(e.key) for e in PLANT_INTEGRATION)
 #: Initial state of a plant block from the loop's initial χ₁(0), χ₂(0).
 PLANT_INITIAL_STATE = SignalState((("chi1", 3), ("chi2", 3)))
 
@@ -470,6 +475,17 @@ def plant_output(t, x, u, p, y, info):
     return OK
 
 
+def integration_constants(sampled: bool, h: float | None, substeps: int, limit: float) -> dict:
+    """The values of :data:`PLANT_INTEGRATION` for a block's layout.
+
+    Parameters
+    ----------
+    sampled, h, substeps, limit
+        As returned by :func:`plant_integration`.
+    """
+    return {"divergence_limit": limit, "h": h if sampled else 0.0, "substeps": float(substeps)}
+
+
 def plant_integration(
     timebase: str, h: float | None, substeps: int, divergence_limit: float
 ) -> tuple[bool, float | None, int, float]:
@@ -539,12 +555,8 @@ def attitude_plant(
     model = PlantModel() if model is None else model
     m = model.n_thrusters
     sampled, h, substeps, limit = plant_integration(timebase, h, substeps, divergence_limit)
-    layout = PLANT_PARAMS.build(
-        name,
-        sizes={"m": m},
-        constants={"divergence_limit": limit, "h": h if sampled else 0.0,
-                   "substeps": float(substeps)},
-    )  # fmt: skip
+    constants = integration_constants(sampled, h, substeps, limit)
+    layout = PLANT_PARAMS.build(name, sizes={"m": m}, constants=constants)
     feedthrough = np.zeros((6, m + 3), bool)  # outputs are the state
     kern = Kernel(
         name,

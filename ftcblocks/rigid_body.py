@@ -44,7 +44,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .kernels import (
-    BUILD,
     DIVERGED,
     OK,
     Kernel,
@@ -58,10 +57,12 @@ from .plant import (
     DEFAULT_THRUSTER_MATRIX,
     PAPER_OMEGA0,
     PLANT_INITIAL_STATE,
+    PLANT_INTEGRATION,
     PlantModel,
     check_omega0,
     check_state,
     check_thruster_matrix,
+    integration_constants,
     plant_integration,
 )
 from .signals import signal_names
@@ -328,16 +329,14 @@ RIGID_BODY_PARAMS = LayoutTemplate(
         Param("inertia", (3, 3), check=check_inertia),
         Param("inertia_inv", (3, 3), derive=_inverse_inertia),
         Param("omega0", (), check=check_omega0),
-        Param("divergence_limit", (), constant=BUILD),
-        Param("h", (), constant=BUILD),
-        Param("substeps", (), constant=BUILD),
+        *PLANT_INTEGRATION,
         Param("J", (3, "m"), check=check_thruster_matrix),
     ]
 )
-_P_I, _P_IINV, _P_W, _P_LIMIT, _P_H, _P_SUBSTEPS, _P_J = (
-    RIGID_BODY_PARAMS.offset(k)
-    for k in ("inertia", "inertia_inv", "omega0", "divergence_limit", "h", "substeps", "J")
+_P_I, _P_IINV, _P_W, _P_J = (
+    RIGID_BODY_PARAMS.offset(k) for k in ("inertia", "inertia_inv", "omega0", "J")
 )
+_P_LIMIT, _P_H, _P_SUBSTEPS = (RIGID_BODY_PARAMS.offset(e.key) for e in PLANT_INTEGRATION)
 
 
 @kernel
@@ -441,12 +440,8 @@ def rigid_body_plant(
     model = RigidBodyModel() if model is None else model
     m = model.n_thrusters
     sampled, h, substeps, limit = plant_integration(timebase, h, substeps, divergence_limit)
-    layout = RIGID_BODY_PARAMS.build(
-        name,
-        sizes={"m": m},
-        constants={"divergence_limit": limit, "h": h if sampled else 0.0,
-                   "substeps": float(substeps)},
-    )  # fmt: skip
+    constants = integration_constants(sampled, h, substeps, limit)
+    layout = RIGID_BODY_PARAMS.build(name, sizes={"m": m}, constants=constants)
     kern = Kernel(
         name,
         6,

@@ -101,15 +101,8 @@ def as_integer(value: int, name: str, *, minimum: int = 1) -> int:
 
 
 def as_positive_scalar(value: float, name: str) -> float:
-    """Return ``value`` as a finite float > 0, else raise a ValueError naming it.
-
-    Parameters
-    ----------
-    value : float
-        The value.
-    name : str
-        Name used in the message.
-    """
+    """Return ``value`` as a finite float > 0, else raise a ValueError naming it (the
+    arguments are those of :func:`as_real_scalar`)."""
     val = float(value)
     if not np.isfinite(val) or val <= 0:
         raise ValueError(f"{name} must be a finite number > 0; got {value!r}")

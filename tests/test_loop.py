@@ -232,3 +232,81 @@ def test_paper_loop_takes_insertions_and_the_loop_copies():
     assert_allclose(a.info.x0, b.info.x0)
     c = a.copy(name=a.name)
     assert isinstance(c, Loop) and c.info.insertions[0].output == "u_delay"
+
+
+# --- the generic assembly: no paper roles, explicit bindings, its own wiring -------------
+
+
+def _paper_blocks(plant_name="plant"):
+    from ftcblocks.plant import attitude_plant
+
+    blocks = dict(paper_loop().info.given)
+    blocks["plant"] = attitude_plant(name=plant_name)
+    return blocks
+
+
+def test_a_renamed_plant_is_bound_explicitly_never_by_silent_fallback():
+    blocks = _paper_blocks("truth")
+    with pytest.raises(ValueError, match="no other block of this loop gives"):
+        closed_loop(**blocks, performance=PerformanceFunction())
+    bind = {"plant": "truth"}
+    loop = closed_loop(**blocks, performance=PerformanceFunction(),
+                       bindings={"controller": bind, "observer": bind, "fault": bind})  # fmt: skip
+    assert loop.info.bindings["controller"] == bind
+    assert loop.info.reads["controller"]["model.J"] == "truth.J"
+    assert loop.info.reads["fault"]["plant.J"] == "truth.J"
+    assert "truth.J" in loop.info.blocks["controller"].kernel.layout.keys
+
+
+def test_the_paper_loop_records_its_bindings():
+    loop = paper_loop()
+    assert loop.info.reads["observer"]["model.k"] == "plant.k"
+    rigid = paper_loop(plant="rigid-body")
+    # the exact rigid body has no k: the nominal model keeps the paper's, and says so
+    assert rigid.info.reads["controller"]["model.k"] is None
+    assert rigid.info.reads["controller"]["model.J"] == "plant.J"
+
+
+def test_the_generic_assembly_knows_no_roles_or_outputs():
+    a = ct.nlsys(None, lambda t, x, u, p: np.ones(2), inputs=0, outputs=["s[0]", "s[1]"],
+                 name="src", dt=None)  # fmt: skip
+    b = ct.nlsys(None, lambda t, x, u, p: 3 * u, inputs=["s[0]", "s[1]"], outputs=["y[0]", "y[1]"],
+                 name="gain", dt=None)  # fmt: skip
+    loop = closed_loop(anything=a, other=b)
+    assert list(loop.output_labels) == ["s[0]", "s[1]", "y[0]", "y[1]"]
+    assert loop.info.roles == ("anything", "other")
+    with pytest.warns(DeprecationWarning, match="PAPER_ROLES"):
+        from ftcblocks import loop as loop_module
+
+        assert loop_module.ROLES == ROLES
+
+
+def test_the_loop_wiring_is_the_one_python_control_resolves():
+    from ftcblocks.wiring import wiring_of
+
+    loop = paper_loop().insert(transport_delay(steps=[2, 0, 0, 0]), "u", to="fault")
+    wiring = loop.info.wiring
+    assert wiring_of(loop) is wiring
+    assert np.array_equal(wiring.connect_map(), loop.connect_map)
+    assert np.array_equal(wiring.output_map(), loop.output_map)
+    for idx, role in enumerate(wiring.roles):
+        assert wiring.states[role].start == loop.state_offset[idx]
+        assert wiring.inputs[role].start == loop.input_offset[idx]
+        assert wiring.outputs[role].start == loop.output_offset[idx]
+    # a bare interconnect's wiring is read from python-control, and agrees
+    bare = ct.interconnect(list(loop.syslist), inputs=[], outputs=list(loop.output_labels),
+                           dt=loop.dt, check_unused=False)  # fmt: skip
+    read = wiring_of(bare)
+    assert np.array_equal(read.connect_map(), wiring.connect_map())
+    assert np.array_equal(read.output_map(), wiring.output_map())
+
+
+def test_an_added_block_has_its_own_initial_state_and_logged_outputs():
+    from ftcblocks.actuators import actuator_lag
+
+    lag = actuator_lag(0.1, 3, signal="chi1", name="filt")
+    loop = paper_loop().add("filt", lag, x0=[0.1, 0.2, 0.3])
+    assert_allclose(loop.info.x0[loop.state_slices()["filt"]], [0.1, 0.2, 0.3])
+    assert "chi1_filt[0]" in loop.output_labels
+    again = loop.insert(_identity(4), "u", to="fault")
+    assert_allclose(again.info.x0[again.state_slices()["filt"]], [0.1, 0.2, 0.3])
