@@ -8,7 +8,10 @@ subset):
   packed in that order into one float64 vector ``p``.  An entry may fall back to another
   key (a controller's nominal ``model.J`` reads ``plant.J`` unless ``model.J`` is given), be
   derived from other entries at packing time (J⁺ from J), or be a build-time constant (the
-  step h, a delay's length) that is not a parameter at all;
+  step h, a delay's length) that is not a parameter at all.  A block declares it once, at
+  module level, as a :class:`LayoutTemplate`, and its kernels read their offsets from the
+  template as module constants (older blocks still write a :class:`ParamLayout` and their
+  offsets by hand: both are accepted);
 - up to three kernel functions, compiled by :func:`kernel` at module level::
 
       output(t, x, u, p, y, info) -> int       # y[:] = outputs at (t, x, u)
@@ -18,7 +21,12 @@ subset):
   writing into preallocated arrays and returning a status code: :data:`OK`, or
   :data:`BOUND_LOST` / :data:`DIVERGED` with ``info[0]`` = the offending index (axis or
   state), ``info[1]`` = its value, ``info[2]`` = the edge or limit it crossed;
-- which outputs depend directly on which inputs (``feedthrough``).
+- which outputs depend directly on which inputs (``feedthrough``);
+- optionally its initial state from the loop's named initial conditions
+  (``initial_state``: :class:`SignalState`, :class:`ConstantState`).
+
+A sampled block whose physics is a derivative kernel steps it with :func:`rk4_update`
+rather than writing an integrator.
 
 :func:`kernel_system` turns a Kernel into a python-control block (:class:`KernelBlock`)
 whose callbacks call the same compiled functions, so the python-control path, the batched

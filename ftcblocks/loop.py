@@ -236,7 +236,7 @@ class Loop(ct.InterconnectedSystem):
         return table
 
     def _rebuild(self, given: dict, insertions: Sequence[Insertion], *, logged=(),
-                 initial=None) -> Loop:  # fmt: skip
+                 initial=None, bindings=None) -> Loop:  # fmt: skip
         info = self.info
         new = closed_loop(
             insertions=insertions,
@@ -247,7 +247,7 @@ class Loop(ct.InterconnectedSystem):
             labels=info.labels,
             outputs=info.outputs,
             logged=(*info.logged, *logged),
-            bindings=info.bindings,
+            bindings={**info.bindings, **(bindings or {})},
             initial={**info.initial, **(initial or {})},
             **given,
         )
@@ -256,11 +256,14 @@ class Loop(ct.InterconnectedSystem):
             new.info.x0 = _carry_state(self, new, renew=set(initial or {}))
         return new
 
-    def replace(self, **blocks) -> Loop:
+    def replace(self, bindings: dict | None = None, **blocks) -> Loop:
         """The same loop with blocks replaced by role (inserted blocks included).
 
         Parameters
         ----------
+        bindings : dict, optional
+            Bindings to change (see :func:`closed_loop`), e.g. for a new plant of another
+            name: ``{'controller': {'plant': 'truth'}}``.
         **blocks
             Role → new block with the same signals (``plant=my_plant``).
         """
@@ -276,7 +279,7 @@ class Loop(ct.InterconnectedSystem):
             replace(ins, block=blocks[ins.role]) if ins.role in blocks else ins
             for ins in self.info.insertions
         ]
-        return self._rebuild(given, insertions)
+        return self._rebuild(given, insertions, bindings=bindings)
 
     def add(self, role: str, block, *, x0: ArrayLike | None = None) -> Loop:
         """The loop with an extra block, connected by its signal names.
