@@ -238,14 +238,10 @@ class Loop(ct.InterconnectedSystem):
     def _rebuild(self, given: dict, insertions: Sequence[Insertion], *, logged=(),
                  initial=None, bindings=None) -> Loop:  # fmt: skip
         info = self.info
+        kept = ("performance", "enforces_bound", "name", "scenario", "labels", "outputs")
         new = closed_loop(
             insertions=insertions,
-            performance=info.performance,
-            enforces_bound=info.enforces_bound,
-            name=info.name,
-            scenario=info.scenario,
-            labels=info.labels,
-            outputs=info.outputs,
+            **{key: getattr(info, key) for key in kept},
             logged=(*info.logged, *logged),
             bindings={**info.bindings, **(bindings or {})},
             initial={**info.initial, **(initial or {})},
