@@ -83,7 +83,7 @@ def test_simulate_refuses_an_unknown_key_before_running(engine):
     ],
 )
 def test_simulate_batch_refuses_an_unknown_key_with_its_close_match(engine, kwargs, source):
-    from ftcblocks.simulate import simulate_batch
+    from ftcblocks import simulate_batch
 
     with pytest.raises(ValueError, match=rf"^{source}: " + _TYPO_MESSAGE):
         simulate_batch(paper_loop(), 0.01, engine=engine, **kwargs)

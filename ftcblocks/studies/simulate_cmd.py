@@ -12,9 +12,9 @@ from pathlib import Path
 from ..cli_options import positive_float
 from ..engines.api import DEPRECATED_ENGINES, ENGINES, simulate, trajectory_frame
 from ..errors import BoundViolationError
-from ..loop import LOOP_OUTPUTS
 from ..metrics import tracking_metrics
 from ..overrides import loop_parameters, parse_overrides
+from ..paper import PAPER_OUTPUTS as LOOP_OUTPUTS
 from ..paper import PLANTS, paper_loop
 from ..scenario_files import resolve_scenario
 from ..scenarios import Scenario
