@@ -38,7 +38,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_positive_scalar, diagonal_gain, timebase_dt
+from ._validation import as_positive_scalar, as_vector, diagonal_gain, timebase_dt
+from .affine_model import AFFINE_SIZE, MODELS, affine_terms, model_j_offset, model_size
 from .kernels import (
     BOUND_LOST,
     OK,
@@ -66,6 +67,7 @@ from .performance import (
     phi_terms_of,
 )
 from .plant import PlantModel, attitude_f_terms, model_params
+from .rigid_body import RigidBodyModel
 from .signals import signal_names
 
 __all__ = [
@@ -74,6 +76,16 @@ __all__ = [
     "ppb_controller",
     "backstepping_controller",
     "CONTROLLER_INPUTS",
+    "SaturationCompensator",
+    "SATURATION_MODES",
+    "THRUST_LIMIT_KEY",
+    "check_thrust_limit",
+    "affine_ppb_output",
+    "affine_backstepping_output",
+    "affine_ppb_update",
+    "affine_ppb_derivative",
+    "affine_backstepping_update",
+    "affine_backstepping_derivative",
 ]
 
 ROBUST_TERMS = ("sgn", "tanh")
@@ -144,14 +156,25 @@ _MODEL_PPB, _MODEL_BS = _P_PERF + PERF_SIZE, _P_PERF
 
 
 @inline_kernel
-def _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot):
-    """−η z₁ − f − d̂ + α̇₁ − Λ₂ z₂ − ν ρ(z₂) on axis i, z₂ = χ₂ − α₁, ρ = sgn or tanh(·/ε)."""
-    z2 = u[3 + i] - alpha1
+def _law_value(z2, zc, p, i, f, dhat, z1, eta_, alpha1_dot):
+    """−η z₁ − f − d̂ + α̇₁ − Λ₂ z_c − ν ρ(z₂) on axis i, ρ = sgn or tanh(·/ε).
+
+    z_c is z₂ itself in the paper's law and the compensated z₂ − ξ in the saturation-aware
+    one; ``f`` and ``dhat`` are the axis's drift and disturbance term (F_i and (G d̂)_i in
+    the control-affine form).
+    """
     if p[_P_ROBUST] != 0.0:
         rho = math.tanh(z2 / p[_P_EPS])
     else:
         rho = 1.0 if z2 > 0 else (-1.0 if z2 < 0 else 0.0)
-    return -eta_ * z1 - f - u[6 + i] + alpha1_dot - p[_P_L2 + i] * z2 - p[_P_NU] * rho
+    return -eta_ * z1 - f - dhat + alpha1_dot - p[_P_L2 + i] * zc - p[_P_NU] * rho
+
+
+@inline_kernel
+def _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot):
+    """−η z₁ − f − d̂ + α̇₁ − Λ₂ z₂ − ν ρ(z₂) on axis i, z₂ = χ₂ − α₁, ρ = sgn or tanh(·/ε)."""
+    z2 = u[3 + i] - alpha1
+    return _law_value(z2, z2, p, i, f, u[6 + i], z1, eta_, alpha1_dot)
 
 
 @inline_kernel
@@ -179,6 +202,15 @@ def _thrust(a0, a1, a2, p, model, y):
 @inline_kernel
 def _ppb_axis(decay_factor, u, p, i, f, info):
     """(status, the axis's acceleration term) of the PPB law; BOUND_LOST outside the band."""
+    code, z1, eta_, alpha1, alpha1_dot = _ppb_terms(decay_factor, u, p, i, info)
+    if code != OK:
+        return code, 0.0
+    return OK, _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot)
+
+
+@inline_kernel
+def _ppb_terms(decay_factor, u, p, i, info):
+    """(status, z₁, η, α₁, α̇₁) of the PPB law on axis i; BOUND_LOST outside the band."""
     e = u[i] - u[9 + i]
     lower, upper = p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i]
     phi, phi_dot, phi_ddot = phi_terms_of(
@@ -190,7 +222,7 @@ def _ppb_axis(decay_factor, u, p, i, f, info):
         info[0] = i
         info[1] = e
         info[2] = hi if (e >= hi or not math.isfinite(e)) else lo
-        return BOUND_LOST, 0.0
+        return BOUND_LOST, 0.0, 0.0, 0.0, 0.0
     e_dot = u[3 + i] - u[12 + i]
     yd_dot, yd_ddot = u[12 + i], u[15 + i]
     lam1 = p[_P_L1 + i]
@@ -206,7 +238,7 @@ def _ppb_axis(decay_factor, u, p, i, f, info):
         + (phi_ddot / phi - phi_dot**2 / phi**2) * e
         + phi_dot / phi * e_dot
     )
-    return OK, _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot)
+    return OK, z1, eta_, alpha1, alpha1_dot
 
 
 @kernel
@@ -233,13 +265,20 @@ def ppb_output(t, x, u, p, y, info):
 
 
 @inline_kernel
-def _backstepping_axis(u, p, i, f):
+def _backstepping_terms(u, p, i):
+    """(z₁, η, α₁, α̇₁) of the law without PPB on axis i: z₁ = e₁, η = 1."""
     e = u[i] - u[9 + i]
     e_dot = u[3 + i] - u[12 + i]
     lam1 = p[_P_L1 + i]
     alpha1 = -lam1 * e + u[12 + i]
     alpha1_dot = -lam1 * e_dot + u[15 + i]
-    return _axis_acceleration(u, p, i, f, e, 1.0, alpha1, alpha1_dot)
+    return e, 1.0, alpha1, alpha1_dot
+
+
+@inline_kernel
+def _backstepping_axis(u, p, i, f):
+    z1, eta_, alpha1, alpha1_dot = _backstepping_terms(u, p, i)
+    return _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot)
 
 
 @kernel
@@ -251,6 +290,270 @@ def backstepping_output(t, x, u, p, y, info):
     a2 = _backstepping_axis(u, p, 2, f2)
     _thrust(a0, a1, a2, p, _MODEL_BS, y)
     return OK
+
+
+# The control-affine law (exact-model and saturation-aware controllers).  Parameter vector:
+# the gains (and the bound, PPB), then the auxiliary entries (compensator on/off, K_ξ (3),
+# ξ₀, the step h, m), then the nominal model entry of ftcblocks.affine_model (with J and
+# J⁺), then the thrust limit (m).
+_AUX_COMP, _AUX_KXI, _AUX_XI0, _AUX_H, _AUX_M, _AUX_SIZE = 0, 1, 4, 5, 6, 7
+_AUX_PPB, _AUX_BS = _P_PERF + PERF_SIZE, _P_PERF
+
+
+@inline_kernel
+def _affine_command(t, x, u, p, y, info, ppb, aux, terms, z2):
+    """y = J⁺ E(χ₁) a with a_i = −η z₁ − F_i − (G d̂)_i + α̇₁ − Λ₂ (z₂ − ξ)_i − ν ρ(z₂,i).
+
+    (G J)⁺ = J⁺ G⁻¹ = J⁺ E for a rank-3 J and an invertible G.  ξ = x (the compensator's
+    state) when the compensator is on, else 0; z₂ is written to ``z2`` and (F, G, E) to
+    ``terms``.
+    """
+    model = aux + _AUX_SIZE
+    affine_terms(u[0], u[1], u[2], u[3], u[4], u[5], p, model, terms)
+    comp = p[aux + _AUX_COMP] != 0.0
+    e0, e1, e2 = 0.0, 0.0, 0.0
+    if ppb:
+        delta = _P_PERF + PERF_DELTA
+        e0, e1, e2 = decay_factors(t, p[delta], p[delta + 1], p[delta + 2])
+    a0, a1, a2 = 0.0, 0.0, 0.0
+    for i in range(3):
+        if ppb:
+            dec = e0 if i == 0 else (e1 if i == 1 else e2)
+            code, z1, eta_, alpha1, alpha1_dot = _ppb_terms(dec, u, p, i, info)
+            if code != OK:
+                return code
+        else:
+            z1, eta_, alpha1, alpha1_dot = _backstepping_terms(u, p, i)
+        z2i = u[3 + i] - alpha1
+        z2[i] = z2i
+        gd = 0.0
+        for k in range(3):
+            gd += terms[3 + 3 * i + k] * u[6 + k]
+        xi = x[i] if comp else 0.0
+        ai = _law_value(z2i, z2i - xi, p, i, terms[i], gd, z1, eta_, alpha1_dot)
+        if i == 0:
+            a0 = ai
+        elif i == 1:
+            a1 = ai
+        else:
+            a2 = ai
+    b0 = terms[12] * a0 + terms[13] * a1 + terms[14] * a2
+    b1 = terms[15] * a0 + terms[16] * a1 + terms[17] * a2
+    b2 = terms[18] * a0 + terms[19] * a1 + terms[20] * a2
+    m = y.size
+    pinv = model_j_offset(p, model) + 3 * m
+    for j in range(m):
+        acc = 0.0
+        acc += p[pinv + 3 * j] * b0
+        acc += p[pinv + 3 * j + 1] * b1
+        acc += p[pinv + 3 * j + 2] * b2
+        y[j] = acc
+    return OK
+
+
+@inline_kernel
+def _compensator_rate(x, p, aux, y, z2, terms, rate):
+    """ξ̇ of the auxiliary system driven by Δτ = G J (sat(u) − u) (Chen, Ge & Ren 2011).
+
+    ξ̇ = −K_ξ ξ − (|z₂ᵀΔτ| + ½ΔτᵀΔτ) ξ/‖ξ‖² + Δτ for ‖ξ‖ ≥ ξ₀; inside the ball the
+    singular term is left out (ξ̇ = −K_ξ ξ + Δτ), so that ξ leaves its zero start.
+    """
+    model = aux + _AUX_SIZE
+    m = y.size
+    jo = model_j_offset(p, model)
+    lim = model + model_size(p, model, m, True)
+    jd0, jd1, jd2 = 0.0, 0.0, 0.0
+    for j in range(m):
+        L = p[lim + j]
+        excess = min(max(y[j], -L), L) - y[j]
+        jd0 += p[jo + j] * excess
+        jd1 += p[jo + m + j] * excess
+        jd2 += p[jo + 2 * m + j] * excess
+    t0 = terms[3] * jd0 + terms[4] * jd1 + terms[5] * jd2
+    t1 = terms[6] * jd0 + terms[7] * jd1 + terms[8] * jd2
+    t2 = terms[9] * jd0 + terms[10] * jd1 + terms[11] * jd2
+    drive = abs(z2[0] * t0 + z2[1] * t1 + z2[2] * t2) + 0.5 * (t0 * t0 + t1 * t1 + t2 * t2)
+    n2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+    xi0 = p[aux + _AUX_XI0]
+    shrink = drive / n2 if n2 >= xi0 * xi0 else 0.0
+    kx = aux + _AUX_KXI
+    rate[0] = -p[kx] * x[0] - shrink * x[0] + t0
+    rate[1] = -p[kx + 1] * x[1] - shrink * x[1] + t1
+    rate[2] = -p[kx + 2] * x[2] - shrink * x[2] + t2
+
+
+@inline_kernel
+def _compensator_step(t, x, u, p, out, info, ppb, aux, sampled):
+    m = int(p[aux + _AUX_M])
+    y, terms, z2 = np.empty(m), np.empty(AFFINE_SIZE), np.empty(3)
+    code = _affine_command(t, x, u, p, y, info, ppb, aux, terms, z2)
+    if code != OK:
+        return code
+    _compensator_rate(x, p, aux, y, z2, terms, out)
+    if sampled:
+        h = p[aux + _AUX_H]
+        for i in range(3):
+            out[i] = x[i] + h * out[i]
+    return OK
+
+
+@kernel
+def affine_ppb_output(t, x, u, p, y, info):
+    """PPB law in the control-affine form (exact model, optional compensator state ξ)."""
+    terms, z2 = np.empty(AFFINE_SIZE), np.empty(3)
+    return _affine_command(t, x, u, p, y, info, True, _AUX_PPB, terms, z2)
+
+
+@kernel
+def affine_backstepping_output(t, x, u, p, y, info):
+    """The law without PPB in the control-affine form."""
+    terms, z2 = np.empty(AFFINE_SIZE), np.empty(3)
+    return _affine_command(t, x, u, p, y, info, False, _AUX_BS, terms, z2)
+
+
+@kernel
+def affine_ppb_update(t, x, u, p, xn, info):
+    """Sampled compensator of the PPB law: ξ⁺ = ξ + h ξ̇ (forward Euler)."""
+    return _compensator_step(t, x, u, p, xn, info, True, _AUX_PPB, True)
+
+
+@kernel
+def affine_ppb_derivative(t, x, u, p, dx, info):
+    """Continuous compensator of the PPB law: ξ̇."""
+    return _compensator_step(t, x, u, p, dx, info, True, _AUX_PPB, False)
+
+
+@kernel
+def affine_backstepping_update(t, x, u, p, xn, info):
+    """Sampled compensator of the law without PPB."""
+    return _compensator_step(t, x, u, p, xn, info, False, _AUX_BS, True)
+
+
+@kernel
+def affine_backstepping_derivative(t, x, u, p, dx, info):
+    """Continuous compensator of the law without PPB."""
+    return _compensator_step(t, x, u, p, dx, info, False, _AUX_BS, False)
+
+
+@dataclass(frozen=True)
+class SaturationCompensator:
+    """Gains of the saturation-aware auxiliary system (Chen, Ge & Ren, Automatica 2011).
+
+    Parameters
+    ----------
+    k_xi : array_like, shape (3,)
+        K_ξ, the decay of ξ (> 0) [1/s].  K_ξ > (1 + Λ₂)/2 per axis makes the
+        Lyapunov argument of the docs (Exact-model control) go through.
+    xi0 : float
+        Radius ξ₀ > 0 of the ball in which the singular term of ξ̇ is left out [rad/s].
+    """
+
+    k_xi: ArrayLike = 6.0
+    xi0: float = 0.01
+
+    def __post_init__(self):
+        object.__setattr__(self, "k_xi", as_vector(self.k_xi, 3, "k_xi", positive=True))
+        object.__setattr__(self, "xi0", as_positive_scalar(self.xi0, "xi0"))
+
+    def params(self, prefix: str) -> dict:
+        """Parameter dict, keys ``prefix + '.k_xi'``, ``'.xi0'``.
+
+        Parameters
+        ----------
+        prefix : str
+            The controller block's name.
+        """
+        return {f"{prefix}.k_xi": self.k_xi, f"{prefix}.xi0": self.xi0}
+
+
+#: Saturation handling of the controllers: the paper's law, or the auxiliary compensator.
+SATURATION_MODES = ("none", "auxiliary")
+#: Key of the per-thruster thrust limit the saturation-aware controller reads (the
+#: actuator chain's own key; +inf, no limit, when the diagram does not set it).
+THRUST_LIMIT_KEY = "fault.thrust_limit"
+
+
+def _check_positive_vector(value, key):
+    return as_vector(value, 3, key, positive=True)
+
+
+def check_thrust_limit(value, key, m=None):
+    """A per-thruster magnitude limit: every entry > 0 (``inf``: unlimited).
+
+    Parameters
+    ----------
+    value : array_like
+        Scalar (all thrusters) or one value per thruster.
+    key : str
+        Name used in messages.
+    m : int, optional
+        Number of thrusters expected.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or (m is not None and arr.ndim == 1 and arr.size != m):
+        raise ValueError(f"{key} must be a scalar or one limit per thruster; got {value!r}")
+    if np.any(np.isnan(arr)) or np.any(arr <= 0):
+        raise ValueError(f"{key} must be > 0 per thruster (inf for no limit); got {value!r}")
+    return arr
+
+
+def _affine_controller_block(ppb, gains, performance, plant, *, model, rigid_body, saturation,
+                             compensator, timebase, h, name):  # fmt: skip
+    from .affine_model import affine_model_params
+
+    if saturation not in SATURATION_MODES:
+        raise ValueError(f"saturation must be one of {SATURATION_MODES}; got {saturation!r}")
+    gains = ControllerGains() if gains is None else gains
+    plant = PlantModel() if plant is None else plant
+    m = plant.n_thrusters
+    comp = saturation == "auxiliary"
+    compensator = SaturationCompensator() if compensator is None else compensator
+    dt = timebase_dt(timebase, h)
+    entries = [
+        Param(f"{name}.lambda1", (3,), check=_check_diagonal_gain),
+        Param(f"{name}.lambda2", (3,), check=_check_diagonal_gain),
+        Param(f"{name}.nu", (), check=_check_positive_scalar),
+        Param(f"{name}.epsilon", (), check=_check_positive_scalar),
+        Param("robust", (), constant=float(ROBUST_TERMS.index(gains.robust))),
+    ]
+    params = gains.params(name)
+    if ppb:
+        entries += performance_params()
+        params.update(performance.params())
+    entries.append(Param("compensate", (), constant=1.0 if comp else 0.0))
+    if comp:
+        entries += [Param(f"{name}.k_xi", (3,), check=_check_positive_vector),
+                    Param(f"{name}.xi0", (), check=_check_positive_scalar)]  # fmt: skip
+        params.update(compensator.params(name))
+    else:
+        entries += [Param("k_xi", (3,), constant=np.zeros(3)),
+                    Param("xi0", (), constant=1.0)]  # fmt: skip
+    entries += [Param("h", (), constant=float(dt) if dt else 0.0),
+                Param("n_thrusters", (), constant=float(m))]  # fmt: skip
+    entries += affine_model_params(m, model, plant=plant, rigid_body=rigid_body)
+    unlimited = np.full(m, np.inf)
+    if comp:
+        entries.append(Param(THRUST_LIMIT_KEY, (m,), default=unlimited,
+                             check=lambda v, k: check_thrust_limit(v, k, m)))  # fmt: skip
+    else:
+        entries.append(Param("thrust_limit", (m,), constant=unlimited))
+    layout = ParamLayout(entries)
+    output = affine_ppb_output if ppb else affine_backstepping_output
+    state_fn = {(True, True): affine_ppb_update, (True, False): affine_ppb_derivative,
+                (False, True): affine_backstepping_update,
+                (False, False): affine_backstepping_derivative}[(ppb, bool(dt))]  # fmt: skip
+    kw = {}
+    if comp:
+        kw = {"update": state_fn} if dt else {"derivative": state_fn}
+    kern = Kernel(name, 3 if comp else 0, len(CONTROLLER_INPUTS), m, layout, output, **kw)
+    return kernel_system(
+        kern,
+        inputs=CONTROLLER_INPUTS,
+        outputs=signal_names("u", m),
+        states=signal_names("xi", 3) if comp else None,
+        params=params,
+        dt=dt,
+    )
 
 
 def _check_diagonal_gain(value, key):
@@ -295,6 +598,10 @@ def ppb_controller(
     gains: ControllerGains | None = None,
     *,
     plant: PlantModel | None = None,
+    model: str = "paper",
+    rigid_body: RigidBodyModel | None = None,
+    saturation: str = "none",
+    compensator: SaturationCompensator | None = None,
     timebase: str = "sampled",
     h: float | None = 1e-3,
     name: str = "controller",
@@ -312,6 +619,23 @@ def ppb_controller(
         ``model.*`` nor ``plant.*`` given; the paper's if omitted).  In a diagram the plant
         block's ``plant.*`` values are read; ``params={"model.J": ...}`` makes a deliberate
         mismatch.
+    model : {'paper', 'rigid-body'}
+        Nominal model of the law: the paper's f with J u_a as the Euler-angle acceleration
+        (the paper's law), or the exact rigid body in control-affine form χ̈₁ = F + G (J u_a
+        + d) (:mod:`ftcblocks.affine_model`): u = J⁺ G⁻¹ [−η z₁ − F − G d̂ + α̇₁ − Λ₂ z₂ −
+        ν sgn z₂], d̂ the body-frame lumped disturbance.  Keys ``model.inertia`` (3 × 3),
+        ``model.omega0``, ``model.J``, falling back to ``plant.*``.
+    rigid_body : RigidBodyModel, optional
+        Defaults of the ``'rigid-body'`` model when neither ``model.*`` nor ``plant.*`` is
+        given (the rigid body of ``plant`` if omitted).
+    saturation : {'none', 'auxiliary'}
+        ``'none'``: the law as above.  ``'auxiliary'``: the saturation-aware law, Λ₂ z₂
+        replaced by Λ₂ (z₂ − ξ), ξ the state of the auxiliary system of Chen, Ge & Ren
+        (Automatica 47(3), 2011) driven by Δτ = G J (sat(u) − u) with the per-thruster
+        limit read under ``fault.thrust_limit`` (+inf, no limit, if the diagram has none);
+        the block then has the states ``xi[0..2]`` (zero at t = 0).
+    compensator : SaturationCompensator, optional
+        K_ξ and ξ₀ of the auxiliary system (keys ``name + '.k_xi'``, ``'.xi0'``).
     timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
@@ -328,15 +652,24 @@ def ppb_controller(
         :class:`~ftcblocks.errors.BoundViolationError` (time, axis, error, edge).
     """
     performance = PerformanceFunction() if performance is None else performance
-    return _controller_block(
-        ppb_output, gains, performance, plant, timebase=timebase, h=h, name=name
-    )
+    if _legacy(model, saturation):
+        return _controller_block(
+            ppb_output, gains, performance, plant, timebase=timebase, h=h, name=name
+        )
+    return _affine_controller_block(
+        True, gains, performance, plant, model=model, rigid_body=rigid_body,
+        saturation=saturation, compensator=compensator, timebase=timebase, h=h, name=name,
+    )  # fmt: skip
 
 
 def backstepping_controller(
     gains: ControllerGains | None = None,
     *,
     plant: PlantModel | None = None,
+    model: str = "paper",
+    rigid_body: RigidBodyModel | None = None,
+    saturation: str = "none",
+    compensator: SaturationCompensator | None = None,
     timebase: str = "sampled",
     h: float | None = 1e-3,
     name: str = "controller",
@@ -350,6 +683,14 @@ def backstepping_controller(
     plant : PlantModel, optional
         The plant the nominal model is taken from when the block is used alone (see
         :func:`ppb_controller`).
+    model : {'paper', 'rigid-body'}
+        Nominal model (see :func:`ppb_controller`).
+    rigid_body : RigidBodyModel, optional
+        Defaults of the ``'rigid-body'`` model.
+    saturation : {'none', 'auxiliary'}
+        The paper's law or the saturation-aware one (see :func:`ppb_controller`).
+    compensator : SaturationCompensator, optional
+        Gains of the auxiliary system.
     timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
@@ -362,6 +703,20 @@ def backstepping_controller(
     KernelBlock
         Static block with the same signals as :func:`ppb_controller`.
     """
-    return _controller_block(
-        backstepping_output, gains, None, plant, timebase=timebase, h=h, name=name
-    )
+    if _legacy(model, saturation):
+        return _controller_block(
+            backstepping_output, gains, None, plant, timebase=timebase, h=h, name=name
+        )
+    return _affine_controller_block(
+        False, gains, None, plant, model=model, rigid_body=rigid_body,
+        saturation=saturation, compensator=compensator, timebase=timebase, h=h, name=name,
+    )  # fmt: skip
+
+
+def _legacy(model: str, saturation: str) -> bool:
+    """Whether the paper's own kernels serve (paper model, no compensator)."""
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}; got {model!r}")
+    if saturation not in SATURATION_MODES:
+        raise ValueError(f"saturation must be one of {SATURATION_MODES}; got {saturation!r}")
+    return model == "paper" and saturation == "none"
