@@ -39,8 +39,17 @@ from numpy.typing import ArrayLike
 from scipy.linalg import matrix_balance
 
 from ._validation import as_positive_scalar, as_vector, step_count
+from .affine_model import (
+    AFFINE_SIZE,
+    MODELS,
+    affine_model_params,
+    affine_terms,
+    model_j_offset,
+    model_size,
+)
 from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
 from .plant import PlantModel, attitude_f_terms, model_params
+from .rigid_body import RigidBodyModel
 from .signals import signal_names
 
 __all__ = [
@@ -55,6 +64,10 @@ __all__ = [
     "sampled_learning_observer",
     "continuous_learning_observer",
     "observer_initial_state",
+    "affine_sampled_observer_output",
+    "affine_sampled_observer_update",
+    "affine_continuous_observer_output",
+    "affine_continuous_observer_derivative",
 ]
 
 #: Padé order of the continuous observer's delays, from ``analysis/pade_order_study.py``
@@ -397,6 +410,156 @@ def continuous_observer_derivative(t, x, u, p, dx, info):
     return OK
 
 
+# The observers in control-affine form (exact nominal model, saturation-aware input).
+# Parameter vector: q, l₁, l₂, l₃ (3 each), the model entry of ftcblocks.affine_model (kind,
+# parameters, J), the thrust limit (m), then the build-time constants as above.
+
+
+@inline_kernel
+def _affine_innovation(x, u, p, terms, eps):
+    """(F, G, E) at the measured χ into ``terms``; ε = E(χ₁) χ̃₂ into ``eps``.
+
+    The learning law runs on ε, the rate error in body axes: with χ̃̇₂ = G d̃ − Q χ̃₂ and Q a
+    multiple of I its steady value is Q⁻¹ d̃, so d̂ keeps the paper's steady gain.
+    """
+    affine_terms(u[0], u[1], u[2], u[3], u[4], u[5], p, _P_MODEL, terms)
+    xt0, xt1, xt2 = u[3] - x[0], u[4] - x[1], u[5] - x[2]
+    eps[0] = terms[12] * xt0 + terms[13] * xt1 + terms[14] * xt2
+    eps[1] = terms[15] * xt0 + terms[16] * xt1 + terms[17] * xt2
+    eps[2] = terms[18] * xt0 + terms[19] * xt1 + terms[20] * xt2
+
+
+@inline_kernel
+def _affine_rates(x, u, p, terms, d0, d1, d2, out):
+    """χ̂̇₂ = F + G J sat(u) + Q χ̃₂ + G d̂ into ``out`` (sat at the thrust limit)."""
+    m = u.size - 6
+    jo = model_j_offset(p, _P_MODEL)
+    lim = _P_MODEL + model_size(p, _P_MODEL, m, False)
+    ju0, ju1, ju2 = 0.0, 0.0, 0.0
+    for j in range(m):
+        L = p[lim + j]
+        uj = min(max(u[6 + j], -L), L)
+        ju0 += p[jo + j] * uj
+        ju1 += p[jo + m + j] * uj
+        ju2 += p[jo + 2 * m + j] * uj
+    for i in range(3):
+        g0, g1, g2 = terms[3 + 3 * i], terms[4 + 3 * i], terms[5 + 3 * i]
+        gju = 0.0
+        gju += g0 * ju0
+        gju += g1 * ju1
+        gju += g2 * ju2
+        gd = 0.0
+        gd += g0 * d0
+        gd += g1 * d1
+        gd += g2 * d2
+        out[i] = terms[i] + gju + p[_P_Q + i] * (u[3 + i] - x[i]) + gd
+
+
+@inline_kernel
+def _affine_base(p, m):
+    """Offset of the build-time constants (after the model entry and the thrust limit)."""
+    return _P_MODEL + model_size(p, _P_MODEL, m, False) + m
+
+
+@inline_kernel
+def _affine_sampled_dhat(x, p, n_delay, eps, dhat):
+    oldest_d = 3 + 3 * (n_delay - 1)
+    oldest_x = 3 + 3 * n_delay + 3 * (n_delay - 1)
+    for i in range(3):
+        dhat[i] = learning_law_value(x[oldest_d + i], eps[i], x[oldest_x + i],
+                                     p[_P_L1 + i], p[_P_L2 + i], p[_P_L3 + i])  # fmt: skip
+
+
+@kernel
+def affine_sampled_observer_output(t, x, u, p, y, info):
+    """Sampled observer in control-affine form: y = (d̂, χ̂₂), registers of d̂ and ε."""
+    m = u.size - 6
+    n_delay = int(p[_affine_base(p, m) + 1])
+    terms, eps, dhat = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3)
+    _affine_innovation(x, u, p, terms, eps)
+    _affine_sampled_dhat(x, p, n_delay, eps, dhat)
+    for i in range(3):
+        y[i] = dhat[i]
+        y[3 + i] = x[i]
+    return OK
+
+
+@kernel
+def affine_sampled_observer_update(t, x, u, p, xn, info):
+    """Sampled observer in control-affine form: forward Euler on χ̂₂, shift registers."""
+    m = u.size - 6
+    base = _affine_base(p, m)
+    h, n_delay = p[base], int(p[base + 1])
+    terms, eps, dhat, r = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3), np.empty(3)
+    _affine_innovation(x, u, p, terms, eps)
+    _affine_sampled_dhat(x, p, n_delay, eps, dhat)
+    _affine_rates(x, u, p, terms, dhat[0], dhat[1], dhat[2], r)
+    for i in range(3):
+        xn[i] = x[i] + h * r[i]
+    dreg, xreg = 3, 3 + 3 * n_delay
+    for k in range(3 * (n_delay - 1) - 1, -1, -1):
+        xn[dreg + 3 + k] = x[dreg + k]
+        xn[xreg + 3 + k] = x[xreg + k]
+    for i in range(3):
+        xn[dreg + i] = dhat[i]
+        xn[xreg + i] = eps[i]
+    return OK
+
+
+@inline_kernel
+def _affine_continuous_dhat(x, p, base, eps, dhat):
+    n = int(p[base])
+    D = p[base + 1]
+    c0 = base + 2 + n * n + n
+    pd, px = 3, 3 + 3 * n
+    for i in range(3):
+        cpd, cpx = 0.0, 0.0
+        for j in range(n):
+            cpd += p[c0 + j] * x[pd + 3 * j + i]
+            cpx += p[c0 + j] * x[px + 3 * j + i]
+        l1 = p[_P_L1 + i]
+        partial = learning_law_value(cpd, eps[i], cpx + D * eps[i], l1, p[_P_L2 + i],
+                                     p[_P_L3 + i])  # fmt: skip
+        dhat[i] = partial / (1.0 - l1 * D)
+
+
+@kernel
+def affine_continuous_observer_output(t, x, u, p, y, info):
+    """Continuous observer in control-affine form: y = (d̂, χ̂₂), Padé delays of d̂ and ε."""
+    m = u.size - 6
+    terms, eps, dhat = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3)
+    _affine_innovation(x, u, p, terms, eps)
+    _affine_continuous_dhat(x, p, _affine_base(p, m), eps, dhat)
+    for i in range(3):
+        y[i] = dhat[i]
+        y[3 + i] = x[i]
+    return OK
+
+
+@kernel
+def affine_continuous_observer_derivative(t, x, u, p, dx, info):
+    """Continuous observer in control-affine form: χ̂̇₂ and ṗ = A p + B (d̂, ε)."""
+    m = u.size - 6
+    base = _affine_base(p, m)
+    n = int(p[base])
+    a0 = base + 2
+    b0 = a0 + n * n
+    terms, eps, dhat = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3)
+    _affine_innovation(x, u, p, terms, eps)
+    _affine_continuous_dhat(x, p, base, eps, dhat)
+    _affine_rates(x, u, p, terms, dhat[0], dhat[1], dhat[2], dx)
+    pd, px = 3, 3 + 3 * n
+    for j in range(n):
+        for i in range(3):
+            ad, ax = 0.0, 0.0
+            for k in range(n):
+                ad += p[a0 + j * n + k] * x[pd + 3 * k + i]
+                ax += p[a0 + j * n + k] * x[px + 3 * k + i]
+            dx[pd + 3 * j + i] = ad + p[b0 + j] * dhat[i]
+            dx[px + 3 * j + i] = ax + p[b0 + j] * eps[i]
+    return OK
+
+
 def _check_q(value, key):
     return as_vector(value, 3, key, positive=True)
 
@@ -405,27 +568,46 @@ def _check_finite(value, key):
     return as_vector(value, 3, key)
 
 
-def _observer_setup(gains, plant, name):
+def _observer_setup(gains, plant, name, model="paper", rigid_body=None, saturated_input=False):
+    """(gains, m, entries, params, inputs, outputs, affine) of an observer block."""
+    from .controllers import THRUST_LIMIT_KEY, check_thrust_limit
+
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}; got {model!r}")
     gains = LearningObserverGains() if gains is None else gains
     plant = PlantModel() if plant is None else plant
     m = plant.n_thrusters
+    affine = model != "paper" or bool(saturated_input)
     entries = [
         Param(f"{name}.q", (3,), check=_check_q),
         Param(f"{name}.l1", (3,), check=_check_l1),
         Param(f"{name}.l2", (3,), check=_check_finite),
         Param(f"{name}.l3", (3,), check=_check_finite),
-        *model_params(m, plant, pseudo_inverse=False),
     ]
+    if not affine:
+        entries += model_params(m, plant, pseudo_inverse=False)
+    else:
+        entries += affine_model_params(m, model, plant=plant, rigid_body=rigid_body,
+                                       pseudo_inverse=False)  # fmt: skip
+        unlimited = np.full(m, np.inf)
+        entries.append(
+            Param(THRUST_LIMIT_KEY, (m,), default=unlimited,
+                  check=lambda v, k: check_thrust_limit(v, k, m))
+            if saturated_input else Param("thrust_limit", (m,), constant=unlimited)
+        )  # fmt: skip
     params = gains.params(name)
     inputs = signal_names("chi1", 3) + signal_names("chi2", 3) + signal_names("u", m)
     outputs = signal_names("dhat", 3) + signal_names("chi2hat", 3)
-    return gains, m, entries, params, inputs, outputs
+    return gains, m, entries, params, inputs, outputs, affine
 
 
 def sampled_learning_observer(
     gains: LearningObserverGains | None = None,
     *,
     plant: PlantModel | None = None,
+    model: str = "paper",
+    rigid_body: RigidBodyModel | None = None,
+    saturated_input: bool = False,
     h: float = 1e-3,
     name: str = "observer",
 ) -> ct.NonlinearIOSystem:
@@ -438,6 +620,17 @@ def sampled_learning_observer(
     plant : PlantModel, optional
         The plant the nominal model is taken from when the block is used alone (neither
         ``model.*`` nor ``plant.*`` given; the paper's if omitted).
+    model : {'paper', 'rigid-body'}
+        Nominal model: the paper's χ̂̇₂ = f + J u + Q χ̃₂ + d̂, or the control-affine form
+        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.affine_model`) with the learning law
+        on ε = G⁻¹ χ̃₂, so that d̂ estimates the body-frame lumped disturbance
+        d_l = J (u_a − u) + d.
+    rigid_body : RigidBodyModel, optional
+        Defaults of the ``'rigid-body'`` model.
+    saturated_input : bool, optional
+        Use J sat(u) with the per-thruster limit ``fault.thrust_limit`` (+inf if the
+        diagram has none) in the state equation, so that the known saturation excess stays
+        out of d̂ (the saturation-aware loop).
     h : float, optional
         Sample time [s]; Tᵢ must be a whole multiple of it (N = Tᵢ/h).
     name : str, optional
@@ -450,15 +643,18 @@ def sampled_learning_observer(
         ``dhat[0..2]``, ``chi2hat[0..2]``; states ``chi2hat`` (3), then the d̂ and χ̃₂
         histories, newest first, 3N each.
     """
-    gains, m, entries, params, inputs, outputs = _observer_setup(gains, plant, name)
+    gains, m, entries, params, inputs, outputs, affine = _observer_setup(
+        gains, plant, name, model, rigid_body, saturated_input
+    )
     if h is None:
         raise ValueError("a sampled observer needs the sample time h > 0 [s]")
     h = as_positive_scalar(h, "h")
     N = step_count(gains.delay, h, "the learning interval T_i")
     entries += [Param("h", (), constant=h), Param("delay_steps", (), constant=float(N))]
     kern = Kernel(
-        name, 3 + 6 * N, 6 + m, 6, ParamLayout(entries), sampled_observer_output,
-        update=sampled_observer_update,
+        name, 3 + 6 * N, 6 + m, 6, ParamLayout(entries),
+        affine_sampled_observer_output if affine else sampled_observer_output,
+        update=affine_sampled_observer_update if affine else sampled_observer_update,
         feedthrough=np.repeat([[False] * 3 + [True] * 3 + [False] * m, [False] * (6 + m)], 3, 0),
     )  # fmt: skip
     states = (
@@ -473,6 +669,9 @@ def continuous_learning_observer(
     gains: LearningObserverGains | None = None,
     *,
     plant: PlantModel | None = None,
+    model: str = "paper",
+    rigid_body: RigidBodyModel | None = None,
+    saturated_input: bool = False,
     pade_order: int = DEFAULT_PADE_ORDER,
     name: str = "observer",
 ) -> ct.NonlinearIOSystem:
@@ -485,6 +684,17 @@ def continuous_learning_observer(
     plant : PlantModel, optional
         The plant the nominal model is taken from when the block is used alone (neither
         ``model.*`` nor ``plant.*`` given; the paper's if omitted).
+    model : {'paper', 'rigid-body'}
+        Nominal model: the paper's χ̂̇₂ = f + J u + Q χ̃₂ + d̂, or the control-affine form
+        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.affine_model`) with the learning law
+        on ε = G⁻¹ χ̃₂, so that d̂ estimates the body-frame lumped disturbance
+        d_l = J (u_a − u) + d.
+    rigid_body : RigidBodyModel, optional
+        Defaults of the ``'rigid-body'`` model.
+    saturated_input : bool, optional
+        Use J sat(u) with the per-thruster limit ``fault.thrust_limit`` (+inf if the
+        diagram has none) in the state equation, so that the known saturation excess stays
+        out of d̂ (the saturation-aware loop).
     pade_order : int, optional
         Padé order n of each delay.
     name : str, optional
@@ -496,7 +706,9 @@ def continuous_learning_observer(
         The signals of :func:`sampled_learning_observer`; states ``chi2hat`` (3), then the
         Padé states of the d̂ and χ̃₂ delays, 3n each.
     """
-    gains, m, entries, params, inputs, outputs = _observer_setup(gains, plant, name)
+    gains, m, entries, params, inputs, outputs, affine = _observer_setup(
+        gains, plant, name, model, rigid_body, saturated_input
+    )
     A, B, C, D = pade_realization(gains.delay, pade_order)
     n = A.shape[0]
     entries += [
@@ -507,8 +719,10 @@ def continuous_learning_observer(
         Param("pade_C", (n,), constant=C),
     ]
     kern = Kernel(
-        name, 3 + 6 * n, 6 + m, 6, ParamLayout(entries), continuous_observer_output,
-        derivative=continuous_observer_derivative,
+        name, 3 + 6 * n, 6 + m, 6, ParamLayout(entries),
+        affine_continuous_observer_output if affine else continuous_observer_output,
+        derivative=affine_continuous_observer_derivative if affine
+        else continuous_observer_derivative,
         feedthrough=np.repeat([[False] * 3 + [True] * 3 + [False] * m, [False] * (6 + m)], 3, 0),
     )  # fmt: skip
     states = (
@@ -523,6 +737,9 @@ def learning_observer(
     gains: LearningObserverGains | None = None,
     *,
     plant: PlantModel | None = None,
+    model: str = "paper",
+    rigid_body: RigidBodyModel | None = None,
+    saturated_input: bool = False,
     timebase: str = "sampled",
     h: float | None = 1e-3,
     pade_order: int = DEFAULT_PADE_ORDER,
@@ -540,6 +757,17 @@ def learning_observer(
     plant : PlantModel, optional
         The plant the nominal model is taken from when the block is used alone (neither
         ``model.*`` nor ``plant.*`` given; the paper's if omitted).
+    model : {'paper', 'rigid-body'}
+        Nominal model: the paper's χ̂̇₂ = f + J u + Q χ̃₂ + d̂, or the control-affine form
+        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.affine_model`) with the learning law
+        on ε = G⁻¹ χ̃₂, so that d̂ estimates the body-frame lumped disturbance
+        d_l = J (u_a − u) + d.
+    rigid_body : RigidBodyModel, optional
+        Defaults of the ``'rigid-body'`` model.
+    saturated_input : bool, optional
+        Use J sat(u) with the per-thruster limit ``fault.thrust_limit`` (+inf if the
+        diagram has none) in the state equation, so that the known saturation excess stays
+        out of d̂ (the saturation-aware loop).
     timebase : {'sampled', 'continuous'}
         ``'sampled'``: exact shift-register delays at step ``h``; ``'continuous'``: Padé
         delays of order ``pade_order``.
@@ -555,10 +783,12 @@ def learning_observer(
     KernelBlock
         See the two builders.  Use :func:`observer_initial_state` for x₀.
     """
+    kw = dict(plant=plant, model=model, rigid_body=rigid_body, saturated_input=saturated_input,
+              name=name)  # fmt: skip
     if timebase == "sampled":
-        return sampled_learning_observer(gains, plant=plant, h=h, name=name)
+        return sampled_learning_observer(gains, h=h, **kw)
     if timebase == "continuous":
-        return continuous_learning_observer(gains, plant=plant, pade_order=pade_order, name=name)
+        return continuous_learning_observer(gains, pade_order=pade_order, **kw)
     raise ValueError(f"timebase must be 'sampled' or 'continuous'; got {timebase!r}")
 
 

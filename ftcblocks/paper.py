@@ -11,7 +11,13 @@ from collections.abc import Sequence
 import control as ct
 
 from ._validation import TIMEBASES
-from .controllers import ControllerGains, backstepping_controller, ppb_controller
+from .affine_model import MODELS
+from .controllers import (
+    SATURATION_MODES,
+    ControllerGains,
+    backstepping_controller,
+    ppb_controller,
+)
 from .faults import actuator_fault
 from .loop import Insertion, Loop, closed_loop, loop_initial_state
 from .monitor import tracking_monitor
@@ -21,7 +27,7 @@ from .rigid_body import RigidBodyModel, rigid_body_plant
 from .scenarios import Scenario, get_scenario
 from .sources import disturbance_source, reference_source
 
-__all__ = ["PLANTS", "OBSERVERS", "CONTROLLERS", "paper_loop"]
+__all__ = ["PLANTS", "MODELS", "OBSERVERS", "CONTROLLERS", "paper_loop"]
 
 #: Plant variants :func:`paper_loop` builds by name.
 PLANTS = ("paper", "rigid-body")
@@ -48,6 +54,8 @@ def paper_loop(
     scenario: str | Scenario = "paper",
     *,
     plant: str | ct.InputOutputSystem = "paper",
+    model: str = "paper",
+    saturation: str = "none",
     fault: ct.InputOutputSystem | None = None,
     observer: str | ct.InputOutputSystem = "ilo",
     controller: str | ct.InputOutputSystem = "ppb",
@@ -75,7 +83,17 @@ def paper_loop(
     plant : {'paper', 'rigid-body'} or block
         The truth plant: the paper's model f (``'paper'``) or the exact rigid body
         (:func:`~ftcblocks.rigid_body.rigid_body_plant`, principal inertias, ω₀ and J of the
-        scenario).  The observer and controller keep the paper's model either way.
+        scenario).
+    model : {'paper', 'rigid-body'}
+        The nominal model the observer and the controller assume (:data:`MODELS`): the
+        paper's f with J u_a as the Euler-angle acceleration (default, the paper's scheme),
+        or the exact rigid body in control-affine form χ̈₁ = F + G (J u_a + d)
+        (:mod:`ftcblocks.affine_model`; keys ``model.inertia``, ``model.omega0``,
+        ``model.J``, falling back to the truth plant's ``plant.*``).  Either model runs on
+        either truth plant.
+    saturation : {'none', 'auxiliary'}
+        The paper's law, or the saturation-aware law (auxiliary compensator of Chen, Ge &
+        Ren 2011, observer fed with sat(u)) at the per-thruster limit ``fault.thrust_limit``.
     fault : block, optional
         Fault block (default: the scenario's :func:`~ftcblocks.faults.actuator_fault`).
     observer : {'ilo', 'tlo'} or block
@@ -113,6 +131,11 @@ def paper_loop(
     hh = h if timebase == "sampled" else None
     kw = dict(timebase=timebase, h=hh)
     plant_name, plant_block = _variant(plant, PLANTS, "plant")
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}; got {model!r}")
+    if saturation not in SATURATION_MODES:
+        raise ValueError(f"saturation must be one of {SATURATION_MODES}; got {saturation!r}")
+    design = dict(model=model, rigid_body=RigidBodyModel.from_plant_model(sc.plant))
     obs_name, obs_block = _variant(observer, OBSERVERS, "observer")
     ctrl_name, ctrl_block = _variant(controller, CONTROLLERS, "controller")
     for role, value in (("fault", fault), ("reference", reference),
@@ -133,14 +156,17 @@ def paper_loop(
     if obs_block is None:
         gains = sc.observer_gains if obs_name == "ilo" else sc.observer_gains.traditional()
         obs_block = learning_observer(
-            gains, plant=sc.plant, pade_order=pade_order, timebase=timebase, h=hh
-        )
+            gains, plant=sc.plant, pade_order=pade_order, timebase=timebase, h=hh,
+            saturated_input=saturation == "auxiliary", **design,
+        )  # fmt: skip
     if ctrl_block is None:
         ctrl_block = (
-            ppb_controller(sc.performance, cg, plant=sc.plant, **kw)
+            ppb_controller(sc.performance, cg, plant=sc.plant, saturation=saturation, **design,
+                           **kw)
             if ctrl_name == "ppb"
-            else backstepping_controller(cg, plant=sc.plant, **kw)
-        )
+            else backstepping_controller(cg, plant=sc.plant, saturation=saturation, **design,
+                                         **kw)
+        )  # fmt: skip
     parts = dict(
         plant=plant_block,
         fault=fault or actuator_fault(sc.fault, J=sc.plant.J, **kw),
@@ -153,6 +179,8 @@ def paper_loop(
     labels = dict(
         scenario=sc.name,
         plant=plant_name or plant_block.name,
+        model=model,
+        saturation=saturation,
         observer=obs_name or obs_block.name,
         controller=ctrl_name or ctrl_block.name,
         timebase=timebase,
