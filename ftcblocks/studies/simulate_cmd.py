@@ -9,6 +9,8 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from ..affine_model import MODELS
+from ..controllers import SATURATION_MODES
 from ..errors import BoundViolationError
 from ..loop import LOOP_OUTPUTS
 from ..metrics import tracking_metrics
@@ -38,10 +40,12 @@ _CHECKED_BY = {
 }
 
 
-def _check_overrides(sc: Scenario, params: dict) -> None:
+def _check_overrides(sc: Scenario, params: dict, *, model: str = "paper") -> None:
     """Raise the parameter class's ValueError for an override it would refuse."""
     for key, value in params.items():
         prefix, _, name = key.partition(".")
+        if prefix == "model" and model != "paper":
+            continue  # the rigid-body model's keys are checked by its blocks' layouts
         for path in _CHECKED_BY.get(prefix, ()):
             obj = sc
             for attr in path.split("."):
@@ -66,6 +70,8 @@ def run(
     t_final: float | None = None,
     engine: str = "compiled",
     plant: str = "paper",
+    model: str = "paper",
+    saturation: str = "none",
     robust: str | None = None,
     epsilon: float | None = None,
     overrides: Iterable[str] = (),
@@ -93,6 +99,11 @@ def run(
         Simulation engine.
     plant : {'paper', 'rigid-body'}
         Truth plant: the paper's model or the exact rigid body.
+    model : {'paper', 'rigid-body'}
+        Nominal model of the observer and the controller (see
+        :func:`~ftcblocks.paper.paper_loop`).
+    saturation : {'none', 'auxiliary'}
+        The paper's law or the saturation-aware one at ``fault.thrust_limit``.
     robust : {'sgn', 'tanh'}, optional
         Robust term of the controller (default: ``'sgn'`` sampled, ``'tanh'`` continuous).
     epsilon : float, optional
@@ -113,6 +124,8 @@ def run(
     loop = paper_loop(
         sc,
         plant=plant,
+        model=model,
+        saturation=saturation,
         observer=observer,
         controller=controller,
         timebase=timebase,
@@ -121,7 +134,7 @@ def run(
         epsilon=epsilon,
     )
     params = parse_overrides(overrides, loop_parameters(loop))
-    _check_overrides(sc, params)
+    _check_overrides(sc, params, model=model)
     start = time.perf_counter()
     resp = simulate(loop, t_final, engine=engine, on_violation="truncate", params=params)
     elapsed = time.perf_counter() - start
@@ -169,6 +182,8 @@ def _main(args: argparse.Namespace) -> int:
         t_final=args.t_final,
         engine=args.engine,
         plant=args.plant,
+        model=args.model,
+        saturation=args.saturation,
         robust=args.robust,
         epsilon=args.epsilon,
         overrides=args.set,
@@ -214,6 +229,18 @@ def add_parser(subparsers) -> None:
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
     p.add_argument("--engine", default="compiled", choices=list(ENGINES))
     p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
+    p.add_argument(
+        "--model",
+        default="paper",
+        choices=list(MODELS),
+        help="nominal model of the observer and the controller (default: the paper's)",
+    )
+    p.add_argument(
+        "--saturation",
+        default="none",
+        choices=list(SATURATION_MODES),
+        help="the paper's law or the saturation-aware one at fault.thrust_limit",
+    )
     p.add_argument(
         "--robust",
         default=None,
