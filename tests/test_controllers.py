@@ -199,3 +199,111 @@ def test_bad_parameters_rejected_at_packing(key, value, match):
 def test_bad_gains_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ControllerGains(**kwargs)
+
+
+# ---- the control-affine law (exact model) and the saturation-aware compensator ----
+
+FULL_INERTIA = np.array([[210.0, 12.0, -8.0], [12.0, 390.0, 15.0], [-8.0, 15.0, 195.0]])
+
+
+def _random_inputs(rng, n=6):
+    out = []
+    for _ in range(n):
+        t = rng.uniform(0.0, 3.0)
+        chi1, chi2 = trajectory(t)
+        out.append((t, controller_input(t, chi1, chi2 + 0.3 * rng.normal(size=3),
+                                        rng.normal(size=3))))  # fmt: skip
+    return out
+
+
+@pytest.mark.parametrize("builder", [ppb_controller, backstepping_controller])
+@pytest.mark.parametrize("robust", ["sgn", "tanh"])
+def test_affine_law_with_the_papers_model_is_the_papers_law_bit_for_bit(builder, robust):
+    """G = I, F = f: the control-affine kernel (reached with the compensator at ξ = 0 and no
+    limit) gives exactly the paper's kernel's thrust."""
+    gains = ControllerGains(robust=robust)
+    paper = builder(gains=gains)
+    affine = builder(gains=gains, model="paper", saturation="auxiliary")
+    assert affine.nstates == 3 and paper.nstates == 0
+    for t, inp in _random_inputs(np.random.default_rng(1)):
+        assert np.array_equal(paper.output(t, [], inp), affine.output(t, np.zeros(3), inp))
+
+
+@pytest.mark.parametrize("builder", [ppb_controller, backstepping_controller])
+@pytest.mark.parametrize("omega0", [0.0, 0.10312])
+def test_exact_law_gives_the_designed_acceleration_on_the_truth_plant(builder, omega0):
+    """With d = d̂ the rigid body's χ̈₁ (truth kernel) under the exact-model thrust is the
+    acceleration the paper's law designs, −ηz₁ + α̇₁ − Λ₂z₂ − νρ = J u_paper + f + d̂ (the
+    paper's law cancels its own f), to rounding.  Full inertia tensor given as model.*."""
+    from ftcblocks.rigid_body import rigid_body_accel
+
+    params = {"model.inertia": FULL_INERTIA, "model.omega0": omega0}
+    exact = builder(model="rigid-body")
+    paper = builder()
+    paper_params = {"model.omega0": omega0}
+    for t, inp in _random_inputs(np.random.default_rng(2)):
+        chi1, chi2, dhat = inp[0:3], inp[3:6], inp[6:9]
+        u = exact.output(t, [], inp, params=params)
+        u_paper = paper.output(t, [], inp, params=paper_params)
+        designed = (DEFAULT_THRUSTER_MATRIX @ u_paper
+                    + attitude_f(chi1, chi2, MODEL.k, omega0, MODEL.sigma) + dhat)  # fmt: skip
+        acc = np.empty(3)
+        inv = np.linalg.inv(FULL_INERTIA)
+        rigid_body_accel(np.concatenate([chi1, chi2]), np.concatenate([u, dhat]), FULL_INERTIA,
+                         inv, omega0, DEFAULT_THRUSTER_MATRIX, acc)  # fmt: skip
+        assert_allclose(acc, designed, atol=1e-11 * max(1.0, np.abs(designed).max()), rtol=0)
+
+
+def test_compensator_stays_at_zero_without_saturation_and_follows_the_excess():
+    """ξ(0) = 0: with no limit (or one never reached) ξ stays exactly 0; with a limit that
+    clips, the first step is h Δτ, Δτ = J (sat(u) − u) (paper model, G = I)."""
+    block = ppb_controller(saturation="auxiliary")
+    t, inp = _random_inputs(np.random.default_rng(3), 1)[0]
+    assert np.array_equal(block.dynamics(t, np.zeros(3), inp), np.zeros(3))
+    u = block.output(t, np.zeros(3), inp)
+    big = {"fault.thrust_limit": np.full(4, 2 * np.abs(u).max())}
+    assert np.array_equal(block.dynamics(t, np.zeros(3), inp, params=big), np.zeros(3))
+    limit = 0.5 * np.abs(u).max()
+    excess = DEFAULT_THRUSTER_MATRIX @ (np.clip(u, -limit, limit) - u)
+    xn = block.dynamics(t, np.zeros(3), inp, params={"fault.thrust_limit": limit})
+    assert_allclose(xn, 1e-3 * excess, rtol=1e-13, atol=0)
+
+
+def test_compensator_rate_is_the_auxiliary_system():
+    """Continuous block, ‖ξ‖ ≥ ξ₀: ξ̇ = −K_ξ ξ − (|z₂ᵀΔτ| + ½|Δτ|²) ξ/‖ξ‖² + Δτ, with the law's
+    own z₂ = χ₂ − α₁ (no-PPB law: α₁ = −Λ₁e + ẏ_d) and Δτ = G J (sat(u) − u), G = E⁻¹."""
+    from ftcblocks.affine_model import affine_model
+
+    block = backstepping_controller(model="rigid-body", saturation="auxiliary",
+                                    timebase="continuous")  # fmt: skip
+    t, inp = _random_inputs(np.random.default_rng(4), 1)[0]
+    xi = np.array([0.3, -0.2, 0.1])
+    u = block.output(t, xi, inp)
+    limit = 0.4 * np.abs(u).max()
+    params = {"fault.thrust_limit": limit, "controller.k_xi": [6.0, 7.0, 8.0]}
+    u = block.output(t, xi, inp, params=params)
+    _, G = affine_model(inp[0:3], inp[3:6], "rigid-body")
+    dtau = G @ DEFAULT_THRUSTER_MATRIX @ (np.clip(u, -limit, limit) - u)
+    z2 = inp[3:6] - (-0.6 * (inp[0:3] - inp[9:12]) + inp[12:15])
+    expected = (-np.array([6.0, 7.0, 8.0]) * xi
+                - (abs(z2 @ dtau) + 0.5 * dtau @ dtau) / (xi @ xi) * xi + dtau)  # fmt: skip
+    assert_allclose(block.dynamics(t, xi, inp, params=params), expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, params, match",
+    [
+        (dict(model="quaternion"), {}, "model must be one of"),
+        (dict(saturation="clip"), {}, "saturation must be one of"),
+        (dict(saturation="auxiliary"), {"controller.k_xi": -1.0}, "controller.k_xi"),
+        (dict(saturation="auxiliary"), {"controller.xi0": 0.0}, "controller.xi0"),
+        (dict(saturation="auxiliary"), {"fault.thrust_limit": [1, 1, -1, 1]}, "thrust_limit"),
+        (dict(model="rigid-body"), {"model.inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 5]]},
+         "triangle inequality"),
+    ],
+)  # fmt: skip
+def test_bad_exact_model_settings_rejected(kwargs, params, match):
+    with pytest.raises(ValueError, match=match):
+        block = ppb_controller(**kwargs)
+        t, inp = _random_inputs(np.random.default_rng(5), 1)[0]
+        block.output(t, np.zeros(block.nstates), inp, params=params)
