@@ -40,8 +40,9 @@ def test_F_and_G_are_the_truth_plants_acceleration(chi1, chi2, inertia, omega0):
     for j in range(3):
         dp, dm = np.zeros(3), np.zeros(3)
         dp[j], dm[j] = step, -step
-        G_fd[:, j] = (truth_accel(chi1, chi2, inertia, omega0, zero_u, dp)
-                      - truth_accel(chi1, chi2, inertia, omega0, zero_u, dm)) / (2 * step)  # fmt: skip
+        plus = truth_accel(chi1, chi2, inertia, omega0, zero_u, dp)
+        minus = truth_accel(chi1, chi2, inertia, omega0, zero_u, dm)
+        G_fd[:, j] = (plus - minus) / (2 * step)
     assert_allclose(G, G_fd, atol=1e-8, rtol=0)
     assert_allclose(F, truth_accel(chi1, chi2, inertia, omega0, zero_u, np.zeros(3)),
                     atol=1e-8 * max(1.0, np.abs(F).max()), rtol=0)  # fmt: skip

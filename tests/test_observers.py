@@ -204,3 +204,80 @@ def test_numpy_helpers_call_the_same_law():
     l1, l2, l3 = np.array([0.88, 0.5, 0.1]), np.full(3, 9.0), np.full(3, 13.0)
     assert_allclose(learning_law(a, b, c, l1, l2, l3),
                     l1[:, None] * a + l2[:, None] * b + l3[:, None] * c, rtol=1e-15)  # fmt: skip
+
+
+# ---- the observers in control-affine form ----
+
+
+def _observer_case(rng, obs):
+    chi1 = np.array([0.5, 0.15, 1.2]) + 0.3 * rng.normal(size=3)
+    chi2, u = rng.normal(size=3), 3 * rng.normal(size=4)
+    x = rng.normal(size=obs.nstates)
+    return x, np.concatenate([chi1, chi2, u])
+
+
+@pytest.mark.parametrize("timebase", ["sampled", "continuous"])
+@pytest.mark.parametrize(
+    "gains", [LearningObserverGains.paper_ilo(), LearningObserverGains.paper_tlo()]
+)
+def test_affine_observer_with_the_papers_model_is_the_papers_bit_for_bit(timebase, gains):
+    """G = I, F = f and no limit: the control-affine kernels give exactly the paper's
+    outputs and state updates (sampled registers, continuous Padé states)."""
+    paper = learning_observer(gains, timebase=timebase)
+    affine = learning_observer(gains, timebase=timebase, saturated_input=True)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        x, inp = _observer_case(rng, paper)
+        assert np.array_equal(paper.output(0.0, x, inp), affine.output(0.0, x, inp))
+        assert np.array_equal(paper.dynamics(0.0, x, inp), affine.dynamics(0.0, x, inp))
+
+
+def test_rigid_body_observer_state_equation_and_learning_law():
+    """Continuous, rigid-body model: χ̂̇₂ = F + G (J sat(u) + d̂) + Q χ̃₂ and
+    d̂ = [l₁ C p_d + l₂ ε + l₃ (C p_x + D ε)]/(1 − l₁ D), ε = G⁻¹ χ̃₂ (numpy reference)."""
+    from ftcblocks.affine_model import affine_model
+    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX as J
+
+    gains = LearningObserverGains.paper_ilo()
+    inertia = np.array([[210.0, 12.0, -8.0], [12.0, 390.0, 15.0], [-8.0, 15.0, 195.0]])
+    obs = learning_observer(gains, timebase="continuous", model="rigid-body",
+                            saturated_input=True)  # fmt: skip
+    limit = np.array([1.0, 2.0, np.inf, 0.5])
+    params = {"model.inertia": inertia, "fault.thrust_limit": limit}
+    A, B, C, D = pade_realization(gains.delay, 5)
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        x, inp = _observer_case(rng, obs)
+        chi1, chi2, u = inp[:3], inp[3:6], inp[6:]
+        F, G = affine_model(chi1, chi2, "rigid-body", inertia=inertia)
+        eps = np.linalg.solve(G, chi2 - x[:3])
+        pd, px = x[3:18].reshape(5, 3), x[18:33].reshape(5, 3)
+        dhat = (gains.l1 * (C @ pd) + gains.l2 * eps + gains.l3 * (C @ px + D * eps)) / (
+            1 - gains.l1 * D
+        )
+        rate = F + G @ (J @ np.clip(u, -limit, limit) + dhat) + gains.q * (chi2 - x[:3])
+        y = obs.output(0.0, x, inp, params=params)
+        dx = obs.dynamics(0.0, x, inp, params=params)
+        assert_allclose(y[:3], dhat, rtol=1e-12, atol=1e-12)
+        assert_allclose(dx[:3], rate, rtol=1e-12, atol=1e-10)
+        assert_allclose(dx[18:33].reshape(5, 3), A @ px + np.outer(B, eps), rtol=1e-12,
+                        atol=1e-10)  # fmt: skip
+
+
+def test_sampled_rigid_body_observer_registers_hold_the_body_frame_error():
+    """Sampled, rigid-body model: the newest χ̃₂-register entry is ε = G⁻¹ χ̃₂."""
+    from ftcblocks.affine_model import affine_model
+
+    obs = learning_observer(model="rigid-body")
+    rng = np.random.default_rng(9)
+    x, inp = _observer_case(rng, obs)
+    _, G = affine_model(inp[:3], inp[3:6], "rigid-body")
+    N = (obs.nstates - 3) // 6
+    xn = obs.dynamics(0.0, x, inp)
+    assert_allclose(xn[3 + 3 * N : 6 + 3 * N], np.linalg.solve(G, inp[3:6] - x[:3]), rtol=1e-12)
+    assert_allclose(xn[3:6], obs.output(0.0, x, inp)[:3], rtol=0, atol=0)
+
+
+def test_unknown_observer_model_rejected():
+    with pytest.raises(ValueError, match="model must be one of"):
+        learning_observer(model="quaternion")
