@@ -48,6 +48,7 @@ _NAMES: dict[str, str] = {
     "ppb_controller": "ftcblocks.controllers",
     "backstepping_controller": "ftcblocks.controllers",
     "ControllerGains": "ftcblocks.controllers",
+    "SaturationCompensator": "ftcblocks.controllers",
     "PerformanceFunction": "ftcblocks.performance",
     "reference_source": "ftcblocks.sources",
     "disturbance_source": "ftcblocks.sources",

@@ -80,12 +80,6 @@ __all__ = [
     "SATURATION_MODES",
     "THRUST_LIMIT_KEY",
     "check_thrust_limit",
-    "affine_ppb_output",
-    "affine_backstepping_output",
-    "affine_ppb_update",
-    "affine_ppb_derivative",
-    "affine_backstepping_update",
-    "affine_backstepping_derivative",
 ]
 
 ROBUST_TERMS = ("sgn", "tanh")

@@ -64,10 +64,6 @@ __all__ = [
     "sampled_learning_observer",
     "continuous_learning_observer",
     "observer_initial_state",
-    "affine_sampled_observer_output",
-    "affine_sampled_observer_update",
-    "affine_continuous_observer_output",
-    "affine_continuous_observer_derivative",
 ]
 
 #: Padé order of the continuous observer's delays, from ``analysis/pade_order_study.py``
