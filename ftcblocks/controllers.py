@@ -24,6 +24,14 @@ plant's ``plant.*`` key, so a deliberate model mismatch is ``params={"model.J": 
 J⁺ = Jᵀ(JJᵀ)⁻¹ is derived from the nominal J when the parameters are packed, so a batch over
 J gives each run its own J⁺.
 
+``model='rigid-body'`` gives the same laws derived for the control-affine form
+χ̈₁ = F + G (J u_a + d) of :mod:`ftcblocks.affine_model`: u = J⁺ G⁻¹ [−η z₁ − F − G d̂ + α̇₁ −
+Λ₂ z₂ − ν ρ(z₂)], d̂ the body-frame lumped disturbance; with F = f and G = I it is the paper's
+law bit for bit.  ``saturation='auxiliary'`` adds the auxiliary system of Chen, Ge & Ren
+(Automatica 47(3), 2011) driven by the saturation excess Δτ = G J (sat(u) − u) at the limit
+``fault.thrust_limit``, and replaces Λ₂ z₂ by Λ₂ (z₂ − ξ).  The derivation is in the docs
+(Exact-model control).
+
 Outside the bound γ is undefined: the PPB kernel returns ``BOUND_LOST`` with the axis, the
 error and the edge it crossed; the block raises :class:`~ftcblocks.errors.BoundViolationError`
 from it and the engines record it per run.

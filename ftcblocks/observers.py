@@ -18,6 +18,12 @@ Two timebases (design.md §4):
   of the learning law; it is solved in closed form here (a separate Padé block would make
   an algebraic loop):  d̂ = [l₁ C p_d + l₂ χ̃₂ + l₃ (C p_x + D χ̃₂)] / (1 − l₁ D).
 
+``model='rigid-body'`` gives both observers for the control-affine form χ̈₁ = F + G (J u_a + d)
+of :mod:`ftcblocks.affine_model`: χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ with the learning law on
+ε = G⁻¹ χ̃₂ (so d̂ estimates the body-frame d_l with the paper's steady gain); with F = f and
+G = I they are the paper's observers bit for bit.  ``saturated_input=True`` uses J sat(u) at
+the limit ``fault.thrust_limit``.
+
 Each timebase has its builder (:func:`sampled_learning_observer`,
 :func:`continuous_learning_observer`; :func:`learning_observer` dispatches), and its math is
 written once as compiled kernels.  Parameters: the gains ``observer.q``, ``.l1``, ``.l2``,
