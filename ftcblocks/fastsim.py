@@ -463,6 +463,18 @@ class BatchResult:
                 )
         return pd.DataFrame(rows)
 
+    @property
+    def outcome(self) -> np.ndarray:
+        """Per run, its outcome class (:data:`ftcblocks.outcomes.OUTCOMES`): ``'held'``,
+        ``'bound_lost'``, ``'tumbling'`` or ``'diverged'`` (see :mod:`ftcblocks.outcomes`).
+
+        Read from the recorded ``e`` (and ``bound_lo``/``bound_hi``) samples: a batch
+        recorded without ``e`` raises ValueError.
+        """
+        from .outcomes import batch_outcomes
+
+        return batch_outcomes(self.output_labels, self.outputs, self.errors)
+
     def output(self, label: str) -> np.ndarray:
         """One output for every run, shape (nt, B).
 

@@ -14,9 +14,12 @@ the kinds below combine freely on each thruster:
   H(sᵢ, k) < Dᵢ, with H a fixed integer hash onto [0, 1) (:func:`window_draw`); a pure function
   of (seed, window), so the pattern is reproducible and needs no state.  aᵢ(t) = 1 in a
   present window (and always when Wᵢ = 0), 0 otherwise;
-- **saturation** at ``limit``: sat(u) clips to [−limit, limit] (none by default);
+- **thrust limit** Lᵢ > 0 (``fault.thrust_limit``; +inf, the default, is no limit and gives
+  today's unsaturated thrust bit for bit): sat(v) clips v to [−Lᵢ, Lᵢ].  The command is
+  clipped (a thruster cannot be driven beyond its maximum) and so is what it delivers (a
+  biased or drifting thruster still cannot exceed its maximum), so that |u_a,i| ≤ Lᵢ always:
 
-    u_a,i(t) = Λᵢ(t) sat(uᵢ(t)) + Δuᵢ(t);
+    u_a,i(t) = sat(Λᵢ(t) sat(uᵢ(t)) + Δuᵢ(t));
 
 - **stuck / lock-in-place** (flag ``stuck``ᵢ = 1): the delivered thrust freezes at its value
   at the first sample tₖ* ≥ t_on,i:  u_a,i(tₖ) = u_a,i(tₖ*) for every k ≥ k*.  This needs a
@@ -32,13 +35,14 @@ The plant sees χ̇₂ = f + J u + d_l with the lumped disturbance the observers
 J the true thruster matrix ``plant.J``.  Parameter keys: ``fault.effectiveness``,
 ``fault.bias``, ``fault.onset``, ``fault.ramp``, ``fault.drift``, ``fault.stuck``,
 ``fault.intermittent_window``, ``fault.intermittent_duty``, ``fault.intermittent_seed``,
-``fault.limit`` (the block's name as prefix, one value per thruster), so a campaign can
-disperse any of them.
+``fault.thrust_limit`` (the block's name as prefix, one value per thruster), so a campaign
+can disperse any of them.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import control as ct
@@ -56,6 +60,8 @@ __all__ = [
     "fault_fraction_value",
     "window_draw",
     "actuator_fault",
+    "delivered_effectiveness",
+    "effectiveness_grid",
 ]
 
 #: Per-thruster fields of :class:`ActuatorFault`, in parameter-vector order.
@@ -325,8 +331,8 @@ _F_LAM, _F_BIAS, _F_ON, _F_RAMP, _F_DRIFT, _F_STUCK, _F_WIN, _F_DUTY, _F_SEED, _
 
 
 @inline_kernel
-def _unstuck_thrust(t, i, ui, p, m):
-    """Λᵢ(t) sat(uᵢ) + Δuᵢ(t) for thruster i."""
+def _effectiveness_bias(t, i, p, m):
+    """(Λᵢ(t), Δuᵢ(t)) of thruster i (lock-in-place aside)."""
     onset = p[_F_ON * m + i]
     rho = fault_fraction_value(t, onset, p[_F_RAMP * m + i])
     present = 1.0
@@ -337,8 +343,15 @@ def _unstuck_thrust(t, i, ui, p, m):
             present = 0.0
     lam = 1.0 + (p[_F_LAM * m + i] - 1.0) * rho * present
     bias = (p[_F_BIAS * m + i] * rho + p[_F_DRIFT * m + i] * max(t - onset, 0.0)) * present
+    return lam, bias
+
+
+@inline_kernel
+def _unstuck_thrust(t, i, ui, p, m):
+    """sat(Λᵢ(t) sat(uᵢ) + Δuᵢ(t)) for thruster i."""
+    lam, bias = _effectiveness_bias(t, i, p, m)
     limit = p[_F_LIMIT * m + i]
-    return lam * min(max(ui, -limit), limit) + bias
+    return min(max(lam * min(max(ui, -limit), limit) + bias, -limit), limit)
 
 
 @inline_kernel
@@ -355,6 +368,59 @@ def _fault_outputs(t, x, u, p, y, stateful):
         for j in range(m):
             acc += p[jt + r * m + j] * (y[j] - u[j])
         y[m + r] = acc + u[m + r]
+
+
+@kernel
+def effectiveness_grid(times, p, m, out):
+    """out[k, i] = the effectiveness thruster i delivers at times[k]: Λᵢ(tₖ), 0 once stuck.
+
+    A stuck thruster no longer answers its command, so from its onset its effectiveness is
+    0 (its frozen thrust acts as a bias).  ``p`` is the fault block's parameter vector (its
+    :data:`FAULT_FIELDS` part is read).
+    """
+    for k in range(times.size):
+        t = times[k]
+        for i in range(m):
+            lam, bias = _effectiveness_bias(t, i, p, m)
+            if p[_F_STUCK * m + i] != 0.0 and t >= p[_F_ON * m + i]:
+                lam = 0.0
+            out[k, i] = lam
+
+
+def delivered_effectiveness(
+    times: ArrayLike, values: Mapping, *, prefix: str = "fault"
+) -> np.ndarray:
+    """The effectiveness each thruster delivers over time, Λ_eff(t), shape (nt, m).
+
+    Λ_eff,i(t) = Λᵢ(t) of the module's equations (onset, build-up, intermittent windows
+    included), and 0 from the onset of a stuck thruster (its thrust no longer follows the
+    command).  The same compiled equations as the fault block.
+
+    Parameters
+    ----------
+    times : array_like, shape (nt,)
+        Times [s].
+    values : mapping
+        Parameter values with the fault block's keys (``prefix + '.effectiveness'``, ...;
+        a missing field takes its healthy default).
+    prefix : str, optional
+        The fault block's name.
+    """
+    times = np.ascontiguousarray(np.atleast_1d(np.asarray(times, dtype=float)))
+    key = f"{prefix}.effectiveness"
+    if key not in values:
+        raise ValueError(f"no {key!r} among the parameters; is {prefix!r} the fault block?")
+    m = np.size(values[key])
+    healthy = ActuatorFault.healthy(m)
+    parts = []
+    for field_name in FAULT_FIELDS:
+        raw = values.get(f"{prefix}.{field_name}", getattr(healthy, field_name))
+        arr = np.broadcast_to(np.asarray(raw, dtype=float), (m,))
+        parts.append(_CHECKS[field_name](arr, f"{prefix}.{field_name}"))
+    p = np.concatenate(parts + [np.full(m, np.inf)])
+    out = np.empty((times.size, m))
+    effectiveness_grid(times, p, m, out)
+    return out
 
 
 @kernel
@@ -402,7 +468,8 @@ def actuator_fault(
         diagram the plant block's ``plant.J`` is read.
     limit : float or array_like, shape (m,), optional
         Thrust magnitude limit per thruster, > 0 (``inf``: no saturation, the paper's
-        assumption).  The saturated thrust is part of d_l.
+        assumption); parameter ``name + '.thrust_limit'``.  The delivered thrust never
+        exceeds it in magnitude; the saturated thrust is part of d_l.
     timebase : {'sampled', 'continuous'}
         Timebase of the block.
     h : float, optional
@@ -413,7 +480,7 @@ def actuator_fault(
         thruster.  Without them the block is static and ``fault.stuck`` must stay 0 (a
         campaign dispersing it builds the block with ``lock_in_place=True``).
     name : str, optional
-        Block name, the prefix of the keys of :data:`FAULT_FIELDS` and ``'.limit'``.
+        Block name, the prefix of the keys of :data:`FAULT_FIELDS` and ``'.thrust_limit'``.
 
     Returns
     -------
@@ -442,10 +509,10 @@ def actuator_fault(
         checks["stuck"] = _check_no_stuck_stateless if dt else _check_no_stuck_continuous
     entries = [Param(f"{name}.{key}", (m,), check=checks[key]) for key in FAULT_FIELDS]
     entries += [
-        Param(f"{name}.limit", (m,), check=_check_limit),
+        Param(f"{name}.thrust_limit", (m,), check=_check_limit),
         Param("plant.J", (3, m), check=_check_J, default=J),
     ]
-    params = {**fault.params(name), f"{name}.limit": limit}
+    params = {**fault.params(name), f"{name}.thrust_limit": limit}
     nx = 2 * m if stateful else 0
     # u_a,i reads u_i only; d_l reads every command and d.
     feedthrough = np.zeros((m + 3, m + 3), bool)

@@ -9,8 +9,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import control as ct
+import numpy as np
 
 from ._validation import TIMEBASES
+from .actuators import actuator_lag, transport_delay
 from .controllers import ControllerGains, backstepping_controller, ppb_controller
 from .faults import actuator_fault
 from .loop import Insertion, Loop, closed_loop, loop_initial_state
@@ -19,9 +21,10 @@ from .observers import DEFAULT_PADE_ORDER, learning_observer
 from .plant import attitude_plant
 from .rigid_body import RigidBodyModel, rigid_body_plant
 from .scenarios import Scenario, get_scenario
+from .sensors import sensor_noise
 from .sources import disturbance_source, reference_source
 
-__all__ = ["PLANTS", "OBSERVERS", "CONTROLLERS", "paper_loop"]
+__all__ = ["PLANTS", "OBSERVERS", "CONTROLLERS", "paper_loop", "scenario_insertions"]
 
 #: Plant variants :func:`paper_loop` builds by name.
 PLANTS = ("paper", "rigid-body")
@@ -44,10 +47,62 @@ def _variant(value, valid: tuple, role: str):
     return None, value
 
 
+def scenario_insertions(sc: Scenario, *, timebase: str, h: float | None) -> list[Insertion]:
+    """The blocks a scenario's actuator and sensor fields put into the loop.
+
+    - ``actuator_lag`` τ > 0: :func:`~ftcblocks.actuators.actuator_lag` on ``u`` for the
+      fault block only (role ``lag``: the thrusters follow the command with a first-order
+      lag; the observer keeps the commanded thrust, which it knows);
+    - ``measurement_delay`` > 0: :func:`~ftcblocks.actuators.transport_delay` on ``chi1``
+      and ``chi2`` for the controller and observer (roles ``delay_chi1``, ``delay_chi2``);
+    - ``angle_noise`` / ``rate_noise`` > 0: :func:`~ftcblocks.sensors.sensor_noise` on the
+      (delayed) attitude and rates they read (roles ``noise_chi1``, ``noise_chi2``; seeds
+      ``noise_seed`` and ``noise_seed + 1``; sampled timebase only).
+
+    The monitor always reads the true attitude, so ``e`` is the true tracking error.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    timebase : {'sampled', 'continuous'}
+        The loop's timebase.
+    h : float or None
+        Sample time [s] (sampled).
+    """
+    readers = ("controller", "observer")
+    out: list[Insertion] = []
+    m = sc.plant.n_thrusters
+    if sc.actuator_lag > 0:
+        lag = actuator_lag(sc.actuator_lag, m, timebase=timebase, h=h, name="lag")
+        out.append(Insertion(lag, "u", to="fault", output="u_lag", role="lag"))
+    noisy = bool(np.any(sc.angle_noise > 0) or np.any(sc.rate_noise > 0))
+    if noisy and timebase != "sampled":
+        raise ValueError(
+            f"scenario {sc.name!r} has sensor noise, which is drawn per sample: build the "
+            "loop with timebase='sampled' (or set angle_noise = rate_noise = 0)"
+        )
+    for k, sig in enumerate(("chi1", "chi2")):
+        source = sig
+        if sc.measurement_delay > 0:
+            name = f"delay_{sig}"
+            block = transport_delay(sc.measurement_delay, 3, timebase=timebase, h=h,
+                                    signal=source, output=f"{sig}_del", name=name)  # fmt: skip
+            out.append(Insertion(block, source, to=readers, output=f"{sig}_del", role=name))
+            source = f"{sig}_del"
+        sigma = sc.angle_noise if sig == "chi1" else sc.rate_noise
+        if noisy:
+            name = f"noise_{sig}"
+            block = sensor_noise(3, sigma=sigma, seed=sc.noise_seed + k, h=h, signal=source,
+                                 output=f"{sig}_meas", name=name)  # fmt: skip
+            out.append(Insertion(block, source, to=readers, output=f"{sig}_meas", role=name))
+    return out
+
+
 def paper_loop(
     scenario: str | Scenario = "paper",
     *,
-    plant: str | ct.InputOutputSystem = "paper",
+    plant: str | ct.InputOutputSystem | None = None,
     fault: ct.InputOutputSystem | None = None,
     observer: str | ct.InputOutputSystem = "ilo",
     controller: str | ct.InputOutputSystem = "ppb",
@@ -72,10 +127,11 @@ def paper_loop(
     scenario : str or Scenario
         ``'paper'`` (default), ``'as-printed'``, a variant name of
         :func:`~ftcblocks.scenarios.scenario_variants`, or a Scenario.
-    plant : {'paper', 'rigid-body'} or block
+    plant : {'paper', 'rigid-body'} or block, optional
         The truth plant: the paper's model f (``'paper'``) or the exact rigid body
-        (:func:`~ftcblocks.rigid_body.rigid_body_plant`, principal inertias, ω₀ and J of the
-        scenario).  The observer and controller keep the paper's model either way.
+        (:func:`~ftcblocks.rigid_body.rigid_body_plant`, the scenario's
+        :attr:`~ftcblocks.scenarios.Scenario.truth_inertia`, ω₀ and J).  Default: the
+        scenario's ``truth``.  The observer and controller keep the paper's model either way.
     fault : block, optional
         Fault block (default: the scenario's :func:`~ftcblocks.faults.actuator_fault`).
     observer : {'ilo', 'tlo'} or block
@@ -99,7 +155,8 @@ def paper_loop(
     substeps : int
         RK4 sub-steps per sample in the sampled plant.
     insertions : sequence of Insertion, optional
-        Blocks inserted on named signals (see :meth:`Loop.insert`).
+        Blocks inserted on named signals (see :meth:`Loop.insert`), after the scenario's own
+        (:func:`scenario_insertions`: thruster lag, measurement delay, sensor noise).
 
     Returns
     -------
@@ -112,7 +169,7 @@ def paper_loop(
     sc.performance.check_initial_error(sc.initial_error)
     hh = h if timebase == "sampled" else None
     kw = dict(timebase=timebase, h=hh)
-    plant_name, plant_block = _variant(plant, PLANTS, "plant")
+    plant_name, plant_block = _variant(sc.truth if plant is None else plant, PLANTS, "plant")
     obs_name, obs_block = _variant(observer, OBSERVERS, "observer")
     ctrl_name, ctrl_block = _variant(controller, CONTROLLERS, "controller")
     for role, value in (("fault", fault), ("reference", reference),
@@ -128,7 +185,7 @@ def paper_loop(
         if plant_name == "paper":
             plant_block = attitude_plant(sc.plant, substeps=substeps, **kw)
         else:
-            model = RigidBodyModel.from_plant_model(sc.plant)
+            model = RigidBodyModel(sc.truth_inertia, omega0=sc.plant.omega0, J=sc.plant.J)
             plant_block = rigid_body_plant(model, substeps=substeps, **kw)
     if obs_block is None:
         gains = sc.observer_gains if obs_name == "ilo" else sc.observer_gains.traditional()
@@ -143,7 +200,7 @@ def paper_loop(
         )
     parts = dict(
         plant=plant_block,
-        fault=fault or actuator_fault(sc.fault, J=sc.plant.J, **kw),
+        fault=fault or actuator_fault(sc.fault, J=sc.plant.J, limit=sc.thrust_limit, **kw),
         observer=obs_block,
         controller=ctrl_block,
         reference=reference or reference_source(sc.reference, **kw),
@@ -163,7 +220,7 @@ def paper_loop(
     )
     loop = closed_loop(
         **parts,
-        insertions=insertions,
+        insertions=(*scenario_insertions(sc, timebase=timebase, h=hh), *insertions),
         performance=sc.performance,
         enforces_bound=ctrl_name == "ppb",
         name=f"{sc.name}-{labels['observer']}-{labels['controller']}-{timebase}",

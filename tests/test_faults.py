@@ -204,8 +204,11 @@ def test_fault_kinds_combine_on_one_thruster():
     block = actuator_fault(fault, limit=[np.inf, 4.0, np.inf, np.inf])
     u = np.array([1.0, 10.0, 1.0, 1.0])
     out = block.output(3.0, [], np.concatenate([u, np.zeros(3)]))
-    # ρ = 0.5: Λ = 1 − 0.4·0.5 = 0.8; sat(10) = 4; Δu = 1·0.5 + 0.5·1 = 1
-    assert_allclose(out[1], 0.8 * 4.0 + 1.0, atol=1e-14)
+    # ρ = 0.5: Λ = 1 − 0.4·0.5 = 0.8; sat(10) = 4; Δu = 1·0.5 + 0.5·1 = 1; the delivered
+    # 0.8·4 + 1 = 4.2 is clipped to the limit 4 (a thruster never exceeds its maximum).
+    assert_allclose(out[1], 4.0, atol=1e-14)
+    below = block.output(3.0, [], np.concatenate([[1.0, 3.0, 1.0, 1.0], np.zeros(3)]))
+    assert_allclose(below[1], 0.8 * 3.0 + 1.0, atol=1e-14)
     assert_allclose(out[4:], DEFAULT_THRUSTER_MATRIX @ (out[:4] - u), atol=1e-12)
 
 
