@@ -31,7 +31,9 @@ def failure_map_figure(cells: pd.DataFrame, x: str, y: str, *, variant_col: str 
 
     One panel per variant; colour = the smallest ``min_margin`` of the cell's runs, the
     black line the zero-margin contour (the boundary of failure), and each cell's label
-    the percentage of its runs that kept the bound.
+    the percentage of its runs that kept the bound.  A cell with uncontrollable runs
+    (``controllable_fraction`` < 1: J·Λ_eff of rank < 3, :mod:`ftcblocks.outcomes`) is
+    hatched, ``xx`` when all its runs are, ``//`` when some are.
 
     Parameters
     ----------
@@ -67,6 +69,16 @@ def failure_map_figure(cells: pd.DataFrame, x: str, y: str, *, variant_col: str 
         for (yy, xx), p in np.ndenumerate(pmap.to_numpy(float)):
             if np.isfinite(p):
                 ax.text(ix[xx], iy[yy], f"{100 * p:.0f}", ha="center", va="center", fontsize=7)
+        if "controllable_fraction" in sub.columns:
+            cmap = sub.pivot_table(index=y, columns=x, values="controllable_fraction")
+            cmap = cmap.reindex(index=vmap.index, columns=vmap.columns)
+            for (yy, xx), c in np.ndenumerate(cmap.to_numpy(float)):
+                if np.isfinite(c) and c < 1:
+                    # Hatched: some of the cell's runs have J Lambda_eff of rank < 3.
+                    ax.add_patch(
+                        plt.Rectangle((ix[xx] - 0.5, iy[yy] - 0.5), 1, 1, fill=False,
+                                      hatch="xx" if c == 0 else "//", edgecolor="0.2", lw=0)
+                    )  # fmt: skip
         ax.set_xticks(ix, [f"{v:g}" for v in xs], rotation=90, fontsize=7)
         ax.set_yticks(iy, [f"{v:g}" for v in ys], fontsize=7)
         ax.set_title(name)
@@ -75,7 +87,7 @@ def failure_map_figure(cells: pd.DataFrame, x: str, y: str, *, variant_col: str 
     fig.colorbar(mesh, ax=axes[0].tolist(), label="smallest bound margin [rad]", extend="both")
     fig.suptitle(
         "Smallest margin to the prescribed bound; black: zero-margin contour; "
-        "labels: % of runs keeping it",
+        "labels: % of runs keeping it; hatched: uncontrollable runs (xx: all, //: some)",
         fontsize=10,
     )
     return fig

@@ -9,7 +9,13 @@ from pathlib import Path
 import pandas as pd
 
 from .spec import Campaign
-from .stats import bound_probability, failure_map, metric_quantiles
+from .stats import (
+    bound_probability,
+    failure_map,
+    held_probability,
+    metric_quantiles,
+    outcome_counts,
+)
 from .summary import metric_definitions
 
 __all__ = ["grid_columns", "summarize", "markdown_report", "write_report"]
@@ -84,9 +90,27 @@ def summarize(table: pd.DataFrame, campaign: Campaign, *, out_dir=None) -> dict:
             col: bound_probability(table, by=["variant", col]).to_dict(orient="records")
             for col in cols
         }
+    if _has_outcomes(table):
+        out["held_probability"] = held_probability(table).to_dict(orient="records")
+        out["outcome_counts"] = outcome_counts(table).to_dict(orient="records")
+        out["definitions"].update(
+            {
+                "p_held": "fraction of the simulated runs whose outcome is 'held'",
+                "p_held_controllable": "the same among the runs with controllable = True "
+                "(P(held | controllable))",
+                "p_held_lo, p_held_hi, p_held_controllable_lo, p_held_controllable_hi": (
+                    "Wilson score 95 % intervals"
+                ),
+            }
+        )
     if out_dir is not None:
         out["timing"] = _timing(Path(out_dir))
     return _clean(out)
+
+
+def _has_outcomes(table: pd.DataFrame) -> bool:
+    # A folder written before the outcome columns existed is still summarised (without them).
+    return {"outcome", "controllable"} <= set(table.columns)
 
 
 def _fmt(frame: pd.DataFrame) -> str:
@@ -134,8 +158,26 @@ def markdown_report(table: pd.DataFrame, campaign: Campaign, figures: list[str])
         parts += ["", f"## P(bound held) against {col}", "", _fmt(wide.reset_index())]
     sim = table[table["status"] != "error"]
     status = sim.groupby(["variant", "status"], sort=False).size().unstack(fill_value=0)
-    parts += ["", "## Outcomes", "", _fmt(status.reset_index())]
-    q = metric_quantiles(table, metrics=["min_margin", "loss_time", "max_abs_u"])
+    parts += ["", "## Status", "", _fmt(status.reset_index())]
+    if _has_outcomes(table):
+        held = held_probability(table)
+        parts += [
+            "",
+            "## Outcome classes and P(held | controllable)",
+            "",
+            "held: the bound kept to the horizon; bound_lost: the band left, |e| <= pi; "
+            "tumbling: |e| > pi on some axis; diverged: a state diverged.  controllable: "
+            "J Lambda_eff of rank 3 over the whole run (smallest singular value sigma_min "
+            "above 1e-6 sigma_1(J)); the uncontrollable runs fail whatever the controller "
+            "does.  Intervals: Wilson 95 %.",
+            "",
+            _fmt(outcome_counts(table)),
+            "",
+            _fmt(held),
+        ]
+    q = metric_quantiles(
+        table, metrics=[m for m in ("min_margin", "loss_time", "max_abs_u") if m in table]
+    )
     parts += ["", "## Quantiles", "", _fmt(q)]
     parts += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     return "\n".join(parts) + "\n"

@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 
 from ..fastsim import BatchResult, simulate_batch
+from ..outcomes import controllability
 from .dispersions import parse_key
 from .spec import INITIAL_STATE, Campaign
 from .summary import METRIC_SIGNALS, metric_columns, run_metrics
@@ -49,6 +50,8 @@ __all__ = [
     "rerun",
     "chunk_plan",
     "worst_runs",
+    "check_table_schema",
+    "OUTCOME_COLUMNS",
 ]
 
 #: Whether an engine batches matrix parameters (the thruster matrix J, the inertia).  For
@@ -176,18 +179,19 @@ def _error_rows(campaign, vi, runs, draws, message) -> pd.DataFrame:
         row.update(campaign.dispersions.columns(draw) if draw is not None else {})
         metrics = dict.fromkeys(metric_columns(campaign.metrics, campaign.t_final), np.nan)
         metrics.update(status="error", message=message, bound_held=False, loss_axis=-1)
-        rows.append({**row, **metrics})
+        metrics.update(outcome="error")
+        rows.append({**row, **metrics, "sigma_min": np.nan, "controllable": False})
     return _tidy(pd.DataFrame(rows))
 
 
 def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
     """Fixed column types, so that every chunk file has the same schema."""
     for col in frame.columns:
-        if col in ("variant", "status", "message"):
+        if col in ("variant", "status", "message", "outcome"):
             frame[col] = frame[col].astype(str)
         elif col in ("run", "cell", "loss_axis"):
             frame[col] = frame[col].astype("int64")
-        elif col == "bound_held":
+        elif col in ("bound_held", "controllable"):
             frame[col] = frame[col].astype(bool)
         else:
             frame[col] = frame[col].astype("float64")
@@ -299,12 +303,59 @@ def run_chunk(campaign: Campaign, vi: int, runs: Sequence[int]) -> ChunkResult:
                 t_final=campaign.t_final,
             )
         )
+        row.update(_controllability(campaign, base, draw, loop))
         rows.append(row)
         if mode == "signals" or (mode == "failures" and row["status"] != "ok"):
             trajs.append(_trajectory(campaign, vi, run, res, b))
     table = _tidy(pd.DataFrame(rows))
     traj = pd.concat(trajs, ignore_index=True) if trajs else None
     return ChunkResult(vi, runs, table, traj, time.perf_counter() - start)
+
+
+def _controllability(campaign: Campaign, base: dict, draw, loop) -> dict:
+    """``sigma_min`` and ``controllable`` of one run's draw (:mod:`ftcblocks.outcomes`).
+
+    Over the horizon on the output grid (the loop's step if none); a loop without a fault
+    block or ``plant.J`` gets NaN and False.
+    """
+    values = {**base, **campaign.dispersions.apply(draw, base)}
+    step = campaign.output_step or (loop.dt if loop.dt not in (0, None, True) else 1e-3)
+    times = np.linspace(0.0, campaign.t_final, int(round(campaign.t_final / step)) + 1)
+    if "fault.effectiveness" not in values or "plant.J" not in values:
+        return {"sigma_min": np.nan, "controllable": False}
+    smin, ok = controllability(times, values)
+    return {"sigma_min": smin, "controllable": ok}
+
+
+def check_table_schema(out_dir: str | Path, columns: Sequence[str]) -> None:
+    """Refuse to resume a folder whose chunks lack run-table columns this version writes.
+
+    A folder written before the ``outcome``, ``sigma_min`` and ``controllable`` columns
+    existed cannot be completed in place: its old chunks cannot be classified without
+    their trajectories, and a table mixing both would hold NaN outcomes.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The campaign folder.
+    columns : sequence of str
+        Columns every chunk must have.
+    """
+    import pyarrow.parquet as pq
+
+    for f in sorted((Path(out_dir) / "runs").glob("*.parquet")):
+        missing = [c for c in columns if c not in pq.read_schema(f).names]
+        if missing:
+            raise ValueError(
+                f"{out_dir} was written by an older ftcblocks: its chunk {f.name} has no "
+                f"column(s) {missing}; it cannot be resumed with this version.  Run the "
+                "campaign into a new folder (the old folder's results stay readable with "
+                "read_runs)"
+            )
+
+
+#: Run-table columns a chunk of this version always has beside the metrics and draws.
+OUTCOME_COLUMNS = ("outcome", "sigma_min", "controllable")
 
 
 def _message(err: BaseException) -> str:
@@ -452,6 +503,7 @@ def run_campaign(
     _check_manifest(out, campaign)
     runs_dir, traj_dir = out / "runs", out / "trajectories"
     runs_dir.mkdir(exist_ok=True)
+    check_table_schema(out, OUTCOME_COLUMNS)
     # A campaign is checked (loop buildable, keys valid) here, before any worker starts.
     campaign.base_params(campaign.build_loop(campaign.variants[0]))
     plan = chunk_plan(campaign, _done_runs(runs_dir))

@@ -21,10 +21,12 @@ __all__ = [
     "failure_map",
     "metric_names",
     "ID_COLUMNS",
+    "held_probability",
+    "outcome_counts",
 ]
 
 #: Run-table columns that identify a run or describe it in words.
-ID_COLUMNS = ("variant", "run", "cell", "status", "message")
+ID_COLUMNS = ("variant", "run", "cell", "status", "outcome", "controllable", "message")
 
 #: Columns that are metrics (the rest, besides ID_COLUMNS, are drawn parameter values).
 _METRIC_PREFIXES = (
@@ -39,6 +41,7 @@ _METRIC_PREFIXES = (
     "max_abs_u",
     "control_energy",
     "thrust_integral",
+    "sigma_min",
 )
 
 
@@ -219,4 +222,100 @@ def failure_map(
     sim = table[table["status"] != "error"]
     agg = sim.groupby(by + [x, y], sort=False)[value].agg(["min", "median"]).reset_index()
     agg = agg.rename(columns={"min": "value_min", "median": "value_median"})
+    if "controllable" in sim.columns:
+        frac = sim.groupby(by + [x, y], sort=False)["controllable"].mean()
+        agg = agg.merge(frac.rename("controllable_fraction").reset_index(), on=by + [x, y])
     return prob.merge(agg, on=by + [x, y], how="left")
+
+
+def _need(table: pd.DataFrame, columns: Sequence[str]) -> None:
+    missing = [c for c in columns if c not in table.columns]
+    if missing:
+        raise ValueError(
+            f"the run table has no column(s) {missing}: it was written before outcome classes "
+            "existed; run the campaign again into a new folder to get them"
+        )
+
+
+def held_probability(
+    table: pd.DataFrame, *, by: Sequence[str] | str = ("variant",), confidence: float = 0.95
+) -> pd.DataFrame:
+    """P(held) and P(held | controllable) per group, each with its Wilson interval.
+
+    ``held`` is the outcome class ``'held'`` (:mod:`ftcblocks.outcomes`: the bound kept to
+    the horizon, no tumble); ``controllable`` the rank test on J·Λ_eff.  Runs that raised
+    (outcome ``'error'``) are left out of both.  P(held | controllable) is what a controller
+    can be asked for: the uncontrollable runs fail whatever it does.
+
+    Parameters
+    ----------
+    table : DataFrame
+        A run table with the ``outcome`` and ``controllable`` columns.
+    by : str or sequence of str, optional
+        Grouping columns.
+    confidence : float, optional
+        Confidence level of the intervals.
+
+    Returns
+    -------
+    DataFrame
+        The ``by`` columns, then ``n`` (runs simulated), ``held``, ``p_held``,
+        ``p_held_lo``, ``p_held_hi``, ``n_controllable``, ``held_controllable``,
+        ``p_held_controllable``, ``p_held_controllable_lo``, ``p_held_controllable_hi``
+        (NaN where no run of the group is controllable), ``n_error``.
+    """
+    _need(table, ("outcome", "controllable"))
+    by, groups = _groups(table, by)
+    rows = []
+
+    def prop(k, n):
+        lo, hi = wilson_interval(k, n, confidence=confidence) if n else (np.nan, np.nan)
+        return (k / n if n else np.nan), lo, hi
+
+    for key, sub in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        sim = sub[sub["outcome"] != "error"]
+        held = sim["outcome"] == "held"
+        ctrl = sim["controllable"].astype(bool)
+        n, k = len(sim), int(held.sum())
+        nc, kc = int(ctrl.sum()), int((held & ctrl).sum())
+        p, lo, hi = prop(k, n)
+        pc, lc, hc = prop(kc, nc)
+        rows.append(
+            {
+                **dict(zip(by, key, strict=True)),
+                "n": n,
+                "held": k,
+                "p_held": p,
+                "p_held_lo": lo,
+                "p_held_hi": hi,
+                "n_controllable": nc,
+                "held_controllable": kc,
+                "p_held_controllable": pc,
+                "p_held_controllable_lo": lc,
+                "p_held_controllable_hi": hc,
+                "n_error": int(len(sub) - n),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def outcome_counts(table: pd.DataFrame, *, by: Sequence[str] | str = ("variant",)) -> pd.DataFrame:
+    """How many runs of each group fell in each outcome class (one column per class).
+
+    Parameters
+    ----------
+    table : DataFrame
+        A run table with the ``outcome`` column.
+    by : str or sequence of str, optional
+        Grouping columns.
+    """
+    from ..outcomes import OUTCOMES
+
+    _need(table, ("outcome",))
+    by = [by] if isinstance(by, str) else list(by)
+    counts = table.groupby(by + ["outcome"], sort=False).size().unstack(fill_value=0)
+    for name in OUTCOMES:
+        if name not in counts.columns:
+            counts[name] = 0
+    return counts[list(OUTCOMES)].reset_index()

@@ -20,6 +20,7 @@ from ..metrics import (
     rmse,
     thrust_integral,
 )
+from ..outcomes import OUTCOME_DEFINITIONS, OUTCOMES, classify_outcome
 from .spec import MetricOptions
 
 __all__ = ["METRIC_SIGNALS", "run_metrics", "metric_columns", "metric_definitions"]
@@ -48,7 +49,8 @@ def metric_columns(opts: MetricOptions, t_final: float) -> list[str]:
     t_final : float
         Horizon [s].
     """
-    cols = ["status", "message", "t_end", "bound_held", "loss_time", "loss_axis", "min_margin"]
+    cols = ["status", "outcome", "message", "t_end", "bound_held", "loss_time", "loss_axis"]
+    cols += ["min_margin"]
     cols += _vec("min_margin")
     for w in opts.windows(t_final):
         cols += _vec(_win_name(w))
@@ -70,6 +72,11 @@ def metric_definitions(opts: MetricOptions, t_final: float) -> dict[str, str]:
     half = (0.5 * t_final, float(t_final))
     out = {
         "status": "ok (reached the horizon), bound_violation, diverged, or error (raised)",
+        "outcome": "held, bound_lost, tumbling, diverged or error (ftcblocks.outcomes: "
+        + "; ".join(f"{k}: {OUTCOME_DEFINITIONS[k]}" for k in OUTCOMES)
+        + ")",
+        "sigma_min": OUTCOME_DEFINITIONS["sigma_min"] + " (on the output grid)",
+        "controllable": OUTCOME_DEFINITIONS["controllable"],
         "message": "why the run stopped (empty if it did not)",
         "t_end": "last recorded time before any stop [s]",
         "bound_held": DEFINITIONS["bound_held"] + ", over the whole horizon (False if stopped)",
@@ -138,6 +145,9 @@ def run_metrics(
     row = dict.fromkeys(metric_columns(opts, t_final), np.nan)
     row.update(status=_status(err), message="" if err is None else str(err), loss_axis=-1)
     e = _block(labels, outputs, "e")
+    row["outcome"] = classify_outcome(
+        e, _block(labels, outputs, "bound_lo"), _block(labels, outputs, "bound_hi"), err
+    )
     keep = np.isfinite(e).all(axis=0)
     if err is not None:
         keep &= time < err.time
