@@ -11,6 +11,14 @@ rejected by name, with the keys that are allowed there.  Example (all keys optio
     chi1_0 = [0.5, 0.15, 1.2]       # initial attitude [rad]
     chi2_0 = [0.5, 1.0, 0.7]        # initial rates [rad/s]
     t_final = 20.0                  # horizon [s]
+    truth = "rigid-body"            # the truth plant: "paper" | "rigid-body"
+    inertia = [[210, -6, 4], [-6, 400, -8], [4, -8, 210]]   # rigid-body inertia [kg m^2]
+    thrust_limit = 30.0             # per-thruster limit (fault.thrust_limit; inf: none)
+    actuator_lag = 0.02             # thruster time constant [s] (0: none)
+    angle_noise = 1e-4              # attitude noise, 1 sigma per sample [rad]
+    rate_noise = 1.4e-3             # rate noise, 1 sigma per sample [rad/s]
+    noise_seed = 0
+    measurement_delay = 0.004       # [s], a whole number of steps
 
     [fault]                         # ActuatorFault
     effectiveness = [0.5, 1.0, 1.0, 0.7]
@@ -76,9 +84,20 @@ _SIGNAL_KINDS = {
     },
 }
 _HARMONIC_FIELDS = tuple(f.name for f in dataclasses.fields(Harmonic))
+#: Scenario fields of the truth plant, the thrusters and the sensors (see :class:`Scenario`).
+_HARDWARE_KEYS = (
+    "truth",
+    "inertia",
+    "thrust_limit",
+    "actuator_lag",
+    "angle_noise",
+    "rate_noise",
+    "noise_seed",
+    "measurement_delay",
+)
 #: Keys a signal table takes besides ``kind``, by kind.
 _SIGNAL_KEYS = {"paper": (), "zero": (), "constant": ("value",), "harmonic": _HARMONIC_FIELDS}
-_SCALAR_KEYS = ("base", "name", "description", "chi1_0", "chi2_0", "t_final")
+_SCALAR_KEYS = ("base", "name", "description", "chi1_0", "chi2_0", "t_final", *_HARDWARE_KEYS)
 
 #: Every key allowed at the top of a scenario file.
 TOP_LEVEL_KEYS = (*_SCALAR_KEYS, *_PARAMETER_TABLES, *_SIGNAL_KINDS)

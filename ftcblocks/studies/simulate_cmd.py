@@ -9,9 +9,12 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import BoundViolationError
 from ..loop import LOOP_OUTPUTS
-from ..metrics import tracking_metrics
+from ..metrics import signal_block, tracking_metrics
+from ..outcomes import OUTCOME_DEFINITIONS, OUTCOMES, classify_outcome, controllability
 from ..overrides import loop_parameters, parse_overrides
 from ..paper import PLANTS, paper_loop
 from ..scenario_files import resolve_scenario
@@ -65,7 +68,7 @@ def run(
     h: float = 1e-3,
     t_final: float | None = None,
     engine: str = "compiled",
-    plant: str = "paper",
+    plant: str | None = None,
     robust: str | None = None,
     epsilon: float | None = None,
     overrides: Iterable[str] = (),
@@ -91,8 +94,9 @@ def run(
         Horizon [s] (the scenario's if omitted).
     engine : {'compiled', 'fast', 'control'}
         Simulation engine.
-    plant : {'paper', 'rigid-body'}
-        Truth plant: the paper's model or the exact rigid body.
+    plant : {'paper', 'rigid-body'}, optional
+        Truth plant: the paper's model or the exact rigid body (default: the scenario's
+        ``truth``).
     robust : {'sgn', 'tanh'}, optional
         Robust term of the controller (default: ``'sgn'`` sampled, ``'tanh'`` continuous).
     epsilon : float, optional
@@ -138,6 +142,7 @@ def run(
         metrics["bound_held"]["definition"] += (
             f"; the run stopped when the error left the bound at t = {violation.time:.6g} s"
         )
+    metrics.update(_outcome_entries(loop, frame, violation, params, t_final or sc.t_final))
     metrics["run"] = {
         **loop.ftc.labels,
         "engine": engine,
@@ -155,6 +160,24 @@ def run(
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     return metrics
+
+
+def _outcome_entries(loop, frame, violation, params: dict, t_final: float) -> dict:
+    """metrics.json's ``outcome``, ``sigma_min`` and ``controllable`` (ftcblocks.outcomes)."""
+    e = signal_block(frame, "e")
+    lo, hi = signal_block(frame, "bound_lo"), signal_block(frame, "bound_hi")
+    values = {**loop_parameters(loop), **params}
+    step = loop.dt if loop.dt not in (0, None, True) else 1e-3
+    times = np.linspace(0.0, t_final, int(round(t_final / step)) + 1)
+    smin, ok = controllability(times, values)
+    return {
+        "outcome": {
+            "value": classify_outcome(e, lo, hi, violation),
+            "definition": "; ".join(f"{k}: {OUTCOME_DEFINITIONS[k]}" for k in OUTCOMES[:-1]),
+        },
+        "sigma_min": {"value": smin, "definition": OUTCOME_DEFINITIONS["sigma_min"]},
+        "controllable": {"value": ok, "definition": OUTCOME_DEFINITIONS["controllable"]},
+    }
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -182,6 +205,8 @@ def _main(args: argparse.Namespace) -> int:
         ", ".join(f"{v:.4g}" for v in metrics["rmse"]["value"]),
         "| bound held:",
         metrics["bound_held"]["value"],
+        "| outcome:",
+        metrics["outcome"]["value"],
     )
     if stopped:
         print("run stopped:", stopped["message"])
@@ -213,7 +238,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--h", type=float, default=1e-3, help="sample time of the sampled model [s]")
     p.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 20)")
     p.add_argument("--engine", default="compiled", choices=list(ENGINES))
-    p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
+    p.add_argument(
+        "--plant", default=None, choices=list(PLANTS), help="truth plant (default: the scenario's)"
+    )
     p.add_argument(
         "--robust",
         default=None,
