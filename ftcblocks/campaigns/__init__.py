@@ -14,7 +14,9 @@ from .dispersions import (
     Choice,
     Dispersions,
     Grid,
+    Integers,
     LogUniform,
+    Misalignment,
     Normal,
     TruncatedNormal,
     Uniform,
@@ -22,6 +24,7 @@ from .dispersions import (
 )
 from .runner import read_runs, read_trajectories, rerun, run_campaign, simulate_runs
 from .spec import Campaign, MetricOptions, Retention, Variant
+from .stats import held_probability
 
 __all__ = [
     "Campaign",
@@ -35,6 +38,9 @@ __all__ = [
     "TruncatedNormal",
     "LogUniform",
     "Choice",
+    "Integers",
+    "Misalignment",
+    "held_probability",
     "DISTRIBUTIONS",
     "parse_key",
     "load_campaign",

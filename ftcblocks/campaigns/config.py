@@ -5,10 +5,11 @@ The schema (every section but ``[loop]`` optional; documented in ``docs/campaign
     [campaign]    name, runs, seed, t_final, chunk_size, engine, output_step
     [loop]        factory = "module:function" (default ftcblocks.paper:paper_loop); the
                   other keys are keyword arguments of the factory
-    [[variants]]  name = "...", plus factory keyword arguments (one loop per variant)
+    [[variants]]  name = "...", plus factory keyword arguments (one loop per variant), and
+                  optionally params = { "key" = value } fixed for that variant's runs
     [params]      fixed parameter values common to every run ("key" or "key[i]" = value)
     [dispersions] "key" = { dist = "uniform" | "normal" | "truncated_normal" |
-                  "log_uniform" | "choice", ...its arguments }
+                  "log_uniform" | "choice" | "integers" | "misalignment", ...its arguments }
     [grid]        "key" = [values]  or  axis = { keys = ["key", ...], values = [...] }
     [metrics]     rmse_windows, tracking_tol, observer_rho
     [retention]   mode = "none" | "signals" | "failures" | "worst", signals, decimate,
@@ -146,7 +147,12 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
         name = v.pop("name", None)
         if not isinstance(name, str) or not name:
             raise ValueError(f'[[variants]] number {i + 1} needs a name = "..."')
-        variants.append(Variant(name, v))
+        vparams = v.pop("params", {})
+        if not isinstance(vparams, Mapping):
+            raise ValueError(f"[[variants]] {name!r}: params must be a table of key = value")
+        variants.append(
+            Variant(name, v, {k: np.asarray(x, dtype=float) for k, x in vparams.items()})
+        )
     if not variants:
         variants = [Variant("base", {})]
     params = {}

@@ -15,6 +15,7 @@ a new block's keys need no change here.
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import zlib
 from collections.abc import Mapping, Sequence
@@ -31,6 +32,9 @@ __all__ = [
     "TruncatedNormal",
     "LogUniform",
     "Choice",
+    "Misalignment",
+    "Integers",
+    "rotation_matrix",
     "DISTRIBUTIONS",
     "ParamKey",
     "parse_key",
@@ -60,6 +64,19 @@ class Distribution:
             Shape of the dispersed entry (``()`` for a scalar).
         """
         raise NotImplementedError
+
+    def apply_to(self, nominal: np.ndarray, draw: np.ndarray) -> np.ndarray:
+        """The parameter's value given its nominal value and a draw (the draw itself here;
+        a distribution of a perturbation, such as :class:`Misalignment`, acts on it).
+
+        Parameters
+        ----------
+        nominal : ndarray
+            The loop's value of the dispersed entry.
+        draw : ndarray
+            What :meth:`sample` returned.
+        """
+        return draw
 
     def args(self) -> dict:
         """The distribution's arguments (as in the TOML table)."""
@@ -254,9 +271,94 @@ class Choice(Distribution):
         return out
 
 
+@dataclass(frozen=True)
+class Integers(Distribution):
+    """Whole numbers uniform on [low, high) (e.g. a noise block's seed, one per run).
+
+    Parameters
+    ----------
+    low, high : int
+        Bounds, 0 <= low < high <= 2**53.
+    """
+
+    low: int
+    high: int
+    name = "integers"
+    fields = ("low", "high")
+
+    def __post_init__(self):
+        ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+                 for v in (self.low, self.high))  # fmt: skip
+        if not ok or not 0 <= self.low < self.high <= 2**53:
+            raise ValueError(
+                f"integers: low and high must be whole numbers with 0 <= low < high <= 2**53; "
+                f"got low={self.low!r}, high={self.high!r}"
+            )
+
+    def sample(self, rng, shape):
+        return rng.integers(self.low, self.high, size=shape).astype(float)
+
+
+@dataclass(frozen=True)
+class Misalignment(Distribution):
+    """Small random rotations of the columns of a 3 × m matrix: thruster misalignment.
+
+    Column j of the nominal matrix (thruster j's direction of action) is turned by the
+    rotation vector θⱼ ~ N(0, std² I₃) (Rodrigues' formula), so each column keeps its
+    length and turns by |θⱼ| (Maxwell-distributed, mean std·√(8/π)) about a random axis.
+
+    Parameters
+    ----------
+    std : float
+        Standard deviation of each component of the rotation vectors [rad], >= 0.
+    """
+
+    std: float
+    name = "misalignment"
+    fields = ("std",)
+
+    def __post_init__(self):
+        std = _arr(self.std, "std", self.name)
+        if std.ndim or std < 0:
+            raise ValueError(f"misalignment: std must be one angle >= 0 [rad]; got {self.std!r}")
+
+    def sample(self, rng, shape):
+        if len(shape) != 2 or shape[0] != 3:
+            raise ValueError(
+                f"misalignment turns the columns of a 3 x m matrix (a thruster matrix such as "
+                f"plant.J); the dispersed parameter has shape {shape}"
+            )
+        return float(self.std) * rng.standard_normal(shape)
+
+    def apply_to(self, nominal, draw):
+        nominal = np.asarray(nominal, dtype=float)
+        out = np.empty_like(nominal)
+        for j in range(nominal.shape[1]):
+            out[:, j] = rotation_matrix(draw[:, j]) @ nominal[:, j]
+        return out
+
+
+def rotation_matrix(theta: ArrayLike) -> np.ndarray:
+    """The rotation by the rotation vector ``theta`` (axis θ/|θ|, angle |θ|), Rodrigues' form.
+
+    Parameters
+    ----------
+    theta : array_like, shape (3,)
+        Rotation vector [rad].
+    """
+    theta = np.asarray(theta, dtype=float)
+    angle = float(np.linalg.norm(theta))
+    if angle == 0.0:
+        return np.eye(3)
+    k = theta / angle
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
 #: TOML name → distribution class.
 DISTRIBUTIONS: dict[str, type[Distribution]] = {
-    cls.name: cls for cls in (Uniform, Normal, TruncatedNormal, LogUniform, Choice)
+    cls.name: cls
+    for cls in (Uniform, Normal, TruncatedNormal, LogUniform, Choice, Integers, Misalignment)
 }
 
 _KEY = re.compile(r"^(?P<base>[A-Za-z_][\w.]*)(?:\[(?P<index>[\d\s,]+)\])?$")
@@ -477,7 +579,9 @@ class Dispersions:
         for name, (keys, dist) in self.random.items():
             value = dist.sample(run_stream(self.seed, run, name), self._shape(keys[0], base))
             for key in keys:
-                out[key.text] = np.asarray(value)
+                nominal = np.asarray(base[key.base], dtype=float)
+                nominal = nominal if key.index is None else nominal[key.index]
+                out[key.text] = np.asarray(dist.apply_to(nominal, value))
         for name, value in self.grid.cell(run).items():
             for key in self.grid.axes[name][0]:
                 out[key.text] = np.full(self._shape(key, base), value)

@@ -153,7 +153,7 @@ def _loop_and_base(campaign: Campaign, vi: int):
     hit = _LOOPS.get(key)
     if hit is None:
         loop = campaign.build_loop(campaign.variants[vi])
-        hit = _LOOPS[key] = (loop, campaign.base_params(loop))
+        hit = _LOOPS[key] = (loop, campaign.base_params(loop, campaign.variants[vi]))
     return hit
 
 
@@ -200,7 +200,8 @@ def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
 
 def _simulate(campaign, loop, base, vi, runs, draws, output_step, signals):
     """Simulate the runs of one chunk as a batch; the BatchResult(s) per run."""
-    fixed = {key.base: base[key.base] for key in map(parse_key, campaign.params)}
+    given = campaign.fixed_params(campaign.variants[vi])
+    fixed = {key.base: base[key.base] for key in map(parse_key, given)}
     full = [campaign.dispersions.apply(d, base) for d in draws]
     x0_fixed = fixed.pop(INITIAL_STATE, None)
     x0s = [f.pop(INITIAL_STATE, x0_fixed) for f in full]
@@ -505,7 +506,8 @@ def run_campaign(
     runs_dir.mkdir(exist_ok=True)
     check_table_schema(out, OUTCOME_COLUMNS)
     # A campaign is checked (loop buildable, keys valid) here, before any worker starts.
-    campaign.base_params(campaign.build_loop(campaign.variants[0]))
+    for v in campaign.variants:
+        campaign.base_params(campaign.build_loop(v), v)
     plan = chunk_plan(campaign, _done_runs(runs_dir))
     show = sys.stderr.isatty() if progress is None else bool(progress)
     total = sum(len(r) for _, r in plan)
@@ -622,7 +624,7 @@ def rerun(
         raise ValueError(f"unknown variant {variant!r}; the campaign's are {names}")
     vi = names.index(variant)
     loop = campaign.build_loop(campaign.variants[vi])
-    base = campaign.base_params(loop)
+    base = campaign.base_params(loop, campaign.variants[vi])
     draws = [campaign.dispersions.draw(int(r), base) for r in runs]
     sims = _simulate(campaign, loop, base, vi, list(runs), draws, output_step, signals)
     if len({id(res) for res, _ in sims}) == 1:

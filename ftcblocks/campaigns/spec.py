@@ -44,10 +44,19 @@ class Variant:
         Label in the run table (``variant`` column).
     kwargs : dict
         Keyword arguments added to the campaign's ``factory_kwargs``.
+    params : dict, optional
+        Fixed parameter values of this variant's runs (``'key'`` → value), over the
+        campaign's ``params`` (e.g. the exact-model design's ``model.inertia``, which only
+        that variant's loop has).
     """
 
     name: str
     kwargs: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for key in self.params:
+            parse_key(key)
 
 
 @dataclass(frozen=True)
@@ -300,21 +309,42 @@ class Campaign:
             )
         return loop
 
-    def base_params(self, loop: ct.InterconnectedSystem) -> dict[str, np.ndarray]:
-        """The loop's parameters with the campaign's fixed ``params`` written in, checked.
+    def fixed_params(self, variant: Variant | None = None) -> dict:
+        """The fixed parameter values of a variant's runs: the campaign's, then its own.
+
+        Parameters
+        ----------
+        variant : Variant, optional
+            The variant (the campaign's ``params`` alone if omitted).
+        """
+        return {**self.params, **({} if variant is None else variant.params)}
+
+    def base_params(
+        self, loop: ct.InterconnectedSystem, variant: Variant | None = None
+    ) -> dict[str, np.ndarray]:
+        """The loop's parameters with the fixed ``params`` written in, checked.
+
+        The loop's parameters include the keys its blocks read only when given
+        (:func:`~ftcblocks.overrides.loop_parameters`: ``model.J``, ``model.inertia``, ...),
+        so a design model can be held at its nominal while the truth is dispersed.
 
         Parameters
         ----------
         loop : InterconnectedSystem
             A loop built by :meth:`build_loop`.
+        variant : Variant, optional
+            Its variant (whose own ``params`` are written in too).
         """
-        base = {k: np.array(v, dtype=float) for k, v in loop.params.items()}
+        from ..overrides import loop_parameters
+
+        base = {k: np.array(v, dtype=float) for k, v in loop_parameters(loop).items()}
         # The initial state is dispersed as 'x0[i]' (state i of loop.state_labels).
         info = getattr(loop, "ftc", None)
         x0 = None if info is None else info.x0
         base[INITIAL_STATE] = np.array(np.zeros(loop.nstates) if x0 is None else x0, float)
         fixed = Dispersions(random={}, seed=0)
-        for text, value in self.params.items():
+        given = self.fixed_params(variant)
+        for text, value in given.items():
             key = parse_key(text)
             if key.base not in base:
                 raise ValueError(
@@ -328,7 +358,7 @@ class Campaign:
                 raise ValueError(
                     f"[params] {text!r} has shape {np.shape(value)}; expected {shape}"
                 ) from None
-        base.update(fixed.apply(self.params, base))
+        base.update(fixed.apply(given, base))
         self.dispersions.check(base)
         return base
 
@@ -340,7 +370,10 @@ class Campaign:
                 "name": self.name,
                 "factory": self.factory,
                 "factory_kwargs": self.factory_kwargs,
-                "variants": [{"name": v.name, **v.kwargs} for v in self.variants],
+                "variants": [
+                    {"name": v.name, **v.kwargs, **({"params": v.params} if v.params else {})}
+                    for v in self.variants
+                ],
                 "params": self.params,
                 "dispersions": {
                     k: {"keys": [key.text for key in keys], "dist": dist.name, **dist.args()}
