@@ -59,6 +59,7 @@ _NAMES: dict[str, str] = {
     "get_scenario": "ftcblocks.scenarios",
     "paper_scenario": "ftcblocks.scenarios",
     "scenario_variants": "ftcblocks.scenarios",
+    "flight_scenario": "ftcblocks.scenarios",
     "load_scenario": "ftcblocks.scenario_files",
     # linear tools (generic: they take any assembled loop)
     "trim_loop": "ftcblocks.linear",
