@@ -88,9 +88,7 @@ def _main(args: argparse.Namespace) -> int:
         line = f"  {name}: bound held in {sub['bound_held'].mean():.1%} of {len(sub)} runs"
         ctrl = sub[sub["controllable"]] if "controllable" in sub else sub.iloc[:0]
         if len(ctrl) and len(ctrl) < len(sub):
-            line += (
-                f"; {(ctrl['outcome'] == 'held').mean():.1%} of the {len(ctrl)} controllable"
-            )
+            line += f"; {(ctrl['outcome'] == 'held').mean():.1%} of the {len(ctrl)} controllable"
         print(line)
     n_err = int((table["status"] == "error").sum())
     if n_err:
