@@ -26,10 +26,41 @@ def rst_table(rows: list[list[str]]) -> str:
     return "\n".join([rule, fmt[0], rule, *fmt[1:], rule])
 
 
+def figure(table, held):
+    """P(held) and P(held | controllable) per variant with Wilson 95 % intervals, and the
+    peak commanded thrust per run (the delivered thrust is limited to 30)."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 3.8))
+    names = list(held.index)
+    x = np.arange(len(names))
+    for off, col, label in ((-0.18, "p_held", "P(held)"),
+                            (0.18, "p_held_controllable", "P(held | controllable)")):  # fmt: skip
+        p = held[col].to_numpy(float)
+        err = [p - held[col + "_lo"].to_numpy(float), held[col + "_hi"].to_numpy(float) - p]
+        a.bar(x + off, p, 0.36, yerr=err, capsize=3, label=label)
+    a.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
+    a.set_ylim(0, 1.05)
+    a.set_ylabel("probability (Wilson 95 %)")
+    a.legend(fontsize=8)
+    sim = table[table["outcome"] != "error"]
+    data = [sim.loc[sim["variant"] == v, "max_abs_u"].dropna().to_numpy() for v in names]
+    b.boxplot(data, whis=(5, 95), showfliers=False)
+    b.set_yscale("log")
+    b.axhline(30.0, color="k", ls="--", lw=0.8, label="thrust limit 30")
+    b.set_xticks(x + 1, names, rotation=45, ha="right", fontsize=8)
+    b.set_ylabel("peak commanded |u| (5-95 %)")
+    b.legend(fontsize=8)
+    fig.suptitle("Flight campaign: how often the bound holds, and the thrust the laws ask for")
+    return fig
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("folder")
     p.add_argument("--static", default=None, help="copy the figures to this folder")
+    p.add_argument("--figure", default=None, help="write the P(held) / peak-thrust figure here")
     args = p.parse_args(argv)
     table = read_runs(args.folder)
     held = held_probability(table).set_index("variant")
@@ -54,6 +85,9 @@ def main(argv=None) -> None:
             ]
         )
     print(rst_table(rows))
+    if args.figure:
+        figure(table, held).savefig(args.figure, dpi=120, bbox_inches="tight")
+        print("wrote", args.figure)
     if args.static:
         dest = Path(args.static)
         dest.mkdir(parents=True, exist_ok=True)
