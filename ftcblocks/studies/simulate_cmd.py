@@ -9,12 +9,15 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+import numpy as np
+
 from ..affine_model import MODELS
 from ..cli_options import positive_float
 from ..controllers import SATURATION_MODES
 from ..engines.api import DEPRECATED_ENGINES, ENGINES, simulate, trajectory_frame
 from ..errors import BoundViolationError
-from ..metrics import tracking_metrics
+from ..metrics import signal_block, tracking_metrics
+from ..outcomes import OUTCOME_DEFINITIONS, OUTCOMES, classify_outcome, controllability
 from ..overrides import loop_parameters, parse_overrides
 from ..paper import PAPER_OUTPUTS as LOOP_OUTPUTS
 from ..paper import PLANTS, paper_loop
@@ -70,7 +73,7 @@ def run(
     h: float = 1e-3,
     t_final: float | None = None,
     engine: str = "compiled",
-    plant: str = "paper",
+    plant: str | None = None,
     model: str = "paper",
     saturation: str = "none",
     robust: str | None = None,
@@ -98,8 +101,9 @@ def run(
         Horizon [s] (the scenario's if omitted).
     engine : {'compiled', 'interpreted', 'control'}
         Simulation engine.
-    plant : {'paper', 'rigid-body'}
-        Truth plant: the paper's model or the exact rigid body.
+    plant : {'paper', 'rigid-body'}, optional
+        Truth plant: the paper's model or the exact rigid body (default: the scenario's
+        ``truth``).
     model : {'paper', 'rigid-body'}
         Nominal model of the observer and the controller (see
         :func:`~ftcblocks.paper.paper_loop`).
@@ -152,6 +156,7 @@ def run(
         metrics["bound_held"]["definition"] += (
             f"; the run stopped when the error left the bound at t = {violation.time:.6g} s"
         )
+    metrics.update(_outcome_entries(loop, frame, violation, params, t_final or sc.t_final))
     metrics["run"] = {
         **loop.ftc.labels,
         "engine": engine,
@@ -169,6 +174,24 @@ def run(
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     return metrics
+
+
+def _outcome_entries(loop, frame, violation, params: dict, t_final: float) -> dict:
+    """metrics.json's ``outcome``, ``sigma_min`` and ``controllable`` (ftcblocks.outcomes)."""
+    e = signal_block(frame, "e")
+    lo, hi = signal_block(frame, "bound_lo"), signal_block(frame, "bound_hi")
+    values = {**loop_parameters(loop), **params}
+    step = loop.dt if loop.dt not in (0, None, True) else 1e-3
+    times = np.linspace(0.0, t_final, int(round(t_final / step)) + 1)
+    smin, ok = controllability(times, values)
+    return {
+        "outcome": {
+            "value": classify_outcome(e, lo, hi, violation),
+            "definition": "; ".join(f"{k}: {OUTCOME_DEFINITIONS[k]}" for k in OUTCOMES[:-1]),
+        },
+        "sigma_min": {"value": smin, "definition": OUTCOME_DEFINITIONS["sigma_min"]},
+        "controllable": {"value": ok, "definition": OUTCOME_DEFINITIONS["controllable"]},
+    }
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -198,6 +221,8 @@ def _main(args: argparse.Namespace) -> int:
         ", ".join(f"{v:.4g}" for v in metrics["rmse"]["value"]),
         "| bound held:",
         metrics["bound_held"]["value"],
+        "| outcome:",
+        metrics["outcome"]["value"],
     )
     if stopped:
         print("run stopped:", stopped["message"])
@@ -231,7 +256,9 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--t-final", type=positive_float, default=None, help="horizon [s] (default 20)")
     p.add_argument("--engine", default="compiled", choices=[*ENGINES, *DEPRECATED_ENGINES])
-    p.add_argument("--plant", default="paper", choices=list(PLANTS), help="truth plant")
+    p.add_argument(
+        "--plant", default=None, choices=list(PLANTS), help="truth plant (default: the scenario's)"
+    )
     p.add_argument(
         "--model",
         default="paper",
