@@ -1,0 +1,834 @@
+"""Fault diagnosis from the learning observer's estimate d̂: estimation, detection, isolation.
+
+The observer estimates the lumped disturbance d_l = J(Λ − I)u + JΔu + d (faults and the
+external disturbance together).  This block reads d̂, the thrust u the observer was told
+and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
+
+- **estimates** per-thruster effectiveness λ̂ = 1 + θ_λ by recursive least squares with
+  random-walk forgetting (the Kalman-filter form of RLS with forgetting),
+
+      y_k = d̂_k − G[J(u' − u)]_k = G[J diag(u')]_k θ_λ + c_k + noise,
+
+  where c is an offset (the disturbance d and any bias, seen through the observer) that
+  drifts as an integrated random walk (offset and slope), so a slowly varying d is tracked
+  by c and never by θ_λ; G is the observer's own error dynamics (the sampled learning
+  observer's d_l → d̂ map, run on the regressors: "filtered regressors"), so the lag and
+  the 8 % DC bias of d̂ do not leak into λ̂.  The covariance of each parameter is capped
+  (bounded-covariance regularisation): where u does not excite a thruster its variance
+  sits at the cap and the estimate stays put; ``lambda_std`` is the confidence measure;
+- **detects** a change with Page's one-sided CUSUM on the normalised innovation
+  z_k = εᵀS⁻¹ε/3 (ε the RLS innovation, S its predicted covariance):
+  g_k = max(0, g_{k−1} + z_k − ν), alarm at g_k > H (latched).  H is set from a target
+  false-alarm rate on fault-free runs (:func:`calibrate_threshold`);
+- **isolates** the thruster(s) by hypothesis tests over the 4 single and 6 double faults:
+  the parameter change Δθ since the CUSUM's change-point estimate (its last zero) is
+  fitted under each hypothesis S by (δλ_S, Δu_S) in the metric of the estimate's
+  covariance; the best double replaces the best single only if it lowers the statistic by
+  more than ``penalty`` (a nested likelihood-ratio test, χ²₂ quantile);
+- reports the **bias** Δû of the isolated thrusters as the offset's change since the
+  change point, resolved on their columns of J (divided by the observer's DC gain).
+
+Identifiability (see the docs page): a constant bias present from the start and a constant
+disturbance are the same signal (J has full row rank, so JΔu covers every d): a bias is
+seen only as a change.  Δu on all four thrusters is not identifiable (J's null space
+[1, 1, 1, 1]); on one, two or three thrusters it is (any three columns of J are
+independent).  λ is identifiable when u varies; the controller's u = J⁺v is orthogonal to
+[1, 1, 1, 1], which does not hide any single or double loss.
+
+Every output is computed from the block's state (no direct feedthrough), so the block can
+sit in the loop and drive the allocator (:func:`reconfiguring_allocator`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import stats as sps
+
+from ._validation import as_positive_scalar, step_count
+from .actuators import static_timebase
+from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
+from .observers import LearningObserverGains, learning_law_value
+from .plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
+from .signals import signal_names
+
+__all__ = [
+    "DiagnosisSettings",
+    "DIAGNOSIS_OUTPUTS",
+    "cusum_step",
+    "siegmund_arl",
+    "calibrate_threshold",
+    "garwood_upper",
+    "fault_diagnosis",
+    "reconfiguring_allocator",
+    "allocate_thrust",
+]
+
+#: Output signal bases of the diagnosis block, in order (m-vectors except the first three).
+DIAGNOSIS_OUTPUTS = (
+    "residual",
+    "cusum",
+    "alarm",
+    "isolated",
+    "lambda_hat",
+    "bias_hat",
+    "lambda_std",
+)
+
+# The nested test's default: a double fault is preferred to a single one only if it lowers
+# the statistic by more than the 99 % quantile of chi-square with 2 degrees of freedom (the
+# two extra parameters, its δλ and Δu).
+_PENALTY = float(sps.chi2.ppf(0.99, 2))
+
+
+class DiagnosisSettings:
+    """Tuning of :func:`fault_diagnosis` (each a block parameter ``diagnosis.<field>``).
+
+    Parameters
+    ----------
+    q_lambda : float
+        Random-walk intensity of θ_λ = λ − 1 [1/s]: the variance added per second.
+    tau_offset : float
+        Time constant τ of the offset tracker [s]: the offset's and its slope's random
+        walks have intensities r/τ² and r/τ⁴ per second (an integrated random walk whose
+        tracking bandwidth is about 1/τ whatever r is): d's variation slower than τ goes to
+        the offset, a fault's step is seen in the innovation for about τ.
+    r : float
+        Variance of the regression's noise per sample [(rad/s²)²] (d̂'s noise and what
+        the model leaves out).
+    p_lambda, p_offset, p_slope : float
+        Caps of the variances (bounded covariance); ``p_lambda`` is also the variance
+        θ_λ restarts from at an alarm (covariance resetting).
+    drift : float
+        CUSUM reference ν (subtracted from the normalised innovation, whose mean is 1
+        when the model and ``r`` are right).
+    threshold : float
+        CUSUM alarm threshold H (``inf``: never alarm, for calibration).
+    arm_time : float
+        The detector starts at this time [s] (the loop's start-up transient is left out).
+    isolation_delay : float
+        Time after the alarm at which the isolated set is decided [s].
+    penalty : float
+        Decrease of the isolation statistic a double fault must bring over a single one.
+    filter : bool
+        Pass the regressors through the observer's error dynamics (True in a loop; False
+        when d_l itself is fed in).
+    """
+
+    FIELDS = (
+        "q_lambda", "tau_offset", "r", "p_lambda", "p_offset", "p_slope",
+        "drift", "threshold", "arm_time", "isolation_delay", "penalty", "filter",
+    )  # fmt: skip
+
+    def __init__(
+        self,
+        *,
+        q_lambda: float = 1e-4,
+        tau_offset: float = 0.3,
+        r: float = 1e-2,
+        p_lambda: float = 1.0,
+        p_offset: float = 100.0,
+        p_slope: float = 100.0,
+        drift: float = 2.0,
+        threshold: float = 200.0,
+        arm_time: float = 1.5,
+        isolation_delay: float = 1.0,
+        penalty: float = _PENALTY,
+        filter: bool = True,
+    ):
+        values = dict(
+            q_lambda=q_lambda, tau_offset=tau_offset, r=r, p_lambda=p_lambda,
+            p_offset=p_offset, p_slope=p_slope, drift=drift, threshold=threshold,
+            arm_time=arm_time, isolation_delay=isolation_delay, penalty=penalty,
+            filter=float(bool(filter)),
+        )  # fmt: skip
+        for key, val in values.items():
+            _CHECKS[key](val, key)
+            setattr(self, key, float(val))
+
+    def params(self, prefix: str) -> dict:
+        """Parameter dict, keys ``prefix + '.' + field``.
+
+        Parameters
+        ----------
+        prefix : str
+            The block's name.
+        """
+        return {f"{prefix}.{k}": getattr(self, k) for k in self.FIELDS}
+
+
+def _nonneg(value, key):
+    v = float(np.asarray(value, float).reshape(-1)[0]) if np.size(value) == 1 else np.nan
+    if not (v >= 0):
+        raise ValueError(f"{key} must be a number >= 0; got {value!r}")
+    return v
+
+
+def _pos(value, key):
+    v = _nonneg(value, key)
+    if not (v > 0 and math.isfinite(v)):
+        raise ValueError(f"{key} must be a finite number > 0; got {value!r}")
+    return v
+
+
+def _finite_nonneg(value, key):
+    v = _nonneg(value, key)
+    if not math.isfinite(v):
+        raise ValueError(f"{key} must be finite and >= 0; got {value!r}")
+    return v
+
+
+def _flag(value, key):
+    v = np.asarray(value, float)
+    if v.size != 1 or float(v.reshape(-1)[0]) not in (0.0, 1.0):
+        raise ValueError(f"{key} must be 0 or 1 (False/True); got {value!r}")
+    return float(v.reshape(-1)[0])
+
+
+def _threshold(value, key):
+    v = _nonneg(value, key)
+    if v <= 0:
+        raise ValueError(f"{key} must be > 0 (inf: never alarm); got {value!r}")
+    return v
+
+
+_CHECKS = dict(
+    q_lambda=_finite_nonneg, tau_offset=_pos, r=_pos,
+    p_lambda=_pos, p_offset=_pos, p_slope=_pos, drift=_finite_nonneg, threshold=_threshold,
+    arm_time=_finite_nonneg, isolation_delay=_finite_nonneg, penalty=_finite_nonneg,
+    filter=_flag,
+)  # fmt: skip
+
+
+# --- the equations, once (compiled) ----------------------------------------------------------
+
+
+@inline_kernel
+def cusum_step(g, x, drift):
+    """Page's one-sided CUSUM: max(0, g + x − ν).
+
+    Parameters
+    ----------
+    g : float
+        Statistic after the previous sample.
+    x : float
+        New observation.
+    drift : float
+        Reference value ν.
+    """
+    return max(0.0, g + x - drift)
+
+
+def siegmund_arl(mean: float, drift: float, threshold: float) -> float:
+    """Siegmund's approximation of a one-sided CUSUM's average run length.
+
+    For i.i.d. N(μ, 1) observations, g_k = max(0, g_{k−1} + x_k − ν), alarm at g_k > H:
+    ARL ≈ (e^{−2Δb} + 2Δb − 1)/(2Δ²) with Δ = μ − ν and b = H + 1.166 (b² when Δ = 0)
+    (Siegmund 1985; Basseville & Nikiforov 1993, §5.2).
+
+    Parameters
+    ----------
+    mean : float
+        Mean μ of the observations (variance 1).
+    drift : float
+        Reference ν.
+    threshold : float
+        Threshold H > 0.
+    """
+    delta = float(mean) - float(drift)
+    b = float(threshold) + 1.166
+    if abs(delta) < 1e-12:
+        return b * b
+    return (math.exp(-2 * delta * b) + 2 * delta * b - 1) / (2 * delta * delta)
+
+
+def garwood_upper(k: int, exposure: float, *, confidence: float = 0.95) -> float:
+    """One-sided upper confidence bound of a Poisson rate from k events in ``exposure``.
+
+    Garwood's exact bound χ²_{2(k+1)}(confidence)/2 / exposure (Garwood 1936).
+
+    Parameters
+    ----------
+    k : int
+        Events counted (>= 0).
+    exposure : float
+        Exposure (e.g. hours of flight), > 0.
+    confidence : float, optional
+        One-sided level in (0, 1).
+    """
+    if int(k) != k or k < 0:
+        raise ValueError(f"k must be a whole number >= 0; got {k!r}")
+    if not exposure > 0:
+        raise ValueError(f"exposure must be > 0; got {exposure!r}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must lie in (0, 1); got {confidence!r}")
+    return float(sps.chi2.ppf(confidence, 2 * (int(k) + 1)) / 2 / exposure)
+
+
+def calibrate_threshold(
+    peaks: ArrayLike, duration: float, rate: float, *, tail_quantile: float = 0.5
+) -> dict:
+    """The CUSUM threshold H giving a target false-alarm rate, from fault-free runs.
+
+    Each fault-free run (threshold ``inf``) gives its largest statistic over the armed
+    time.  Above the ``tail_quantile`` of those peaks, a CUSUM's exceedance is
+    exponential (the run length grows as e^{θH}); the exceedances' maximum-likelihood
+    θ̂ = 1/mean(peak − u₀) gives P(peak > H) = p₀ e^{−θ̂(H − u₀)} (peaks over threshold,
+    Davison & Smith 1990), and H solves P(peak > H)/duration = rate.
+
+    Parameters
+    ----------
+    peaks : array_like
+        Peak statistic per run.
+    duration : float
+        Armed duration of one run [h].
+    rate : float
+        Target false alarms per hour.
+    tail_quantile : float, optional
+        Quantile u₀ of the peaks above which the tail is fitted.
+
+    Returns
+    -------
+    dict
+        ``threshold``, ``u0``, ``theta``, ``p0``, ``n_runs``, ``max_peak``.
+    """
+    peaks = np.asarray(peaks, dtype=float)
+    if peaks.ndim != 1 or peaks.size < 20 or not np.all(np.isfinite(peaks)):
+        raise ValueError("peaks must be >= 20 finite values (one per fault-free run)")
+    if not (duration > 0 and rate > 0):
+        raise ValueError(f"duration and rate must be > 0; got {duration!r}, {rate!r}")
+    u0 = float(np.quantile(peaks, tail_quantile))
+    exc = peaks[peaks > u0] - u0
+    if exc.size < 5:
+        raise ValueError("too few peaks above the tail quantile to fit the tail")
+    theta = 1.0 / float(exc.mean())
+    p0 = exc.size / peaks.size
+    h = u0 + math.log(p0 / (rate * duration)) / theta
+    return {"threshold": max(h, u0), "u0": u0, "theta": theta, "p0": p0,
+            "n_runs": int(peaks.size), "max_peak": float(peaks.max())}  # fmt: skip
+
+
+# Parameter vector: the settings (13, FIELDS order), observer gains q, l1, l2, l3 (3 each),
+# then the constants h, N, m, applied (whether u' is an input), then the nominal J (3m).
+_S = {k: i for i, k in enumerate(DiagnosisSettings.FIELDS)}
+_NS = len(DiagnosisSettings.FIELDS)
+_G0 = _NS  # observer gains
+_C0 = _NS + 12  # constants
+_J0 = _C0 + 4
+_Q_LAM, _TAU, _R = _S["q_lambda"], _S["tau_offset"], _S["r"]
+_P_LAM, _P_OFF, _P_SLO = _S["p_lambda"], _S["p_offset"], _S["p_slope"]
+_FILT = _S["filter"]
+_DRIFT, _THR, _ARM, _ISO_DELAY, _PEN = (
+    _S["drift"], _S["threshold"], _S["arm_time"], _S["isolation_delay"], _S["penalty"]
+)  # fmt: skip
+
+
+@inline_kernel
+def _filter_value(x, base, ring, n_delay, i, p):
+    """The observer copy's output (its d̂) for one filter from its state at ``base``."""
+    e = x[base]
+    dh_old = x[base + 1 + ring]
+    e_old = x[base + 1 + n_delay + ring]
+    return learning_law_value(dh_old, e, e_old, p[_G0 + 3 + i], p[_G0 + 6 + i], p[_G0 + 9 + i])
+
+
+@inline_kernel
+def _dc_gain(p, i):
+    if p[_FILT] == 0.0:
+        return 1.0
+    q, l1, l2, l3 = p[_G0 + i], p[_G0 + 3 + i], p[_G0 + 6 + i], p[_G0 + 9 + i]
+    return 1.0 / (1.0 + q * (1.0 - l1) / (l2 + l3))
+
+
+@inline_kernel
+def _layout(m, n_delay, applied):
+    """Offsets of the state: counter, regressor filters, θ, P − diag(caps), θ_ref, the
+    window's sums (A, b, rr), the step filters, then the scalars, isolated (m), Δû (m)."""
+    nfilt = 3 * m * (2 if applied else 1)
+    stride = 1 + 2 * n_delay
+    th = 1 + nfilt * stride
+    npar = m + 6
+    P = th + npar
+    ref = P + npar * npar
+    win = ref + npar
+    nb = 2 * m
+    stepf = win + nb * nb + nb + 1
+    sc = stepf + 3 * stride
+    return nfilt, stride, th, npar, P, ref, win, stepf, sc
+
+
+# Scalar slots: g, alarm, t_alarm, decided, residual, window start; isolated (m), Δû (m).
+_G, _ALARM, _TALARM, _DECIDED, _RES, _T0, _ISO = 0, 1, 2, 3, 4, 5, 6
+
+
+def _nstates(m: int, n_delay: int, applied: bool) -> int:
+    nfilt = 3 * m * (2 if applied else 1)
+    stride = 1 + 2 * n_delay
+    npar, nb = m + 6, 2 * m
+    return (1 + nfilt * stride + npar + npar * npar + npar + nb * nb + nb + 1 + 3 * stride
+            + 6 + 2 * m)  # fmt: skip
+
+
+@inline_kernel
+def _solve_small(A, b, n):
+    """Solve A x = b in place (Gaussian elimination with partial pivoting, n × n in the
+    leading block of A); returns False when A is singular to working precision."""
+    scale = 0.0
+    for r in range(n):
+        for c in range(n):
+            scale = max(scale, abs(A[r, c]))
+    for c in range(n):
+        piv = c
+        best = abs(A[c, c])
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > best:
+                best, piv = abs(A[r, c]), r
+        if best <= 1e-13 * scale or best == 0.0:
+            return False
+        if piv != c:
+            for k in range(n):
+                A[c, k], A[piv, k] = A[piv, k], A[c, k]
+            b[c], b[piv] = b[piv], b[c]
+        for r in range(c + 1, n):
+            f = A[r, c] / A[c, c]
+            for k in range(c, n):
+                A[r, k] -= f * A[c, k]
+            b[r] -= f * b[c]
+    for c in range(n - 1, -1, -1):
+        acc = b[c]
+        for k in range(c + 1, n):
+            acc -= A[c, k] * b[k]
+        b[c] = acc / A[c, c]
+    return True
+
+
+@inline_kernel
+def _hypothesis_rss(x, win, m, cols, nc, beta):
+    """Residual sum of squares of the window's change fitted by the thrusters cols[:nc]
+    (each with its δλ and Δu); beta gets (δλ_j, Δu_j) pairs.  inf if not identifiable."""
+    nb = 2 * m
+    k = 2 * nc
+    A = np.empty((k, k))
+    rhs = np.empty(k)
+    idx = np.empty(k, np.int64)
+    for a in range(nc):
+        idx[2 * a] = cols[a]
+        idx[2 * a + 1] = m + cols[a]
+    for a in range(k):
+        rhs[a] = x[win + nb * nb + idx[a]]
+        for c in range(k):
+            A[a, c] = x[win + idx[a] * nb + idx[c]]
+    for a in range(k):
+        beta[a] = rhs[a]
+    if not _solve_small(A, beta, k):
+        return np.inf
+    fit = 0.0
+    for a in range(k):
+        fit += beta[a] * rhs[a]
+    return x[win + nb * nb + nb] - fit
+
+
+@inline_kernel
+def _isolate(x, m, win, r, penalty, iso, bias):
+    """The single or double fault that best explains the window's change: 0/1 flags, Δû."""
+    cols = np.empty(2, np.int64)
+    beta = np.empty(4)
+    best1, j1, b1 = np.inf, -1, 0.0
+    for j in range(m):
+        cols[0] = j
+        s = _hypothesis_rss(x, win, m, cols, 1, beta)
+        if s < best1:
+            best1, j1, b1 = s, j, beta[1]
+    best2, a2, b2, ba, bb = np.inf, -1, -1, 0.0, 0.0
+    for a in range(m):
+        for b in range(a + 1, m):
+            cols[0], cols[1] = a, b
+            s = _hypothesis_rss(x, win, m, cols, 2, beta)
+            if s < best2:
+                best2, a2, b2, ba, bb = s, a, b, beta[1], beta[3]
+    for j in range(m):
+        iso[j] = 0.0
+        bias[j] = 0.0
+    if a2 >= 0 and (best1 - best2) / r > penalty:
+        iso[a2], iso[b2] = 1.0, 1.0
+        bias[a2], bias[b2] = ba, bb
+    elif j1 >= 0:
+        iso[j1] = 1.0
+        bias[j1] = b1
+
+
+@kernel
+def diagnosis_output(t, x, u, p, y, info):
+    """Diagnosis kernel: y = (residual, cusum, alarm, isolated, λ̂, Δû, std λ̂), from x only."""
+    n_delay, m, applied = int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
+    nfilt, stride, th, npar, P0, ref, win, stepf, sc = _layout(m, n_delay, applied)
+    y[0] = x[sc + _RES]
+    y[1] = x[sc + _G]
+    y[2] = x[sc + _ALARM]
+    for j in range(m):
+        y[3 + j] = x[sc + _ISO + j]
+        y[3 + m + j] = 1.0 + x[th + j]
+        y[3 + 2 * m + j] = x[sc + _ISO + m + j]
+        y[3 + 3 * m + j] = math.sqrt(max(x[P0 + j * npar + j] + p[_P_LAM], 0.0))
+    return OK
+
+
+@inline_kernel
+def _filter_step(x, xn, base, ring, n_delay, i, p, w, h, filt):
+    """One step of an observer copy fed with w: its output now (w itself if not filt)."""
+    if not filt:
+        return w
+    val = _filter_value(x, base, ring, n_delay, i, p)
+    e = x[base]
+    xn[base] = e + h * (w - val - p[_G0 + i] * e)
+    xn[base + 1 + ring] = val
+    xn[base + 1 + n_delay + ring] = e
+    return val
+
+
+@kernel
+def diagnosis_update(t, x, u, p, xn, info):
+    """Diagnosis kernel: filtered regressors, RLS (Kalman form), CUSUM, isolation."""
+    h, n_delay, m, applied = p[_C0], int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
+    nfilt, stride, th, npar, P0, ref, win, stepf, sc = _layout(m, n_delay, applied)
+    J = p[_J0 : _J0 + 3 * m].reshape(3, m)
+    filt = p[_FILT] != 0.0
+    k = int(x[0])
+    ring = k % n_delay
+    for a in range(xn.size):
+        xn[a] = x[a]
+    xn[0] = k + 1.0
+    # Regressors: each (signal, axis, thruster) through a copy of the observer's error
+    # dynamics, so that they see the lag and DC gain d_l sees on its way to d̂.
+    phi = np.zeros((3, npar))
+    yv = np.empty(3)
+    for i in range(3):
+        yv[i] = u[i]
+        phi[i, m + i] = 1.0
+    nsig = 2 if applied else 1
+    for s in range(nsig):
+        for i in range(3):
+            for j in range(m):
+                ua = u[3 + m + j] if applied else u[3 + j]
+                w = ua if s == 0 else ua - u[3 + j]
+                base = 1 + ((s * 3 + i) * m + j) * stride
+                val = _filter_step(x, xn, base, ring, n_delay, i, p, w, h, filt)
+                if s == 0:
+                    phi[i, j] = J[i, j] * val
+                else:
+                    yv[i] -= J[i, j] * val
+    # Predict: the offset integrates its slope; random-walk variances added, then capped.
+    # The state holds P − diag(caps), so that a zero initial state starts P at its caps.
+    cap = np.empty(npar)
+    for a in range(npar):
+        cap[a] = p[_P_LAM] if a < m else (p[_P_OFF] if a < m + 3 else p[_P_SLO])
+    theta = np.empty(npar)
+    P = np.empty((npar, npar))
+    for a in range(npar):
+        theta[a] = x[th + a]
+        for b in range(npar):
+            P[a, b] = x[P0 + a * npar + b]
+        P[a, a] += cap[a]
+    for i in range(3):
+        theta[m + i] += h * theta[m + 3 + i]
+        for b in range(npar):
+            P[m + i, b] += h * P[m + 3 + i, b]
+        for a in range(npar):
+            P[a, m + i] += h * P[a, m + 3 + i]
+    q_off = p[_R] / p[_TAU] ** 2
+    q_slo = q_off / p[_TAU] ** 2
+    for a in range(npar):
+        P[a, a] += h * (p[_Q_LAM] if a < m else (q_off if a < m + 3 else q_slo))
+    for a in range(npar):
+        if P[a, a] > cap[a]:
+            f = math.sqrt(cap[a] / P[a, a])
+            for b in range(npar):
+                P[a, b] *= f
+                P[b, a] *= f
+    # Change window (since the CUSUM's last zero): the data minus the pre-change model's
+    # prediction, against each thruster's δλ and bias regressors (the bias through the
+    # observer copy's step response, restarted at the window's start).
+    nb = 2 * m
+    sfac = np.empty(3)
+    for i in range(3):
+        sfac[i] = _filter_step(x, xn, stepf + i * stride, ring, n_delay, i, p, 1.0, h, filt)
+    g = x[sc + _G]
+    alarm = x[sc + _ALARM] != 0.0
+    decided = x[sc + _DECIDED] != 0.0
+    if not decided:
+        psi = np.empty((3, nb))
+        res = np.empty(3)
+        for i in range(3):
+            pred = x[ref + m + i] + x[ref + m + 3 + i] * (t - x[sc + _T0])
+            for j in range(m):
+                pred += phi[i, j] * x[ref + j]
+                psi[i, j] = phi[i, j]
+                psi[i, m + j] = J[i, j] * sfac[i]
+            res[i] = yv[i] - pred
+        for a in range(nb):
+            acc = 0.0
+            for i in range(3):
+                acc += psi[i, a] * res[i]
+            xn[win + nb * nb + a] += acc
+            for c in range(nb):
+                acc = 0.0
+                for i in range(3):
+                    acc += psi[i, a] * psi[i, c]
+                xn[win + a * nb + c] += acc
+        xn[win + nb * nb + nb] += res[0] ** 2 + res[1] ** 2 + res[2] ** 2
+    # Update.
+    PhT = P @ phi.T
+    S = phi @ PhT
+    for i in range(3):
+        S[i, i] += p[_R]
+    Si = np.linalg.inv(S)
+    eps = yv - phi @ theta
+    z = (eps @ (Si @ eps)) / 3.0
+    K = PhT @ Si
+    theta += K @ eps
+    P -= K @ PhT.T
+    for a in range(npar):
+        for b in range(a + 1, npar):
+            v = 0.5 * (P[a, b] + P[b, a])
+            P[a, b] = v
+            P[b, a] = v
+    # Detection (Page's CUSUM, latched).
+    restart = False
+    if not alarm:
+        g = 0.0 if t < p[_ARM] else cusum_step(g, z, p[_DRIFT])
+        if g == 0.0:
+            restart = True
+        elif g > p[_THR]:
+            alarm = True
+            xn[sc + _ALARM] = 1.0
+            xn[sc + _TALARM] = t
+            # Covariance resetting: θ_λ may move again.
+            for a in range(m):
+                for b in range(npar):
+                    P[a, b] = 0.0
+                    P[b, a] = 0.0
+                P[a, a] = p[_P_LAM]
+    xn[sc + _G] = g
+    xn[sc + _RES] = z
+    for a in range(npar):
+        xn[th + a] = theta[a]
+        if restart:
+            xn[ref + a] = theta[a]
+        for b in range(npar):
+            xn[P0 + a * npar + b] = P[a, b] - (cap[a] if a == b else 0.0)
+    if restart:
+        for a in range(win, sc):
+            xn[a] = 0.0
+        xn[sc + _T0] = t  # the window's start
+    if alarm and not decided and t >= xn[sc + _TALARM] + p[_ISO_DELAY]:
+        iso = np.empty(m)
+        bias = np.empty(m)
+        _isolate(xn, m, win, p[_R], p[_PEN], iso, bias)
+        for j in range(m):
+            xn[sc + _ISO + j] = iso[j]
+            xn[sc + _ISO + m + j] = bias[j]
+        xn[sc + _DECIDED] = 1.0
+    return OK
+
+
+def fault_diagnosis(
+    settings: DiagnosisSettings | None = None,
+    *,
+    observer_gains: LearningObserverGains | None = None,
+    J: ArrayLike | None = None,
+    h: float = 1e-3,
+    applied: bool = False,
+    applied_signal: str = "u_alloc",
+    name: str = "diagnosis",
+) -> ct.NonlinearIOSystem:
+    """The fault diagnosis block (sampled): λ̂, Δû, residual, CUSUM alarm, isolated set.
+
+    Parameters
+    ----------
+    settings : DiagnosisSettings, optional
+        Tuning (defaults if omitted); parameters ``name + '.' + field``.
+    observer_gains : LearningObserverGains, optional
+        Gains of the observer whose d̂ is read, for the block used alone (in a loop the
+        observer's ``observer.q``, ``.l1``, ``.l2``, ``.l3`` are read); the paper's ILO if
+        omitted.
+    J : array_like, shape (3, m), optional
+        Nominal thruster matrix for the block used alone (in a loop ``model.J``, falling
+        back to ``plant.J``).
+    h : float, optional
+        Sample time [s]; the observer's Tᵢ must be a whole multiple of it.
+    applied : bool, optional
+        Also read the thrust actually sent to the thrusters, ``applied_signal`` (a
+        reconfigured loop, where the observer reads the controller's ``u``).
+    applied_signal : str, optional
+        Base name of that signal.
+    name : str, optional
+        Block name.
+
+    Returns
+    -------
+    KernelBlock
+        Inputs ``dhat[0..2]``, ``u[0..m-1]`` (and ``applied_signal[0..m-1]``); outputs
+        :data:`DIAGNOSIS_OUTPUTS` (``residual``, ``cusum``, ``alarm`` scalars; ``isolated``,
+        ``lambda_hat``, ``bias_hat``, ``lambda_std`` m-vectors), all from the state.
+        Its state starts at zero (λ̂ = 1, every variance at its cap).
+    """
+    settings = DiagnosisSettings() if settings is None else settings
+    gains = LearningObserverGains() if observer_gains is None else observer_gains
+    J = validate_thruster_matrix(DEFAULT_THRUSTER_MATRIX if J is None else J)
+    m = J.shape[1]
+    h = as_positive_scalar(h, "h")
+    N = step_count(gains.delay, h, "the observer's learning interval T_i")
+    entries = [Param(f"{name}.{k}", (), check=_CHECKS[k]) for k in DiagnosisSettings.FIELDS]
+    entries += [
+        Param("observer.q", (3,), default=gains.q),
+        Param("observer.l1", (3,), default=gains.l1),
+        Param("observer.l2", (3,), default=gains.l2),
+        Param("observer.l3", (3,), default=gains.l3),
+        Param("h", (), constant=h),
+        Param("delay_steps", (), constant=float(N)),
+        Param("thrusters", (), constant=float(m)),
+        Param("applied", (), constant=float(bool(applied))),
+        Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=J),
+    ]
+    ny = 3 + 4 * m
+    nu = 3 + m * (2 if applied else 1)
+    nx = _nstates(m, N, applied)
+    kern = Kernel(name, nx, nu, ny, ParamLayout(entries), diagnosis_output,
+                  update=diagnosis_update, feedthrough=np.zeros((ny, nu), bool))  # fmt: skip
+    inputs = signal_names("dhat", 3) + signal_names("u", m)
+    if applied:
+        inputs += signal_names(applied_signal, m)
+    outputs = ["residual", "cusum", "alarm"]
+    for base in DIAGNOSIS_OUTPUTS[3:]:
+        outputs += signal_names(base, m)
+    return kernel_system(kern, inputs=inputs, outputs=outputs, params=settings.params(name),
+                         dt=h)  # fmt: skip
+
+
+def _check_J(value, key):
+    return validate_thruster_matrix(value, name=key)
+
+
+# --- reconfiguration --------------------------------------------------------------------------
+
+
+@inline_kernel
+def _allocate(J, v, lam, bias, out, m):
+    """u' = D Bᵀ(B D Bᵀ)⁻¹(v − JΔû), B = J Λ̃, D = Λ̃²: J Λ̃ u' = v − JΔû."""
+    M = np.zeros((3, 3))
+    r = np.empty(3)
+    for i in range(3):
+        acc = v[i]
+        for j in range(m):
+            acc -= J[i, j] * bias[j]
+        r[i] = acc
+        for c in range(3):
+            s = 0.0
+            for j in range(m):
+                s += J[i, j] * lam[j] ** 4 * J[c, j]
+            M[i, c] = s
+    tr = M[0, 0] + M[1, 1] + M[2, 2]
+    for i in range(3):
+        M[i, i] += 1e-9 * tr  # two lost thrusters leave rank 2: least-squares allocation
+    _solve_small(M, r, 3)
+    for j in range(m):
+        s = 0.0
+        for i in range(3):
+            s += J[i, j] * r[i]
+        out[j] = lam[j] ** 3 * s
+
+
+@kernel
+def allocator_output(t, x, u, p, y, info):
+    """Allocator kernel: u' from u = (u, λ̂, Δû, isolated, alarm) (see :func:`allocate_thrust`)."""
+    m = (u.size - 1) // 4
+    J = p[0 : 3 * m].reshape(3, m)
+    if u[4 * m] == 0.0:
+        for j in range(m):
+            y[j] = u[j]
+        return OK
+    lam = np.empty(m)
+    bias = np.empty(m)
+    for j in range(m):
+        iso = u[3 * m + j] != 0.0
+        lam[j] = min(max(u[m + j], 0.0), 1.0) if iso else 1.0
+        bias[j] = u[2 * m + j] if iso else 0.0
+    v = np.zeros(3)
+    for i in range(3):
+        for j in range(m):
+            v[i] += J[i, j] * u[j]
+    _allocate(J, v, lam, bias, y, m)
+    return OK
+
+
+def allocate_thrust(J: ArrayLike, u: ArrayLike, effectiveness: ArrayLike,
+                    bias: ArrayLike | None = None) -> np.ndarray:  # fmt: skip
+    """The reconfigured thrust for one command (numpy wrapper of the allocator's kernel).
+
+    u' minimises Σ u'ⱼ²/λ̃ⱼ² subject to J Λ̃ u' = J u − J Δû: the virtual command v = J u
+    of the controller is delivered by the estimated thrusters, the weights moving thrust
+    away from the degraded ones (a lost one, λ̃ = 0, gets none).
+
+    Parameters
+    ----------
+    J : array_like, shape (3, m)
+        Nominal thruster matrix.
+    u : array_like, shape (m,)
+        The controller's command.
+    effectiveness : array_like, shape (m,)
+        λ̃ (clipped to [0, 1]).
+    bias : array_like, shape (m,), optional
+        Δû to compensate (zero if omitted).
+    """
+    J = validate_thruster_matrix(J)
+    m = J.shape[1]
+    u = np.asarray(u, float).reshape(m)
+    lam = np.clip(np.asarray(effectiveness, float).reshape(m), 0.0, 1.0)
+    bias = np.zeros(m) if bias is None else np.asarray(bias, float).reshape(m)
+    out = np.empty(m)
+    _allocate(np.ascontiguousarray(J), J @ u, lam, bias, out, m)
+    return out
+
+
+def reconfiguring_allocator(
+    *,
+    J: ArrayLike | None = None,
+    signal: str = "u",
+    output: str = "u_alloc",
+    name: str = "allocator",
+) -> ct.NonlinearIOSystem:
+    """Active reconfiguration: allocate the controller's command through J Λ̂ on an alarm.
+
+    The controller's u = J⁺v gives back its virtual command v = J u (J J⁺ = I).  While the
+    diagnosis's ``alarm`` is off, u' = u; once on, u' = :func:`allocate_thrust` with λ̂ and
+    Δû of the isolated thrusters (the others taken healthy).
+
+    Parameters
+    ----------
+    J : array_like, shape (3, m), optional
+        Nominal thruster matrix for the block used alone (in a loop ``model.J``, falling
+        back to ``plant.J``).
+    signal, output : str, optional
+        Base names of the command read and of the thrust written.
+    name : str, optional
+        Block name.
+
+    Returns
+    -------
+    KernelBlock
+        Static; inputs ``signal[0..m-1]``, ``lambda_hat``, ``bias_hat``, ``isolated``
+        (m each), ``alarm``; outputs ``output[0..m-1]``.
+    """
+    J = validate_thruster_matrix(DEFAULT_THRUSTER_MATRIX if J is None else J)
+    m = J.shape[1]
+    layout = ParamLayout(
+        [Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=J)]
+    )
+    kern = Kernel(name, 0, 4 * m + 1, m, layout, allocator_output)
+    inputs = (signal_names(signal, m) + signal_names("lambda_hat", m)
+              + signal_names("bias_hat", m) + signal_names("isolated", m) + ["alarm"])  # fmt: skip
+    sys = kernel_system(kern, inputs=inputs, outputs=signal_names(output, m))
+    return static_timebase(sys)
