@@ -26,7 +26,7 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
   covariance; the best double replaces the best single only if it lowers the statistic by
   more than ``penalty`` (a nested likelihood-ratio test, χ²₂ quantile);
 - reports the **bias** Δû of the isolated thrusters as the offset's change since the
-  change point, resolved on their columns of J (divided by the observer's DC gain).
+  change point, resolved on their columns of J.
 
 Identifiability (see the docs page): a constant bias present from the start and a constant
 disturbance are the same signal (J has full row rank, so JΔu covers every d): a bias is
@@ -336,14 +336,6 @@ def _filter_value(x, base, ring, n_delay, i, p):
 
 
 @inline_kernel
-def _dc_gain(p, i):
-    if p[_FILT] == 0.0:
-        return 1.0
-    q, l1, l2, l3 = p[_G0 + i], p[_G0 + 3 + i], p[_G0 + 6 + i], p[_G0 + 9 + i]
-    return 1.0 / (1.0 + q * (1.0 - l1) / (l2 + l3))
-
-
-@inline_kernel
 def _layout(m, n_delay, applied):
     """Offsets of the state: counter, regressor filters, θ, P − diag(caps), θ_ref, the
     window's sums (A, b, rr), the step filters, then the scalars, isolated (m), Δû (m)."""
@@ -356,8 +348,9 @@ def _layout(m, n_delay, applied):
     win = ref + npar
     nb = 2 * m
     stepf = win + nb * nb + nb + 1
-    sc = stepf + 3 * stride
-    return nfilt, stride, th, npar, P, ref, win, stepf, sc
+    step0 = stepf + 3 * stride
+    sc = step0 + 3 * stride
+    return nfilt, stride, th, npar, P, ref, win, stepf, step0, sc
 
 
 # Scalar slots: g, alarm, t_alarm, decided, residual, window start; isolated (m), Δû (m).
@@ -368,7 +361,7 @@ def _nstates(m: int, n_delay: int, applied: bool) -> int:
     nfilt = 3 * m * (2 if applied else 1)
     stride = 1 + 2 * n_delay
     npar, nb = m + 6, 2 * m
-    return (1 + nfilt * stride + npar + npar * npar + npar + nb * nb + nb + 1 + 3 * stride
+    return (1 + nfilt * stride + npar + npar * npar + npar + nb * nb + nb + 1 + 6 * stride
             + 6 + 2 * m)  # fmt: skip
 
 
@@ -464,7 +457,7 @@ def _isolate(x, m, win, r, penalty, iso, bias):
 def diagnosis_output(t, x, u, p, y, info):
     """Diagnosis kernel: y = (residual, cusum, alarm, isolated, λ̂, Δû, std λ̂), from x only."""
     n_delay, m, applied = int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
-    nfilt, stride, th, npar, P0, ref, win, stepf, sc = _layout(m, n_delay, applied)
+    nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
     y[0] = x[sc + _RES]
     y[1] = x[sc + _G]
     y[2] = x[sc + _ALARM]
@@ -493,7 +486,7 @@ def _filter_step(x, xn, base, ring, n_delay, i, p, w, h, filt):
 def diagnosis_update(t, x, u, p, xn, info):
     """Diagnosis kernel: filtered regressors, RLS (Kalman form), CUSUM, isolation."""
     h, n_delay, m, applied = p[_C0], int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
-    nfilt, stride, th, npar, P0, ref, win, stepf, sc = _layout(m, n_delay, applied)
+    nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
     J = p[_J0 : _J0 + 3 * m].reshape(3, m)
     filt = p[_FILT] != 0.0
     k = int(x[0])
@@ -503,11 +496,14 @@ def diagnosis_update(t, x, u, p, xn, info):
     xn[0] = k + 1.0
     # Regressors: each (signal, axis, thruster) through a copy of the observer's error
     # dynamics, so that they see the lag and DC gain d_l sees on its way to d̂.
+    # The offset c is in d_l's units (c = d + JΔu): its regressor is the observer copy's
+    # response to a unit step at t = 0 (d̂ starts from zero while d_l does not).
     phi = np.zeros((3, npar))
     yv = np.empty(3)
     for i in range(3):
         yv[i] = u[i]
-        phi[i, m + i] = 1.0
+        phi[i, m + i] = _filter_step(x, xn, step0 + i * stride, ring, n_delay, i, p, 1.0, h,
+                                     filt)  # fmt: skip
     nsig = 2 if applied else 1
     for s in range(nsig):
         for i in range(3):
@@ -562,7 +558,7 @@ def diagnosis_update(t, x, u, p, xn, info):
         psi = np.empty((3, nb))
         res = np.empty(3)
         for i in range(3):
-            pred = x[ref + m + i] + x[ref + m + 3 + i] * (t - x[sc + _T0])
+            pred = phi[i, m + i] * (x[ref + m + i] + x[ref + m + 3 + i] * (t - x[sc + _T0]))
             for j in range(m):
                 pred += phi[i, j] * x[ref + j]
                 psi[i, j] = phi[i, j]
@@ -620,7 +616,7 @@ def diagnosis_update(t, x, u, p, xn, info):
         for b in range(npar):
             xn[P0 + a * npar + b] = P[a, b] - (cap[a] if a == b else 0.0)
     if restart:
-        for a in range(win, sc):
+        for a in range(win, step0):
             xn[a] = 0.0
         xn[sc + _T0] = t  # the window's start
     if alarm and not decided and t >= xn[sc + _TALARM] + p[_ISO_DELAY]:

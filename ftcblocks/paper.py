@@ -12,6 +12,7 @@ import control as ct
 
 from ._validation import TIMEBASES
 from .controllers import ControllerGains, backstepping_controller, ppb_controller
+from .diagnosis import DiagnosisSettings, fault_diagnosis, reconfiguring_allocator
 from .faults import actuator_fault
 from .loop import Insertion, Loop, closed_loop, loop_initial_state
 from .monitor import tracking_monitor
@@ -61,6 +62,9 @@ def paper_loop(
     epsilon: float | None = None,
     substeps: int = 1,
     insertions: Sequence[Insertion] = (),
+    fdi: bool = False,
+    reconfigure: bool = False,
+    diagnosis: DiagnosisSettings | None = None,
 ) -> Loop:
     """Build the paper's closed loop (or a variant) in one call.
 
@@ -100,6 +104,16 @@ def paper_loop(
         RK4 sub-steps per sample in the sampled plant.
     insertions : sequence of Insertion, optional
         Blocks inserted on named signals (see :meth:`Loop.insert`).
+    fdi : bool, optional
+        Add the fault diagnosis (:func:`~ftcblocks.diagnosis.fault_diagnosis`, role
+        ``'diagnosis'``) reading d̂ and u; sampled timebase only.
+    reconfigure : bool, optional
+        Add the allocator (:func:`~ftcblocks.diagnosis.reconfiguring_allocator`, role
+        ``'allocator'``): on the diagnosis's alarm the fault (the thrusters) reads its
+        reallocated ``u_alloc``; the observer keeps the controller's ``u`` (it then
+        estimates only what the reallocation leaves uncompensated).  Needs ``fdi=True``.
+    diagnosis : DiagnosisSettings, optional
+        Tuning of the diagnosis (its defaults if omitted).
 
     Returns
     -------
@@ -150,6 +164,27 @@ def paper_loop(
         disturbance=disturbance or disturbance_source(sc.disturbance, **kw),
         monitor=monitor or tracking_monitor(sc.performance, **kw),
     )
+    if reconfigure and not fdi:
+        raise ValueError("reconfigure=True needs fdi=True (the allocator acts on its alarm)")
+    if fdi:
+        if timebase != "sampled":
+            raise ValueError("fdi=True needs timebase='sampled' (the diagnosis is sampled)")
+        parts["diagnosis"] = fault_diagnosis(
+            diagnosis,
+            observer_gains=sc.observer_gains if obs_name != "tlo" else
+            sc.observer_gains.traditional(),
+            J=sc.plant.J, h=hh, applied=reconfigure,
+        )  # fmt: skip
+    if reconfigure:
+        parts["allocator"] = reconfiguring_allocator(J=sc.plant.J)
+        thrusters = parts["fault"].copy(name=parts["fault"].name)
+        m = sc.plant.J.shape[1]
+        thrusters.update_names(
+            inputs=[lab.replace("u[", "u_alloc[", 1) if lab.startswith("u[") else lab
+                    for lab in thrusters.input_labels]  # fmt: skip
+        )
+        assert sum(lab.startswith("u_alloc[") for lab in thrusters.input_labels) == m
+        parts["fault"] = thrusters
     labels = dict(
         scenario=sc.name,
         plant=plant_name or plant_block.name,
@@ -160,6 +195,8 @@ def paper_loop(
         robust=robust,
         epsilon=cg.epsilon,
         pade_order=pade_order if timebase == "continuous" else None,
+        fdi=bool(fdi),
+        reconfigure=bool(reconfigure),
     )
     loop = closed_loop(
         **parts,
