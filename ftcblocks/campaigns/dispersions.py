@@ -31,6 +31,7 @@ __all__ = [
     "TruncatedNormal",
     "LogUniform",
     "Choice",
+    "Integers",
     "DISTRIBUTIONS",
     "ParamKey",
     "parse_key",
@@ -254,9 +255,37 @@ class Choice(Distribution):
         return out
 
 
+@dataclass(frozen=True)
+class Integers(Distribution):
+    """A whole number drawn uniformly from ``low`` to ``high`` inclusive (a seed per run).
+
+    Parameters
+    ----------
+    low, high : int
+        Bounds, 0 <= low <= high < 2**53.
+    """
+
+    low: int
+    high: int
+    name = "integers"
+    fields = ("low", "high")
+
+    def __post_init__(self):
+        for v in (self.low, self.high):
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not 0 <= v < 2**53:
+                raise ValueError(
+                    f"integers: low and high must be whole numbers in [0, 2**53); got {v!r}"
+                )
+        if self.low > self.high:
+            raise ValueError(f"integers: low must be <= high; got {self.low} > {self.high}")
+
+    def sample(self, rng, shape):
+        return rng.integers(self.low, self.high, size=shape, endpoint=True).astype(float)
+
+
 #: TOML name → distribution class.
 DISTRIBUTIONS: dict[str, type[Distribution]] = {
-    cls.name: cls for cls in (Uniform, Normal, TruncatedNormal, LogUniform, Choice)
+    cls.name: cls for cls in (Uniform, Normal, TruncatedNormal, LogUniform, Choice, Integers)
 }
 
 _KEY = re.compile(r"^(?P<base>[A-Za-z_][\w.]*)(?:\[(?P<index>[\d\s,]+)\])?$")

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from .fdi import fdi_summary
 from .spec import Campaign
 from .stats import bound_probability, failure_map, metric_quantiles
 from .summary import metric_definitions
@@ -86,6 +87,8 @@ def summarize(table: pd.DataFrame, campaign: Campaign, *, out_dir=None) -> dict:
         }
     if out_dir is not None:
         out["timing"] = _timing(Path(out_dir))
+    if "fdi_onset" in table.columns:
+        out["fdi"] = fdi_summary(table)
     return _clean(out)
 
 

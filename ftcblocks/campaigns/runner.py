@@ -34,6 +34,7 @@ import pandas as pd
 
 from ..fastsim import BatchResult, simulate_batch
 from .dispersions import parse_key
+from .fdi import fdi_run_metrics, fdi_signals
 from .spec import INITIAL_STATE, Campaign
 from .summary import METRIC_SIGNALS, metric_columns, run_metrics
 
@@ -267,10 +268,9 @@ def run_chunk(campaign: Campaign, vi: int, runs: Sequence[int]) -> ChunkResult:
         table = _error_rows(campaign, vi, runs, [None] * len(runs), _message(err))
         return ChunkResult(vi, runs, table, None, time.perf_counter() - start)
     draws = [campaign.dispersions.draw(r, base) for r in runs]
+    recorded = _recorded(campaign) + fdi_signals(loop.output_labels)
     try:
-        sims = _simulate(
-            campaign, loop, base, vi, runs, draws, campaign.output_step, _recorded(campaign)
-        )
+        sims = _simulate(campaign, loop, base, vi, runs, draws, campaign.output_step, recorded)
     except Exception as err:
         if len(runs) == 1:
             table = _error_rows(campaign, vi, runs, draws, _message(err))
@@ -299,6 +299,11 @@ def run_chunk(campaign: Campaign, vi: int, runs: Sequence[int]) -> ChunkResult:
                 t_final=campaign.t_final,
             )
         )
+        if fdi_signals(res.output_labels):
+            arm = float(base.get("diagnosis.arm_time", 0.0))
+            full = {**base, **campaign.dispersions.apply(draw, base)}
+            row.update(fdi_run_metrics(res.time, res.output_labels, res.outputs[:, :, b], full,
+                                       arm_time=arm))  # fmt: skip
         rows.append(row)
         if mode == "signals" or (mode == "failures" and row["status"] != "ok"):
             trajs.append(_trajectory(campaign, vi, run, res, b))

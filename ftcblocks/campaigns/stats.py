@@ -39,6 +39,7 @@ _METRIC_PREFIXES = (
     "max_abs_u",
     "control_energy",
     "thrust_integral",
+    "fdi_",
 )
 
 

@@ -69,6 +69,8 @@ def run(
     robust: str | None = None,
     epsilon: float | None = None,
     overrides: Iterable[str] = (),
+    fdi: bool = False,
+    reconfigure: bool = False,
 ) -> dict:
     """Simulate one loop and write ``trajectory.csv`` and ``metrics.json`` to ``out_dir``.
 
@@ -101,6 +103,10 @@ def run(
         Block parameters as ``'KEY=VALUE'`` (:func:`~ftcblocks.overrides.parse_overrides`),
         e.g. ``'fault.effectiveness=[1, 1, 1, 0.5]'``; a parameter the scenario's parameter
         classes own is checked by that class.
+    fdi : bool, optional
+        Add the fault diagnosis; ``metrics.json`` then has an ``fdi`` object.
+    reconfigure : bool, optional
+        Also reallocate the thrust on the diagnosis's alarm (needs ``fdi``).
 
     Returns
     -------
@@ -119,6 +125,8 @@ def run(
         h=h,
         robust=robust,
         epsilon=epsilon,
+        fdi=fdi,
+        reconfigure=reconfigure,
     )
     params = parse_overrides(overrides, loop_parameters(loop))
     _check_overrides(sc, params)
@@ -138,6 +146,8 @@ def run(
         metrics["bound_held"]["definition"] += (
             f"; the run stopped when the error left the bound at t = {violation.time:.6g} s"
         )
+    if fdi:
+        metrics["fdi"] = _fdi_metrics(frame)
     metrics["run"] = {
         **loop.ftc.labels,
         "engine": engine,
@@ -157,6 +167,26 @@ def run(
     return metrics
 
 
+def _fdi_metrics(frame) -> dict:
+    """The diagnosis at the end of the run (see ftcblocks.diagnosis)."""
+    on = frame.index[frame["alarm"] > 0.5]
+    last = frame.iloc[-1]
+
+    def vec(base):
+        return [float(last[c]) for c in frame.columns if c.startswith(base + "[")]
+
+    return {
+        "detected_at": float(frame.loc[on[0], "time"]) if len(on) else None,
+        "isolated": [i for i, v in enumerate(vec("isolated")) if v > 0.5],
+        "effectiveness_estimate": vec("lambda_hat"),
+        "effectiveness_std": vec("lambda_std"),
+        "bias_estimate": vec("bias_hat"),
+        "definition": "detected_at: first time the CUSUM alarm is on [s] (null: never); "
+        "isolated: 0-based thrusters the isolation test chose (empty before a decision); "
+        "estimates at the end of the run (bias: of the isolated thrusters, 0 elsewhere)",
+    }
+
+
 def _main(args: argparse.Namespace) -> int:
     # Bad values raise ValueError; ftcblocks.cli.main reports them in one line (exit code 2).
     metrics = run(
@@ -172,6 +202,8 @@ def _main(args: argparse.Namespace) -> int:
         robust=args.robust,
         epsilon=args.epsilon,
         overrides=args.set,
+        fdi=args.fdi or args.reconfigure,
+        reconfigure=args.reconfigure,
     )
     stopped = metrics["run"]["stopped"]
     print(
@@ -234,5 +266,9 @@ def add_parser(subparsers) -> None:
         help="override a block parameter, e.g. --set 'fault.effectiveness=[1, 1, 1, 0.5]' "
         "(repeatable; values are Python literals: numbers or lists)",
     )
+    p.add_argument("--fdi", action="store_true",
+                   help="add the fault diagnosis (metrics.json gains an 'fdi' object)")
+    p.add_argument("--reconfigure", action="store_true",
+                   help="reallocate the thrust on the diagnosis's alarm (implies --fdi)")
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)
