@@ -128,7 +128,7 @@ class DiagnosisSettings:
         *,
         q_lambda: float = 1e-4,
         tau_offset: float = 0.3,
-        r: float = 1e-2,
+        r: float = 5e-4,
         p_lambda: float = 1.0,
         p_offset: float = 100.0,
         p_slope: float = 100.0,

@@ -1,0 +1,168 @@
+"""Fault diagnosis: exact recovery, identifiability, CUSUM theory, allocation, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from ftcblocks.diagnosis import (
+    DiagnosisSettings,
+    allocate_thrust,
+    calibrate_threshold,
+    cusum_step,
+    fault_diagnosis,
+    garwood_upper,
+    reconfiguring_allocator,
+    siegmund_arl,
+)
+from ftcblocks.kernels import kernel_of
+from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX
+
+J = np.asarray(DEFAULT_THRUSTER_MATRIX, float)
+JP = np.linalg.pinv(J)
+H = 1e-3
+
+
+def _virtual(t):
+    # A virtual command with several frequencies on every axis: u = J⁺v excites every
+    # thruster (u stays orthogonal to J's null space [1, 1, 1, 1], as the controller's).
+    return 2.0 * np.array([np.sin(2 * t) + 0.5 * np.sin(7 * t), np.cos(3 * t) + 0.3 * np.sin(11 * t),
+                           np.sin(5 * t + 1) + 0.4 * np.cos(13 * t)])  # fmt: skip
+
+
+def _run_exact(lam, bias, *, onset=3.0, t_final=20.0, d=(0.3, -0.2, 0.1), mask=None):
+    """Feed the block the exact d_l = J(Λ−I)u + JΔu + d (noise-free, unfiltered)."""
+    blk = fault_diagnosis(DiagnosisSettings(filter=False, r=1e-6, arm_time=0.5, threshold=50.0))
+    k = kernel_of(blk)
+    p = k.layout.pack(blk.params)
+    x, xn = np.zeros(k.nstates), np.zeros(k.nstates)
+    y, info = np.zeros(k.noutputs), np.zeros(3)
+    d = np.asarray(d, float)
+    for n in range(int(round(t_final / H))):
+        t = n * H
+        u = JP @ _virtual(t)
+        if mask is not None:
+            u = u * mask
+        on = t >= onset
+        dl = J @ (((lam - 1) * u + bias) if on else 0 * u) + d
+        inp = np.concatenate([dl, u])
+        k.update(t, x, inp, p, xn, info)
+        x, xn = xn, x
+    k.output(t_final, x, inp, p, y, info)
+    m = 4
+    return dict(alarm=y[2], isolated=y[3:3 + m], lam=y[3 + m:3 + 2 * m],
+                bias=y[3 + 2 * m:3 + 3 * m], std=y[3 + 3 * m:])  # fmt: skip
+
+
+@pytest.mark.parametrize("thruster", [0, 1, 2, 3])
+def test_exact_recovery_and_isolation_of_each_thruster(thruster):
+    # Noise-free, exact d_l with a constant disturbance d present: λ and Δu recovered to
+    # 1e-9, the faulty thruster isolated alone, d not taken for a fault.
+    lam, bias = np.ones(4), np.zeros(4)
+    lam[thruster], bias[thruster] = 0.6, 0.7
+    out = _run_exact(lam, bias)
+    assert out["alarm"] == 1.0
+    assert_allclose(out["isolated"], np.eye(4)[thruster])
+    assert_allclose(out["lam"], lam, atol=1e-9)
+    assert_allclose(out["bias"], bias, atol=1e-9)
+
+
+def test_double_fault_isolated():
+    lam, bias = np.array([0.5, 1, 1, 0.7]), np.zeros(4)
+    out = _run_exact(lam, bias)
+    assert_allclose(out["isolated"], [1, 0, 0, 1])
+    assert_allclose(out["lam"], lam, atol=1e-9)
+
+
+def test_no_fault_no_alarm_and_lambda_exact():
+    out = _run_exact(np.ones(4), np.zeros(4))
+    assert out["alarm"] == 0.0
+    assert_allclose(out["lam"], 1.0, atol=1e-9)
+
+
+def test_unexcited_thruster_reported_non_identifiable():
+    # Thruster 3 never fires: its λ cannot be estimated; its standard deviation stays at
+    # the cap sqrt(p_lambda) = 1 while the excited thrusters' fall far below it.
+    out = _run_exact(np.ones(4), np.zeros(4), mask=np.array([1, 1, 1, 0.0]))
+    assert out["std"][3] == pytest.approx(1.0, abs=1e-6)
+    assert np.all(out["std"][:3] < 1e-2)
+    assert out["lam"][3] == pytest.approx(1.0, abs=1e-12)
+
+
+@numba.njit(cache=True)
+def _cusum_run_lengths(mean, drift, threshold, n, seed):
+    np.random.seed(seed)
+    out = np.empty(n)
+    for r in range(n):
+        g, k = 0.0, 0
+        while True:
+            k += 1
+            g = cusum_step(g, np.random.normal() + mean, drift)
+            if g > threshold:
+                break
+        out[r] = k
+    return out
+
+
+@pytest.mark.parametrize(("mean", "drift", "threshold"), [(1.0, 0.5, 5.0), (2.0, 0.5, 8.0),
+                                                           (0.0, 0.5, 4.0)])  # fmt: skip
+def test_cusum_delay_matches_siegmund(mean, drift, threshold):
+    # Mean run length of Page's CUSUM on i.i.d. N(mean, 1) data against Siegmund's
+    # approximation; tolerance 5 % (the approximation's error at these thresholds is ~1-3 %,
+    # the Monte Carlo standard error < 1 % with 20000 runs).
+    runs = _cusum_run_lengths(mean, drift, threshold, 20000, 7)
+    arl = siegmund_arl(mean, drift, threshold)
+    assert runs.mean() == pytest.approx(arl, rel=0.05)
+
+
+def test_garwood_and_threshold_calibration():
+    assert garwood_upper(0, 1.0) == pytest.approx(-math.log(0.05), rel=1e-9)  # 2.9957
+    # Peaks exactly exponential above u0 = 0: the fitted H reproduces the target rate.
+    rng = np.random.default_rng(3)
+    peaks = rng.exponential(2.0, 20000)
+    cal = calibrate_threshold(peaks, 1.0, 1e-3, tail_quantile=0.0)
+    assert cal["threshold"] == pytest.approx(2.0 * math.log(1e3), rel=0.03)
+    with pytest.raises(ValueError, match="peaks"):
+        calibrate_threshold([1.0, 2.0], 1.0, 1e-3)
+
+
+def test_allocation_moves_thrust_to_healthy_thrusters():
+    u = JP @ np.array([1.0, -0.5, 0.3])
+    assert_allclose(allocate_thrust(J, u, np.ones(4)), u, atol=1e-12)  # healthy: unchanged
+    lam = np.array([1.0, 0.0, 1.0, 1.0])
+    bias = np.array([0.0, 0.0, 0.2, 0.0])
+    up = allocate_thrust(J, u, lam, bias)
+    assert up[1] == 0.0  # the lost thruster gets nothing
+    assert_allclose(J @ (lam * up + bias), J @ u, atol=1e-7)  # the torque is delivered
+    half = allocate_thrust(J, u, [1, 1, 0.5, 1])
+    assert_allclose(J @ (np.array([1, 1, 0.5, 1]) * half), J @ u, atol=1e-7)
+
+
+def test_allocator_block_follows_alarm():
+    blk = reconfiguring_allocator()
+    k = kernel_of(blk)
+    p = k.layout.pack(blk.params)
+    u = JP @ np.array([1.0, 0.2, -0.4])
+    lam = np.array([1, 1, 0.5, 1.0])
+    y, info = np.zeros(4), np.zeros(3)
+    for alarm, iso in ((0.0, [0, 0, 1, 0]), (1.0, [0, 0, 1, 0])):
+        inp = np.concatenate([u, lam, np.zeros(4), iso, [alarm]])
+        k.output(0.0, np.zeros(0), inp, p, y, info)
+        assert_allclose(y, u if alarm == 0 else allocate_thrust(J, u, lam), atol=1e-12)
+
+
+@pytest.mark.parametrize(("field", "value"), [("r", 0.0), ("tau_offset", -1.0), ("filter", 2),
+                                              ("threshold", 0.0), ("arm_time", -1.0)])  # fmt: skip
+def test_bad_settings_refused(field, value):
+    with pytest.raises(ValueError, match=field):
+        DiagnosisSettings(**{field: value})
+
+
+def test_outputs_have_no_feedthrough():
+    blk = fault_diagnosis(applied=True)
+    assert not kernel_of(blk).feedthrough.any()
+    assert blk.ninputs == 3 + 8 and blk.noutputs == 3 + 16
