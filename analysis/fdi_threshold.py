@@ -28,6 +28,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rate", type=float, default=0.01, help="target false alarms per hour")
     ap.add_argument("--t-final", type=float, default=20.0)
     ap.add_argument("--chunk", type=int, default=50)
+    ap.add_argument("--engine", default="fast", choices=["fast", "compiled"])
     ap.add_argument("--out", default="results/fdi_threshold.json")
     args = ap.parse_args(argv)
     settings = DiagnosisSettings(threshold=np.inf)
@@ -40,7 +41,7 @@ def main(argv=None) -> int:
         n = min(args.chunk, args.runs - first)
         seeds = 10**6 + np.arange(first, first + n, dtype=float)
         res = simulate_runs(loop, args.t_final, params_batch={"noise.seed": seeds},
-                            n_runs=n, engine="compiled", signals=["cusum"])  # fmt: skip
+                            n_runs=n, engine=args.engine, signals=["cusum"])  # fmt: skip
         idx = res.output_labels.index("cusum")
         armed = res.time >= settings.arm_time
         peaks += np.nanmax(res.outputs[armed, idx, :], axis=0).tolist()

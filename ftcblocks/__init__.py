@@ -54,6 +54,10 @@ _NAMES: dict[str, str] = {
     "ReferenceSignal": "ftcblocks.sources",
     "DisturbanceSignal": "ftcblocks.sources",
     "Harmonic": "ftcblocks.sources",
+    # fault diagnosis and reconfiguration
+    "fault_diagnosis": "ftcblocks.diagnosis",
+    "DiagnosisSettings": "ftcblocks.diagnosis",
+    "reconfiguring_allocator": "ftcblocks.diagnosis",
     # scenarios
     "Scenario": "ftcblocks.scenarios",
     "get_scenario": "ftcblocks.scenarios",

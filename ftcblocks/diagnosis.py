@@ -23,8 +23,9 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
 - **isolates** the thruster(s) by hypothesis tests over the 4 single and 6 double faults:
   the parameter change Δθ since the CUSUM's change-point estimate (its last zero) is
   fitted under each hypothesis S by (δλ_S, Δu_S) in the metric of the estimate's
-  covariance; the best double replaces the best single only if it lowers the statistic by
-  more than ``penalty`` (a nested likelihood-ratio test, χ²₂ quantile);
+  window; the best double replaces the best single only if its residual sum of squares is
+  below ``double_ratio`` times the single's (the second thruster must explain at least half
+  of what the first leaves);
 - reports the **bias** Δû of the isolated thrusters as the offset's change since the
   change point, resolved on their columns of J.
 
@@ -78,12 +79,6 @@ DIAGNOSIS_OUTPUTS = (
     "lambda_std",
 )
 
-# The nested test's default: a double fault is preferred to a single one only if it lowers
-# the statistic by more than the 99 % quantile of chi-square with 2 degrees of freedom (the
-# two extra parameters, its δλ and Δu).
-_PENALTY = float(sps.chi2.ppf(0.99, 2))
-
-
 class DiagnosisSettings:
     """Tuning of :func:`fault_diagnosis` (each a block parameter ``diagnosis.<field>``).
 
@@ -111,8 +106,9 @@ class DiagnosisSettings:
         The detector starts at this time [s] (the loop's start-up transient is left out).
     isolation_delay : float
         Time after the alarm at which the isolated set is decided [s].
-    penalty : float
-        Decrease of the isolation statistic a double fault must bring over a single one.
+    double_ratio : float
+        A double fault is chosen over the best single one only if its residual sum of squares
+        is below ``double_ratio`` times the single's (in [0, 1]).
     filter : bool
         Pass the regressors through the observer's error dynamics (True in a loop; False
         when d_l itself is fed in).
@@ -120,7 +116,7 @@ class DiagnosisSettings:
 
     FIELDS = (
         "q_lambda", "tau_offset", "r", "p_lambda", "p_offset", "p_slope",
-        "drift", "threshold", "arm_time", "isolation_delay", "penalty", "filter",
+        "drift", "threshold", "arm_time", "isolation_delay", "double_ratio", "filter",
     )  # fmt: skip
 
     def __init__(
@@ -136,14 +132,14 @@ class DiagnosisSettings:
         threshold: float = 200.0,
         arm_time: float = 1.5,
         isolation_delay: float = 1.0,
-        penalty: float = _PENALTY,
+        double_ratio: float = 0.5,
         filter: bool = True,
     ):
         values = dict(
             q_lambda=q_lambda, tau_offset=tau_offset, r=r, p_lambda=p_lambda,
             p_offset=p_offset, p_slope=p_slope, drift=drift, threshold=threshold,
-            arm_time=arm_time, isolation_delay=isolation_delay, penalty=penalty,
-            filter=float(bool(filter)),
+            arm_time=arm_time, isolation_delay=isolation_delay, double_ratio=double_ratio,
+            filter=filter,
         )  # fmt: skip
         for key, val in values.items():
             _CHECKS[key](val, key)
@@ -188,6 +184,13 @@ def _flag(value, key):
     return float(v.reshape(-1)[0])
 
 
+def _fraction(value, key):
+    v = _finite_nonneg(value, key)
+    if v > 1:
+        raise ValueError(f"{key} must lie in [0, 1]; got {value!r}")
+    return v
+
+
 def _threshold(value, key):
     v = _nonneg(value, key)
     if v <= 0:
@@ -198,7 +201,7 @@ def _threshold(value, key):
 _CHECKS = dict(
     q_lambda=_finite_nonneg, tau_offset=_pos, r=_pos,
     p_lambda=_pos, p_offset=_pos, p_slope=_pos, drift=_finite_nonneg, threshold=_threshold,
-    arm_time=_finite_nonneg, isolation_delay=_finite_nonneg, penalty=_finite_nonneg,
+    arm_time=_finite_nonneg, isolation_delay=_finite_nonneg, double_ratio=_fraction,
     filter=_flag,
 )  # fmt: skip
 
@@ -321,8 +324,8 @@ _J0 = _C0 + 4
 _Q_LAM, _TAU, _R = _S["q_lambda"], _S["tau_offset"], _S["r"]
 _P_LAM, _P_OFF, _P_SLO = _S["p_lambda"], _S["p_offset"], _S["p_slope"]
 _FILT = _S["filter"]
-_DRIFT, _THR, _ARM, _ISO_DELAY, _PEN = (
-    _S["drift"], _S["threshold"], _S["arm_time"], _S["isolation_delay"], _S["penalty"]
+_DRIFT, _THR, _ARM, _ISO_DELAY, _RATIO = (
+    _S["drift"], _S["threshold"], _S["arm_time"], _S["isolation_delay"], _S["double_ratio"]
 )  # fmt: skip
 
 
@@ -425,7 +428,7 @@ def _hypothesis_rss(x, win, m, cols, nc, beta):
 
 
 @inline_kernel
-def _isolate(x, m, win, r, penalty, iso, bias):
+def _isolate(x, m, win, ratio, iso, bias):
     """The single or double fault that best explains the window's change: 0/1 flags, Δû."""
     cols = np.empty(2, np.int64)
     beta = np.empty(4)
@@ -445,7 +448,7 @@ def _isolate(x, m, win, r, penalty, iso, bias):
     for j in range(m):
         iso[j] = 0.0
         bias[j] = 0.0
-    if a2 >= 0 and (best1 - best2) / r > penalty:
+    if a2 >= 0 and best2 < ratio * best1:
         iso[a2], iso[b2] = 1.0, 1.0
         bias[a2], bias[b2] = ba, bb
     elif j1 >= 0:
@@ -622,7 +625,7 @@ def diagnosis_update(t, x, u, p, xn, info):
     if alarm and not decided and t >= xn[sc + _TALARM] + p[_ISO_DELAY]:
         iso = np.empty(m)
         bias = np.empty(m)
-        _isolate(xn, m, win, p[_R], p[_PEN], iso, bias)
+        _isolate(xn, m, win, p[_RATIO], iso, bias)
         for j in range(m):
             xn[sc + _ISO + j] = iso[j]
             xn[sc + _ISO + m + j] = bias[j]
