@@ -30,7 +30,8 @@ H = 1e-3
 def _virtual(t):
     # A virtual command with several frequencies on every axis: u = J⁺v excites every
     # thruster (u stays orthogonal to J's null space [1, 1, 1, 1], as the controller's).
-    return 2.0 * np.array([np.sin(2 * t) + 0.5 * np.sin(7 * t), np.cos(3 * t) + 0.3 * np.sin(11 * t),
+    return 2.0 * np.array([np.sin(2 * t) + 0.5 * np.sin(7 * t),
+                           np.cos(3 * t) + 0.3 * np.sin(11 * t),
                            np.sin(5 * t + 1) + 0.4 * np.cos(13 * t)])  # fmt: skip
 
 
@@ -95,13 +96,13 @@ def test_unexcited_thruster_reported_non_identifiable():
 
 @numba.njit(cache=True)
 def _cusum_run_lengths(mean, drift, threshold, n, seed):
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 (numba compiles only the legacy generator)
     out = np.empty(n)
     for r in range(n):
         g, k = 0.0, 0
         while True:
             k += 1
-            g = cusum_step(g, np.random.normal() + mean, drift)
+            g = cusum_step(g, np.random.normal() + mean, drift)  # noqa: NPY002
             if g > threshold:
                 break
         out[r] = k
