@@ -101,7 +101,11 @@ class DiagnosisSettings:
         CUSUM reference ν (subtracted from the normalised innovation, whose mean is 1
         when the model and ``r`` are right).
     threshold : float
-        CUSUM alarm threshold H (``inf``: never alarm, for calibration).
+        CUSUM alarm threshold H (``inf``: never alarm, for calibration).  The default,
+        15.8, is the value ``python analysis/fdi_threshold.py --runs 60 --rate 0.01
+        --engine compiled`` gives for 0.01 false alarms per hour (60 fault-free runs of
+        :func:`~ftcblocks.fault_cases.fdi_study_loop`, 20 s, gyro noise 5e-4 rad/s;
+        largest peak 11.3, tail u₀ = 6.52, θ̂ = 0.99).
     arm_time : float
         The detector starts at this time [s] (the loop's start-up transient is left out).
     isolation_delay : float
@@ -129,7 +133,7 @@ class DiagnosisSettings:
         p_offset: float = 100.0,
         p_slope: float = 100.0,
         drift: float = 2.0,
-        threshold: float = 200.0,
+        threshold: float = 15.8,
         arm_time: float = 1.5,
         isolation_delay: float = 1.0,
         double_ratio: float = 0.5,

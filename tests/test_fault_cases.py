@@ -116,3 +116,19 @@ def test_fdi_scoring_definitions():
     row = fdi_run_metrics(*_synthetic(None, 0, 1.0), _case(0, 1), arm_time=1.5)
     assert row["fdi_false_alarm"] == 0 and np.isnan(row["fdi_onset"])
     assert row["fdi_free_hours"] == pytest.approx(18.5 / 3600)
+
+
+def test_simulate_command_writes_fdi(tmp_path):
+    import json
+
+    from ftcblocks.studies.simulate_cmd import run
+
+    metrics = run(tmp_path, t_final=2.0, engine="fast", fdi=True, reconfigure=True)
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["fdi"] == metrics["fdi"]
+    fdi = saved["fdi"]
+    assert set(fdi) >= {"detected_at", "isolated", "effectiveness_estimate", "bias_estimate"}
+    assert len(fdi["effectiveness_estimate"]) == 4 and len(fdi["bias_estimate"]) == 4
+    # The paper's faults act from t = 0, before the detector arms: a constant bias from the
+    # start is not separable from d, so no change is there to detect within 2 s.
+    assert fdi["detected_at"] is None and fdi["isolated"] == []
