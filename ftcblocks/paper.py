@@ -31,6 +31,7 @@ from .controllers import (
     backstepping_controller,
     ppb_controller,
 )
+from .diagnosis import DiagnosisSettings, fault_diagnosis, reconfiguring_allocator
 from .faults import actuator_fault
 from .kernels import kernel_of
 from .loop import Insertion, Loop, closed_loop
@@ -168,6 +169,9 @@ def paper_loop(
     epsilon: float | None = None,
     substeps: int = 1,
     insertions: Sequence[Insertion] = (),
+    fdi: bool = False,
+    reconfigure: bool = False,
+    diagnosis: DiagnosisSettings | None = None,
 ) -> Loop:
     """Build the paper's closed loop (or a variant) in one call.
 
@@ -219,6 +223,16 @@ def paper_loop(
     insertions : sequence of Insertion, optional
         Blocks inserted on named signals (see :meth:`Loop.insert`), after the scenario's own
         (:func:`scenario_insertions`: thruster lag, measurement delay, sensor noise).
+    fdi : bool, optional
+        Add the fault diagnosis (:func:`~ftcblocks.diagnosis.fault_diagnosis`, role
+        ``'diagnosis'``) reading d̂ and u; sampled timebase only.
+    reconfigure : bool, optional
+        Add the allocator (:func:`~ftcblocks.diagnosis.reconfiguring_allocator`, role
+        ``'allocator'``): on the diagnosis's alarm the fault (the thrusters) reads its
+        reallocated ``u_alloc``; the observer keeps the controller's ``u`` (it then
+        estimates only what the reallocation leaves uncompensated).  Needs ``fdi=True``.
+    diagnosis : DiagnosisSettings, optional
+        Tuning of the diagnosis (its defaults if omitted).
 
     Returns
     -------
@@ -278,6 +292,27 @@ def paper_loop(
         disturbance=disturbance or disturbance_source(sc.disturbance, **kw),
         monitor=monitor or tracking_monitor(sc.performance, **kw),
     )
+    if reconfigure and not fdi:
+        raise ValueError("reconfigure=True needs fdi=True (the allocator acts on its alarm)")
+    if fdi:
+        if timebase != "sampled":
+            raise ValueError("fdi=True needs timebase='sampled' (the diagnosis is sampled)")
+        parts["diagnosis"] = fault_diagnosis(
+            diagnosis,
+            observer_gains=sc.observer_gains if obs_name != "tlo" else
+            sc.observer_gains.traditional(),
+            J=sc.plant.J, h=hh, applied=reconfigure,
+        )  # fmt: skip
+    if reconfigure:
+        parts["allocator"] = reconfiguring_allocator(J=sc.plant.J)
+        thrusters = parts["fault"].copy(name=parts["fault"].name)
+        m = sc.plant.J.shape[1]
+        thrusters.update_names(
+            inputs=[lab.replace("u[", "u_alloc[", 1) if lab.startswith("u[") else lab
+                    for lab in thrusters.input_labels]  # fmt: skip
+        )
+        assert sum(lab.startswith("u_alloc[") for lab in thrusters.input_labels) == m
+        parts["fault"] = thrusters
     labels = dict(
         scenario=sc.name,
         plant=plant_name or plant_block.name,
@@ -290,6 +325,8 @@ def paper_loop(
         robust=robust,
         epsilon=cg.epsilon,
         pade_order=pade_order if timebase == "continuous" else None,
+        fdi=bool(fdi),
+        reconfigure=bool(reconfigure),
     )
     # The nominal model reads the truth plant's keys if it has the paper model's; a plant
     # without them (the exact rigid body has no k or sigma) leaves the model the paper's.

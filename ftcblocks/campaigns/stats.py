@@ -83,6 +83,7 @@ _METRIC_PREFIXES = (
     "control_energy",
     "thrust_integral",
     "sigma_min",
+    "fdi_",
 )
 
 

@@ -79,6 +79,8 @@ def run(
     robust: str | None = None,
     epsilon: float | None = None,
     overrides: Iterable[str] = (),
+    fdi: bool = False,
+    reconfigure: bool = False,
 ) -> dict:
     """Simulate one loop and write ``trajectory.csv`` and ``metrics.json`` to ``out_dir``.
 
@@ -117,6 +119,10 @@ def run(
         Block parameters as ``'KEY=VALUE'`` (:func:`~ftcblocks.overrides.parse_overrides`),
         e.g. ``'fault.effectiveness=[1, 1, 1, 0.5]'``; a parameter the scenario's parameter
         classes own is checked by that class.
+    fdi : bool, optional
+        Add the fault diagnosis; ``metrics.json`` then has an ``fdi`` object.
+    reconfigure : bool, optional
+        Also reallocate the thrust on the diagnosis's alarm (needs ``fdi``).
 
     Returns
     -------
@@ -136,6 +142,8 @@ def run(
         h=h,
         robust=robust,
         epsilon=epsilon,
+        fdi=fdi,
+        reconfigure=reconfigure,
     )
     params = parse_overrides(overrides, loop_parameters(loop))
     _check_overrides(sc, params, model=model)
@@ -157,6 +165,8 @@ def run(
             f"; the run stopped when the error left the bound at t = {violation.time:.6g} s"
         )
     metrics.update(_outcome_entries(loop, frame, violation, params, t_final or sc.t_final))
+    if fdi:
+        metrics["fdi"] = _fdi_metrics(frame)
     metrics["run"] = {
         **loop.ftc.labels,
         "engine": engine,
@@ -194,6 +204,26 @@ def _outcome_entries(loop, frame, violation, params: dict, t_final: float) -> di
     }
 
 
+def _fdi_metrics(frame) -> dict:
+    """The diagnosis at the end of the run (see ftcblocks.diagnosis)."""
+    on = frame.index[frame["alarm"] > 0.5]
+    last = frame.iloc[-1]
+
+    def vec(base):
+        return [float(last[c]) for c in frame.columns if c.startswith(base + "[")]
+
+    return {
+        "detected_at": float(frame.loc[on[0], "time"]) if len(on) else None,
+        "isolated": [i for i, v in enumerate(vec("isolated")) if v > 0.5],
+        "effectiveness_estimate": vec("lambda_hat"),
+        "effectiveness_std": vec("lambda_std"),
+        "bias_estimate": vec("bias_hat"),
+        "definition": "detected_at: first time the CUSUM alarm is on [s] (null: never); "
+        "isolated: 0-based thrusters the isolation test chose (empty before a decision); "
+        "estimates at the end of the run (bias: of the isolated thrusters, 0 elsewhere)",
+    }
+
+
 def _main(args: argparse.Namespace) -> int:
     # Bad values raise ValueError; ftcblocks.cli.main reports them in one line (exit code 2).
     metrics = run(
@@ -211,6 +241,8 @@ def _main(args: argparse.Namespace) -> int:
         robust=args.robust,
         epsilon=args.epsilon,
         overrides=args.set,
+        fdi=args.fdi or args.reconfigure,
+        reconfigure=args.reconfigure,
     )
     stopped = metrics["run"]["stopped"]
     print(
@@ -291,5 +323,9 @@ def add_parser(subparsers) -> None:
         help="override a block parameter, e.g. --set 'fault.effectiveness=[1, 1, 1, 0.5]' "
         "(repeatable; values are Python literals: numbers or lists)",
     )
+    p.add_argument("--fdi", action="store_true",
+                   help="add the fault diagnosis (metrics.json gains an 'fdi' object)")
+    p.add_argument("--reconfigure", action="store_true",
+                   help="reallocate the thrust on the diagnosis's alarm (implies --fdi)")
     p.add_argument("--out", default="results/simulate", help="output folder")
     p.set_defaults(func=_main)
