@@ -17,7 +17,9 @@ from ftcblocks.linear.margins import (
     loop_at_a_time,
     margin_table,
     multiloop_disk_margin,
+    sensitivity_response,
 )
+from ftcblocks.linear import margins as margins_module
 
 #: The grid of the issue: it contains omega = 10 rad/s exactly (index 2666).
 GRID = np.logspace(-3, 3, 4000)
@@ -270,3 +272,92 @@ def test_mimo_margins_against_control(case):
     fine = np.linspace(0.99, 1.01, 201) * tab["disk_frequency_rad_s"].iloc[2]
     assert_allclose(ml, ct.disk_margins(L, fine)[0], rtol=1e-4)
     assert ml <= tab["disk_margin"].iloc[:2].min() * (1 + 1e-9)
+
+
+# --- the multiloop peak search against AB13MD at every grid point ------------------------------
+
+
+def _dense_mu(L, w) -> np.ndarray:
+    """The μ upper bound of S - I/2 from SLICOT AB13MD at every grid point (no search)."""
+    from slycot import ab13md
+
+    S = sensitivity_response(L, w).transpose(2, 0, 1)
+    n = S.shape[1]
+    S = S - 0.5 * np.eye(n)
+    return np.array([ab13md(m, np.ones(n, int), 2 * np.ones(n, int))[0] for m in S])
+
+
+def _dense_refined(L, w, dense) -> float:
+    """μ's peak refined from the grid's largest value, as the margins refine it."""
+    from slycot import ab13md
+
+    n = sensitivity_response(L, w[:1]).shape[0]
+
+    def mu(x):
+        m = sensitivity_response(L, np.array([x]))[:, :, 0] - 0.5 * np.eye(n)
+        return ab13md(m, np.ones(n, int), 2 * np.ones(n, int))[0]
+
+    return margins_module._peak(mu, w, dense)[0]
+
+
+def sharp_resonance(w_res: float, zeta: float = 0.01) -> ct.StateSpace:
+    """A coupled 2x2 loop whose closed loop has a lightly damped pair at w_res.
+
+    Channel 0 is w²/(s(s + 2ζw)): S₀₀ = s(s + 2ζw)/(s² + 2ζws + w²), a peak of about 1/(2ζ)
+    and relative width ζ; the off-diagonal terms make μ differ from either channel's |S|.
+    """
+    L1 = w_res**2 / (S * (S + 2 * zeta * w_res))
+    L2 = 2 / (S + 1)
+    c = 0.3 / (S + 2)
+    return ct.ss(ct.tf([[L1.num[0][0], c.num[0][0]], [c.num[0][0], L2.num[0][0]]],
+                       [[L1.den[0][0], c.den[0][0]], [c.den[0][0], L2.den[0][0]]]))  # fmt: skip
+
+
+def test_multiloop_search_finds_a_resonance_between_the_coarse_points():
+    w = np.logspace(-1, 1, 600)
+    stride = margins_module._MU_STRIDE
+    # The resonance half-way (in log ω) between two coarse points: a search on the coarse
+    # points alone misses most of its peak (checked below, so this test can fail).
+    k = 300 + stride // 2
+    L = sharp_resonance(float(w[k]), zeta=0.005)
+    dense = _dense_mu(L, w)
+    coarse = dense[::stride]
+    assert coarse.max() < 0.8 * dense.max()
+    n = L.ninputs
+    M = sensitivity_response(L, w).transpose(2, 0, 1) - 0.5 * np.eye(n)
+    idx, value, calls = margins_module._grid_mu_peak(M, w, np.ones(n, int), 2 * np.ones(n, int))
+    assert idx == int(np.argmax(dense))
+    assert_allclose(value, dense.max(), rtol=1e-9)
+    assert calls < w.size / 2
+    got = multiloop_disk_margin(L, w)["disk_margin"]
+    # The same refinement from AB13MD's peak over the whole grid (the search it replaces).
+    assert_allclose(got, 1 / _dense_refined(L, w, dense), rtol=1e-9)
+    # The grid does not resolve this peak (ours is far below the grid's alpha); a fine grid
+    # around the resonance does, and agrees with the refined one.
+    fine = np.linspace(0.97, 1.03, 801) * w[k]
+    assert got < 0.8 / dense.max()
+    assert_allclose(got, 1 / _dense_mu(L, fine).max(), rtol=1e-3)
+
+
+@pytest.fixture(scope="module")
+def paper_opening():
+    from ftcblocks.linear import loop_transfers, trim_loop
+    from ftcblocks.studies.paper_linear import steady_loop
+
+    loop = steady_loop(observer="ilo", controller="ppb", pade_order=3)
+    return loop_transfers(loop, "u", trim_loop(loop), to="fault")
+
+
+def test_multiloop_search_equals_the_dense_grid_on_the_paper_loop(paper_opening):
+    w = np.logspace(-3, 4, 800)
+    dense = _dense_mu(paper_opening, w)
+    n = paper_opening.L.ninputs
+    M = sensitivity_response(paper_opening, w).transpose(2, 0, 1) - 0.5 * np.eye(n)
+    idx, value, calls = margins_module._grid_mu_peak(M, w, np.ones(n, int), 2 * np.ones(n, int))
+    assert idx == int(np.argmax(dense))
+    assert_allclose(value, dense.max(), rtol=1e-9)
+    assert calls < w.size / 4
+    ml = margin_table(paper_opening, omega=w).set_index("channel").loc["multiloop"]
+    assert_allclose(ml["disk_margin"], 1 / _dense_refined(paper_opening, w, dense), rtol=1e-9)
+    assert ml["disk_margin"] <= 1 / dense.max() * (1 + 1e-9)
+    assert_allclose(ml["disk_margin"], 1 / dense.max(), rtol=1e-3)

@@ -619,21 +619,87 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
     return _multiloop(fun, n, w, skew)
 
 
-def _multiloop(fun: Response, n: int, w: np.ndarray, skew: float) -> dict:
+#: μ is computed at every this many points of the grid first; elsewhere only where a cheap
+#: upper bound says the point could beat the largest μ found so far.
+_MU_STRIDE = 8
+#: Relative slack on that bound, for the tolerance of AB13MD's own optimisation.
+_MU_SLACK = 1e-6
+
+
+def _mu_upper(M: np.ndarray, nblk: np.ndarray, itype: np.ndarray) -> tuple[float, np.ndarray]:
+    """(μ upper bound, its scaling d) of one matrix, from SLICOT AB13MD."""
     from slycot import ab13md
 
+    bound, d = ab13md(M, nblk, itype)[:2]
+    return float(bound), np.asarray(d, float)
+
+
+def _grid_mu_peak(M: np.ndarray, w: np.ndarray, nblk, itype) -> tuple[int, float, int]:
+    """(index, value, AB13MD calls) of the largest μ upper bound over the grid.
+
+    The result is that of AB13MD at every point, computed at far fewer: μ at every
+    :data:`_MU_STRIDE`-th point first; then, for each grid point, σ̄(D M D⁻¹) with the
+    scaling D of the nearest such point (a valid upper bound of μ for any diagonal D > 0,
+    and close to μ where the optimal scaling varies slowly) is compared with the largest μ
+    found; μ is computed only where that bound exceeds it, largest bound first, until no
+    bound does.  A sharp resonance between the coarse points has a large bound there, so
+    it is found like any other peak.
+
+    Parameters
+    ----------
+    M : ndarray, shape (k, n, n)
+        S(jω) + (σ−1)/2·I at the k frequencies, all finite.
+    w : ndarray, shape (k,)
+        The frequencies (increasing).
+    nblk, itype : ndarray
+        The block structure of AB13MD.
+    """
+    k, n = M.shape[0], M.shape[1]
+    coarse = np.unique(np.r_[np.arange(0, k, _MU_STRIDE), k - 1])
+    mu = np.full(k, np.nan)
+    scale = np.ones((coarse.size, n))
+    for j, idx in enumerate(coarse):
+        mu[idx], scale[j] = _mu_upper(M[idx], nblk, itype)
+    calls = coarse.size
+    # Nearest coarse point in log ω.
+    lw = np.log(w)
+    mid = 0.5 * (lw[coarse[1:]] + lw[coarse[:-1]])
+    near = np.searchsorted(mid, lw)
+    d = np.maximum(scale[near], 1e-300)
+    scaled = d[:, :, None] * M / d[:, None, :]
+    bound = np.linalg.svd(scaled, compute_uv=False)[:, 0]
+    bound[coarse] = mu[coarse]
+    best = np.nanmax(mu)
+    for idx in np.argsort(-bound, kind="stable"):
+        if bound[idx] * (1.0 + _MU_SLACK) <= best:
+            break
+        if np.isnan(mu[idx]):
+            mu[idx] = _mu_upper(M[idx], nblk, itype)[0]
+            calls += 1
+            best = max(best, mu[idx])
+    peak = int(np.nanargmax(mu))
+    return peak, float(mu[peak]), calls
+
+
+def _multiloop(fun: Response, n: int, w: np.ndarray, skew: float) -> dict:
     shift = 0.5 * (skew - 1.0) * np.eye(n)
     nblk, itype = np.ones(n, dtype=int), 2 * np.ones(n, dtype=int)
 
-    def mu(x):
-        S = fun(np.atleast_1d(x))
-        out = np.full(S.shape[2], np.inf)
-        for k in range(S.shape[2]):
-            if np.all(np.isfinite(S[:, :, k])):
-                out[k] = ab13md(S[:, :, k] + shift, nblk, itype)[0]
-        return out
+    def mu_at(x):
+        S = fun(np.atleast_1d(x))[:, :, 0]
+        return _mu_upper(S + shift, nblk, itype)[0] if np.all(np.isfinite(S)) else np.inf
 
-    peak, wpk = _peak(lambda x: float(mu(x)[0]), w, mu(w))
+    M = fun(w).transpose(2, 0, 1) + shift[None]
+    finite = np.all(np.isfinite(M), axis=(1, 2))
+    if not np.all(finite):
+        # A closed-loop pole on the grid: μ is infinite there (AB13MD is not called).
+        k = int(np.argmin(finite))
+        peak, wpk = np.inf, float(w[k])
+    else:
+        k, best, _ = _grid_mu_peak(M, w, nblk, itype)
+        values = np.full(w.size, -np.inf)
+        values[k] = best
+        peak, wpk = _peak(lambda x: float(mu_at(x)), w, values)
     alpha = _alpha(peak)
     return {"disk_margin": alpha, "disk_frequency_rad_s": wpk, **disk_gain_phase(alpha, skew)}
 

@@ -270,6 +270,56 @@ class LoopTransfers:
         """
         return ss_response(self.L, omega)
 
+    def frd(self, omega: np.ndarray | None = None) -> ct.FrequencyResponseData:
+        """L on a frequency grid, as python-control frequency-response data.
+
+        python-control's classical margins (:func:`control.stability_margins`,
+        :func:`control.margin`) turn a state-space system into a transfer function and
+        solve polynomial equations in ω.  For a loop of this size (tens of states, poles
+        up to ~10³ rad/s) the coefficients of those polynomials overflow (a continuous loop
+        raises ``LinAlgError: Array must not contain infs or NaNs``) or lose every digit
+        (a sampled loop of a hundred states gives margins that are simply wrong).  The
+        response itself is well conditioned: this evaluates it from the state space
+        (:func:`~ftcblocks.linear.response.ss_response`) and returns it as a smooth
+        (interpolating) FRD, which those functions take, channel by channel:
+        ``ct.stability_margins(lt.frd()[0, 0])``.  :func:`control.disk_margins` takes
+        ``lt.L`` itself.
+
+        Parameters
+        ----------
+        omega : ndarray, optional
+            Frequencies [rad/s] (default: the margins' grid,
+            :func:`~ftcblocks.linear.margins.frequency_grid`, or up to 0.999 of Nyquist,
+            :func:`~ftcblocks.linear.margins.sampled_frequency_grid`, when sampled).
+
+        Returns
+        -------
+        FrequencyResponseData
+            Inputs and outputs named as ``L``'s; ``dt`` as ``L``'s.
+        """
+        from .margins import frequency_grid, sampled_frequency_grid
+
+        sampled = self.L.isdtime(strict=True)
+        if omega is None:
+            omega = sampled_frequency_grid(float(self.L.dt)) if sampled else frequency_grid()
+        w = np.asarray(omega, float)
+        if w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or np.any(np.diff(w) <= 0):
+            raise ValueError("omega must be an increasing 1-D grid of finite frequencies [rad/s]")
+        if sampled and w[-1] >= np.pi / self.L.dt:
+            raise ValueError(
+                f"omega reaches {w[-1]:.6g} rad/s, past the Nyquist frequency "
+                f"pi/h = {np.pi / self.L.dt:.6g} rad/s of this sampled loop"
+            )
+        return ct.frd(
+            ss_response(self.L, w),
+            w,
+            dt=self.L.dt,
+            smooth=True,
+            inputs=self.L.input_labels,
+            outputs=self.L.output_labels,
+            name=self.L.name,
+        )
+
     def closed_loop_poles(self) -> np.ndarray:
         """Poles of ``control.feedback(L, I)`` (the closed loop's, by the sign convention)."""
         n = self.L.ninputs
