@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
+from _margins_check import python_control_margins_agree
 from numpy.testing import assert_allclose
 
 from ftcblocks.linear import (
@@ -210,6 +211,20 @@ def test_paper_loop_margins_consistent(steady):
     # A pure phase change of PM_i at crossover: loop-at-a-time disk PM <= classical PM.
     assert np.all(per["disk_phase_margin_deg"] <= per["phase_margin_deg"] + 1e-6)
     assert np.all(per["closed_loop_stable"])
+
+
+def test_python_control_margins_take_the_continuous_opening():
+    # The library's default Padé order: 39 states, where ct.stability_margins(lt.L[0, 0])
+    # overflows (its transfer-function polynomials pass 1e308).
+    loop = steady_loop(observer="ilo", controller="ppb")
+    lt = loop_transfers(loop, "u", trim_loop(loop), to="fault")
+    python_control_margins_agree(lt, frequency_grid(n=2000))
+
+
+def test_frd_refuses_a_bad_grid(steady):
+    _, _, lt = steady
+    with pytest.raises(ValueError, match="increasing"):
+        lt.frd(np.array([1.0, 0.5, 2.0]))
 
 
 # --- exact delay -----------------------------------------------------------------------------

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
+from ftcblocks.linear import margins as margins_module
 from ftcblocks.linear.margins import (
     classical_margins,
     disk_gain_phase,
@@ -19,7 +20,6 @@ from ftcblocks.linear.margins import (
     multiloop_disk_margin,
     sensitivity_response,
 )
-from ftcblocks.linear import margins as margins_module
 
 #: The grid of the issue: it contains omega = 10 rad/s exactly (index 2666).
 GRID = np.logspace(-3, 3, 4000)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
+from _margins_check import python_control_margins_agree
 from numpy.testing import assert_allclose
 
 from ftcblocks.linear import (
@@ -33,6 +34,15 @@ def sampled():
     loop = steady_loop(observer="ilo", controller="ppb", timebase="sampled", h=H)
     op = trim_loop(loop)
     return loop, op
+
+
+def test_python_control_margins_take_the_sampled_opening(sampled):
+    loop, op = sampled
+    lt = loop_transfers(loop, "u", op, to="fault")
+    w = sampled_frequency_grid(H, n=2000)
+    python_control_margins_agree(lt, w)
+    with pytest.raises(ValueError, match="Nyquist"):
+        lt.frd(np.array([1.0, 4000.0]))
 
 
 # --- a discrete textbook loop -----------------------------------------------------------------
