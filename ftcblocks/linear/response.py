@@ -20,6 +20,48 @@ Response = Callable[[np.ndarray], np.ndarray]
 _BATCHED_STATES = 16
 
 
+#: From this many frequencies on, a large system's response is solved on all of them at once
+#: (:func:`_hessenberg_solve`) instead of one TB05AD call per frequency.
+_VECTOR_POINTS = 16
+#: Frequencies per batch of that solve (bounds its memory: _CHUNK n² complex numbers).
+_CHUNK = 128
+
+
+def _hessenberg_solve(H: np.ndarray, G: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """X[k] = (x_k I − H)⁻¹ G for an upper Hessenberg H, all k at once, shape (k, n, m).
+
+    Gaussian elimination with partial pivoting, which for a Hessenberg matrix only ever
+    chooses between rows i and i + 1 (as LAPACK's Hessenberg solvers do), vectorized over
+    the frequencies: O(k n²) work in n steps, against O(n²) per TB05AD call.  A zero pivot
+    (x_k an eigenvalue of H) gives ``inf`` for that k.
+    """
+    # Frequencies last: every step works on contiguous rows of all frequencies at once.
+    n, k = H.shape[0], x.size
+    M = np.repeat(-H.astype(complex)[:, :, None], k, axis=2)
+    M[np.arange(n), np.arange(n)] += x
+    R = np.repeat(G.astype(complex)[:, :, None], k, axis=2)
+    for i in range(n - 1):
+        swap = np.abs(M[i + 1, i]) > np.abs(M[i, i])
+        if np.any(swap):
+            for A in (M[:, i:], R):
+                top, low = A[i].copy(), A[i + 1]
+                A[i] = np.where(swap, low, top)
+                A[i + 1] = np.where(swap, top, low)
+        piv = M[i, i]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.where(piv != 0, M[i + 1, i] / piv, 0.0)
+        M[i + 1, i:] -= f * M[i, i:]
+        R[i + 1] -= f * R[i]
+    X = np.empty_like(R)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for i in range(n - 1, -1, -1):
+            acc = R[i] - np.einsum("jk,jmk->mk", M[i, i + 1 :], X[i + 1 :])
+            X[i] = acc / M[i, i]
+    singular = np.any(np.diagonal(M) == 0, axis=1)
+    X[:, :, singular] = np.inf
+    return X.transpose(2, 0, 1)
+
+
 def ss_response(sys: ct.StateSpace, omega: np.ndarray) -> np.ndarray:
     """C (xI − A)⁻¹ B + D at x = jω (continuous) or x = e^{jωh} (discrete, dt = h).
 
@@ -65,6 +107,15 @@ def evaluator(sys: ct.StateSpace) -> Response:
 
         def hessenberg(omega):
             x = point(np.atleast_1d(np.asarray(omega, float)))
+            if x.size >= _VECTOR_POINTS:
+                out = np.empty((ny, nu, x.size), complex)
+                for start in range(0, x.size, _CHUNK):
+                    part = slice(start, start + _CHUNK)
+                    X = _hessenberg_solve(at, bt, x[part])
+                    with np.errstate(invalid="ignore"):  # inf X at an eigenvalue
+                        out[:, :, part] = (ct_[None] @ X).transpose(1, 2, 0) + D[:, :, None]
+                out[~np.isfinite(out)] = np.inf
+                return out
             out = np.empty((ny, nu, x.size), complex)
             for k, xk in enumerate(x):
                 try:
