@@ -124,6 +124,9 @@ class LoopInfo:
         The insertions, resolved (role, output and readers filled in), in order.
     name : str
         Name of the loop.
+    exogenous : tuple of str
+        Roles left out of the diagram whose signals are the loop's inputs
+        (:mod:`ftcblocks.exogenous`); empty for a closed loop.
     """
 
     blocks: dict
@@ -137,6 +140,7 @@ class LoopInfo:
     given: dict = field(default_factory=dict)
     insertions: tuple = ()
     name: str = "closed_loop"
+    exogenous: tuple = ()
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -201,6 +205,7 @@ class Loop(ct.InterconnectedSystem):
             name=info.name,
             scenario=info.scenario,
             labels=info.labels,
+            exogenous=info.exogenous,
             **given,
         )
         if info.x0 is not None:
@@ -402,6 +407,7 @@ def closed_loop(
     x0: ArrayLike | None = None,
     scenario: Scenario | None = None,
     labels: dict | None = None,
+    exogenous: Sequence[str] = (),
     **blocks,
 ) -> Loop:
     """Interconnect blocks by signal name into a :class:`Loop`.
@@ -423,6 +429,12 @@ def closed_loop(
         Scenario the blocks were built from.
     labels : dict, optional
         Names of the variants used.
+    exogenous : sequence of str, optional
+        Source roles (of :data:`~ftcblocks.exogenous.EXOGENOUS_ROLES`: ``'reference'``,
+        ``'disturbance'``) to leave out of the diagram: the signals they produce (``yd``,
+        ``yd_dot``, ``yd_ddot``; ``d``) become the loop's inputs, in that order, for
+        :func:`control.input_output_response` or ``simulate(..., inputs=U)``.  Their
+        blocks must still be given (they name the signals).
     **blocks
         Role → block, e.g. the seven of :data:`ROLES` and any extra ones; all in one
         timebase (python-control cannot mix them; static blocks with ``dt=None`` adopt it).
@@ -430,14 +442,17 @@ def closed_loop(
     Returns
     -------
     Loop
-        No external inputs; outputs :data:`LOOP_OUTPUTS` (those some block produces), then
-        every output of the blocks outside :data:`ROLES`.
+        No external inputs unless ``exogenous``; outputs :data:`LOOP_OUTPUTS` (those some
+        block produces), then every output of the blocks outside :data:`ROLES`.
     """
     if not blocks:
         raise ValueError(f"a loop needs blocks, given by role ({', '.join(ROLES)}, ...)")
     for role in blocks:
         _check_role(role)
+    exo = _exogenous_roles(exogenous, blocks)
     wired, resolved = _wire(blocks, insertions)
+    loop_inputs = [lab for role in exo for lab in wired[role].output_labels]
+    wired = {role: sys for role, sys in wired.items() if role not in exo}
     dts = {role: sys.dt for role, sys in wired.items()}
     distinct = {dt for dt in dts.values() if dt is not None}
     if len(distinct) > 1:
@@ -456,7 +471,12 @@ def closed_loop(
         if role not in ROLES:
             outputs += [lab for lab in sys.output_labels if lab not in outputs]
     sys = ct.interconnect(
-        list(wired.values()), inputs=[], outputs=outputs, name=name, dt=dt, check_unused=False
+        list(wired.values()),
+        inputs=loop_inputs,
+        outputs=outputs,
+        name=name,
+        dt=dt,
+        check_unused=False,
     )
     info = LoopInfo(
         blocks=wired,
@@ -470,8 +490,25 @@ def closed_loop(
         given=dict(blocks),
         insertions=resolved,
         name=name,
+        exogenous=exo,
     )
     return Loop._wrap(sys, info)
+
+
+def _exogenous_roles(exogenous, blocks: dict) -> tuple:
+    from .exogenous import EXOGENOUS_ROLES
+
+    exo = _as_tuple(exogenous) or ()
+    bad = [role for role in exo if role not in EXOGENOUS_ROLES]
+    if bad:
+        raise ValueError(f"exogenous roles must be among {EXOGENOUS_ROLES}; got {bad}")
+    missing = [role for role in exo if role not in blocks]
+    if missing:
+        raise ValueError(
+            f"exogenous role(s) {missing} have no block: give them (their signals name the "
+            "loop's inputs)"
+        )
+    return tuple(dict.fromkeys(exo))
 
 
 def _check_shared_defaults(blocks: dict) -> None:

@@ -61,6 +61,7 @@ def paper_loop(
     epsilon: float | None = None,
     substeps: int = 1,
     insertions: Sequence[Insertion] = (),
+    exogenous: Sequence[str] = (),
 ) -> Loop:
     """Build the paper's closed loop (or a variant) in one call.
 
@@ -100,6 +101,9 @@ def paper_loop(
         RK4 sub-steps per sample in the sampled plant.
     insertions : sequence of Insertion, optional
         Blocks inserted on named signals (see :meth:`Loop.insert`).
+    exogenous : sequence of str, optional
+        ``('reference', 'disturbance')`` or one of them: those signals become loop inputs
+        (see :func:`~ftcblocks.loop.closed_loop` and :mod:`ftcblocks.exogenous`).
 
     Returns
     -------
@@ -169,6 +173,7 @@ def paper_loop(
         name=f"{sc.name}-{labels['observer']}-{labels['controller']}-{timebase}",
         scenario=sc,
         labels=labels,
+        exogenous=exogenous,
     )
     loop.info.x0 = loop_initial_state(loop, sc.chi1_0, sc.chi2_0)
     return loop

@@ -54,6 +54,7 @@ def simulate(
     max_step: float | None = None,
     on_violation: str = "raise",
     params: dict | None = None,
+    inputs: np.ndarray | None = None,
 ) -> ct.TimeResponseData:
     """Simulate an assembled loop from its initial state.
 
@@ -85,6 +86,12 @@ def simulate(
         up to the last good sample with the error attached as ``response.violation``.
     params : dict, optional
         Parameter overrides passed to python-control (keys ``'block.name'``).
+    inputs : ndarray, shape (loop.ninputs, nt), optional
+        The inputs of a loop built with ``exogenous=...`` (rows in ``loop.input_labels``
+        order) at the times ``time_grid(t_final, step)``, step = h sampled or
+        ``output_step`` continuous: held over each step (sampled) or linearly interpolated
+        (continuous), as :func:`control.input_output_response` reads them
+        (:mod:`ftcblocks.exogenous`).
 
     Returns
     -------
@@ -105,6 +112,34 @@ def simulate(
             raise ValueError("x0 is required for a loop without a default initial state")
         x0 = info.x0
     x0 = check_initial_state(loop, x0)
+    sampled = loop.dt not in (0, None)
+    step = loop.dt if sampled else (output_step or 1e-3)
+    U = 0
+    if inputs is not None or loop.ninputs:
+        from .exogenous import check_inputs, drive
+
+        if inputs is None:
+            raise ValueError(
+                f"this loop has {loop.ninputs} inputs ({', '.join(loop.input_labels[:3])}, ...): "
+                "give inputs= (one row per input, one column per time of the grid)"
+            )
+        T = time_grid(t_final, step)
+        _, U = check_inputs(list(loop.input_labels), T, inputs)
+        if engine in ("compiled", "fast"):
+            resp = simulate(
+                drive(loop, T, U),
+                t_final,
+                x0=x0,
+                engine=engine,
+                output_step=output_step,
+                method=method,
+                rtol=rtol,
+                atol=atol,
+                max_step=max_step,
+                on_violation=on_violation,
+                params=params,
+            )
+            return _as_response_of(loop, resp, U)
     if engine in ("compiled", "fast"):
         run_one = compiled.simulate_compiled if engine == "compiled" else fastsim.simulate_fast
         return run_one(
@@ -120,8 +155,6 @@ def simulate(
             params=params,
         )
 
-    sampled = loop.dt not in (0, None)
-    step = loop.dt if sampled else (output_step or 1e-3)
     T = time_grid(t_final, step)
 
     def run(times):
@@ -131,7 +164,8 @@ def simulate(
             if max_step is not None:
                 solver["max_step"] = max_step
             kwargs = dict(solve_ivp_method=method, solve_ivp_kwargs=solver)
-        resp = ct.input_output_response(loop, times, 0, x0, params=params, **kwargs)
+        u = U if np.ndim(U) == 0 else U[:, : times.size]
+        resp = ct.input_output_response(loop, times, u, x0, params=params, **kwargs)
         first_nonfinite(resp.time, resp.outputs, resp.output_labels)
         resp.violation = None
         return resp
@@ -144,6 +178,25 @@ def simulate(
         resp = run(times_before_failure(T, err, sampled))
         resp.violation = err
         return resp
+
+
+def _as_response_of(loop, resp: ct.TimeResponseData, U: np.ndarray) -> ct.TimeResponseData:
+    """The driven loop's response with the outputs and inputs of ``loop`` (the exogenous one)."""
+    labels = list(resp.output_labels)
+    rows = [labels.index(lab) for lab in loop.output_labels]
+    nt = np.asarray(resp.time).size
+    out = ct.TimeResponseData(
+        resp.time,
+        np.asarray(resp.outputs)[rows],
+        resp.states,
+        U[:, :nt],
+        output_labels=list(loop.output_labels),
+        state_labels=list(resp.state_labels) if resp.state_labels else None,
+        input_labels=list(loop.input_labels),
+        sysname=loop.name,
+    )
+    out.violation = getattr(resp, "violation", None)
+    return out
 
 
 def simulate_batch(
