@@ -21,7 +21,7 @@ _BATCHED_STATES = 16
 
 
 #: From this many frequencies on, a large system's response is solved on all of them at once
-#: (:func:`_hessenberg_solve`) instead of one TB05AD call per frequency.
+#: (:func:`_hessenberg_solve`); below, a dense solve per point.
 _VECTOR_POINTS = 16
 #: Frequencies per batch of that solve (bounds its memory: _CHUNK n² complex numbers).
 _CHUNK = 128
@@ -97,35 +97,6 @@ def evaluator(sys: ct.StateSpace) -> Response:
         return lambda w: np.broadcast_to(D[:, :, None], (ny, nu, np.atleast_1d(w).size)).astype(
             complex
         )
-    if nx > _BATCHED_STATES:
-        from slycot import tb05ad
-
-        # One O(n³) Hessenberg reduction (TB05AD 'NG' at a point far from every eigenvalue),
-        # then O(n²) per frequency ('NH'), as python-control does within one call.
-        far = 1j * (1.0 + np.max(np.abs(A))) * 1e3
-        at, bt, ct_ = tb05ad(nx, nu, ny, far, A, B, C, job="NG")[:3]
-
-        def hessenberg(omega):
-            x = point(np.atleast_1d(np.asarray(omega, float)))
-            if x.size >= _VECTOR_POINTS:
-                out = np.empty((ny, nu, x.size), complex)
-                for start in range(0, x.size, _CHUNK):
-                    part = slice(start, start + _CHUNK)
-                    X = _hessenberg_solve(at, bt, x[part])
-                    with np.errstate(invalid="ignore"):  # inf X at an eigenvalue
-                        out[:, :, part] = (ct_[None] @ X).transpose(1, 2, 0) + D[:, :, None]
-                out[~np.isfinite(out)] = np.inf
-                return out
-            out = np.empty((ny, nu, x.size), complex)
-            for k, xk in enumerate(x):
-                try:
-                    out[:, :, k] = tb05ad(nx, nu, ny, xk, at, bt, ct_, job="NH")[0] + D
-                except Exception:  # SLICOT reports a singular xI − A (x is a pole)
-                    out[:, :, k] = np.inf
-            out[~np.isfinite(out)] = np.inf
-            return out
-
-        return hessenberg
 
     def batched(omega):
         w = np.atleast_1d(np.asarray(omega, float))
@@ -145,5 +116,29 @@ def evaluator(sys: ct.StateSpace) -> Response:
         out = out + (C[None] @ X).transpose(1, 2, 0)
         out[:, :, singular] = np.inf
         return out
+
+    if nx > _BATCHED_STATES:
+        from slycot import tb05ad
+
+        # One O(n³) Hessenberg reduction (TB05AD 'NG' at a point far from every eigenvalue),
+        # then O(n²) per frequency on a grid (a dense solve for a few points: TB05AD's 'NH'
+        # costs more than that on a hundred states).
+        far = 1j * (1.0 + np.max(np.abs(A))) * 1e3
+        at, bt, ct_ = tb05ad(nx, nu, ny, far, A, B, C, job="NG")[:3]
+
+        def hessenberg(omega):
+            x = point(np.atleast_1d(np.asarray(omega, float)))
+            if x.size < _VECTOR_POINTS:
+                return batched(omega)
+            out = np.empty((ny, nu, x.size), complex)
+            for start in range(0, x.size, _CHUNK):
+                part = slice(start, start + _CHUNK)
+                X = _hessenberg_solve(at, bt, x[part])
+                with np.errstate(invalid="ignore"):  # inf X at an eigenvalue
+                    out[:, :, part] = (ct_[None] @ X).transpose(1, 2, 0) + D[:, :, None]
+            out[~np.isfinite(out)] = np.inf
+            return out
+
+        return hessenberg
 
     return batched

@@ -95,6 +95,26 @@ def run(
     dict
         ``'margins'`` and ``'pade'`` DataFrames, ``'files'`` written, ``'wall_time_s'``.
     """
+    from threadpoolctl import threadpool_limits
+
+    # Every matrix here is small (4x4 mu bounds, solves of at most ~130 states): BLAS
+    # threads only add synchronisation, and on shared cores they cost several times the
+    # work itself.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(
+            out_dir,
+            scenario=scenario,
+            signal=signal,
+            to=to,
+            skew=skew,
+            epsilon=epsilon,
+            pade_orders=pade_orders,
+            n_freq=n_freq,
+            h=h,
+        )
+
+
+def _run(out_dir, *, scenario, signal, to, skew, epsilon, pade_orders, n_freq, h) -> dict:
     start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
