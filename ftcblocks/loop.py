@@ -124,6 +124,9 @@ class LoopInfo:
     wiring : Wiring or None
         The resolved connections: which block output feeds which block input, with the
         offsets of every block's states, inputs and outputs.
+    exogenous : tuple of str
+        Roles left out of the diagram whose signals are the loop's inputs
+        (:mod:`ftcblocks.exogenous`); empty for a closed loop.
     """
 
     blocks: dict
@@ -144,6 +147,7 @@ class LoopInfo:
     initial: dict = field(default_factory=dict)
     conditions: dict = field(default_factory=dict)
     wiring: Wiring | None = None
+    exogenous: tuple = ()
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -270,6 +274,7 @@ class Loop(ct.InterconnectedSystem):
             logged=(*info.logged, *logged),
             bindings={**info.bindings, **(bindings or {})},
             initial={**info.initial, **(initial or {})},
+            exogenous=info.exogenous,
             **given,
         )
         new.info.conditions = dict(info.conditions)
@@ -513,6 +518,7 @@ def closed_loop(
     logged: Sequence[str] = (),
     bindings: dict | None = None,
     initial: dict | None = None,
+    exogenous: Sequence[str] = (),
     **blocks,
 ) -> Loop:
     """Interconnect blocks by signal name into a :class:`Loop`.
@@ -551,6 +557,12 @@ def closed_loop(
     initial : dict, optional
         Role → initial state (array) or rule ``rule(conditions) -> x0``
         (:meth:`Loop.initial_state`), for blocks whose kernel declares none.
+    exogenous : sequence of str, optional
+        Source roles (of :data:`~ftcblocks.exogenous.EXOGENOUS_ROLES`: ``'reference'``,
+        ``'disturbance'``) to leave out of the diagram: the signals they produce (``yd``,
+        ``yd_dot``, ``yd_ddot``; ``d``) become the loop's inputs, in that order, for
+        :func:`control.input_output_response` or ``simulate(..., inputs=U)``.  Their
+        blocks must still be given (they name the signals).
     **blocks
         Role → block; all in one timebase (python-control cannot mix them; stateless blocks
         with ``dt=None`` adopt it).
@@ -558,13 +570,17 @@ def closed_loop(
     Returns
     -------
     Loop
-        No external inputs; the outputs above.
+        No external inputs unless ``exogenous`` (then the exogenous signals, in order); the
+        outputs above.
     """
     if not blocks:
         raise ValueError("a loop needs blocks, given by role (plant=..., controller=..., ...)")
     for role in blocks:
         _check_role(role)
+    exo = _exogenous_roles(exogenous, blocks)
     wired, resolved = _wire(blocks, insertions)
+    loop_inputs = [lab for role in exo for lab in wired[role].output_labels]
+    wired = {role: sys for role, sys in wired.items() if role not in exo}
     dts = {role: sys.dt for role, sys in wired.items()}
     distinct = {dt for dt in dts.values() if dt is not None}
     if len(distinct) > 1:
@@ -584,7 +600,7 @@ def closed_loop(
         raise ValueError(f"initial states given for roles {unknown} not in the loop {list(wired)}")
     labels_out = _select_outputs(wired, outputs, logged)
     sys = ct.interconnect(
-        list(wired.values()), inputs=[], outputs=labels_out, name=name, dt=dt,
+        list(wired.values()), inputs=loop_inputs, outputs=labels_out, name=name, dt=dt,
         check_unused=False,
     )  # fmt: skip
     info = LoopInfo(
@@ -605,6 +621,7 @@ def closed_loop(
         reads=reads,
         initial=initial,
         wiring=resolve_wiring(wired, labels_out),
+        exogenous=exo,
     )
     return Loop._wrap(sys, info)
 
@@ -705,6 +722,22 @@ def _rebound(sys, kern, spaces: dict):
         params=dict(sys.params),
         dt=sys.dt,
     )
+
+
+def _exogenous_roles(exogenous, blocks: dict) -> tuple:
+    from .exogenous import EXOGENOUS_ROLES
+
+    exo = _as_tuple(exogenous) or ()
+    bad = [role for role in exo if role not in EXOGENOUS_ROLES]
+    if bad:
+        raise ValueError(f"exogenous roles must be among {EXOGENOUS_ROLES}; got {bad}")
+    missing = [role for role in exo if role not in blocks]
+    if missing:
+        raise ValueError(
+            f"exogenous role(s) {missing} have no block: give them (their signals name the "
+            "loop's inputs)"
+        )
+    return tuple(dict.fromkeys(exo))
 
 
 def _check_shared_defaults(blocks: dict) -> None:

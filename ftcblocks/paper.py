@@ -172,6 +172,7 @@ def paper_loop(
     fdi: bool = False,
     reconfigure: bool = False,
     diagnosis: DiagnosisSettings | None = None,
+    exogenous: Sequence[str] = (),
 ) -> Loop:
     """Build the paper's closed loop (or a variant) in one call.
 
@@ -233,6 +234,9 @@ def paper_loop(
         estimates only what the reallocation leaves uncompensated).  Needs ``fdi=True``.
     diagnosis : DiagnosisSettings, optional
         Tuning of the diagnosis (its defaults if omitted).
+    exogenous : sequence of str, optional
+        ``('reference', 'disturbance')`` or one of them: those signals become loop inputs
+        (see :func:`~ftcblocks.loop.closed_loop` and :mod:`ftcblocks.exogenous`).
 
     Returns
     -------
@@ -348,6 +352,7 @@ def paper_loop(
         labels=labels,
         outputs=PAPER_OUTPUTS,
         bindings={r: b for r, b in bindings.items() if kernel_of(parts[r]) is not None},
+        exogenous=exogenous,
     )
     loop.info.x0 = loop_initial_state(loop, sc.chi1_0, sc.chi2_0)
     return loop

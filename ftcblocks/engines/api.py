@@ -108,6 +108,7 @@ def simulate(
     max_step: float | None = None,
     on_violation: str = "raise",
     params: dict | None = None,
+    inputs: np.ndarray | None = None,
 ) -> ct.TimeResponseData:
     """Simulate an assembled loop from its initial state.
 
@@ -148,6 +149,12 @@ def simulate(
     params : dict, optional
         Parameter overrides passed to python-control (keys ``'block.name'``); an unknown
         key is refused before the run (:func:`~ftcblocks.overrides.check_parameter_keys`).
+    inputs : ndarray, shape (loop.ninputs, nt), optional
+        The inputs of a loop built with ``exogenous=...`` (rows in ``loop.input_labels``
+        order) at the times ``time_grid(t_final, step)``, step = h sampled or
+        ``output_step`` continuous: held over each step (sampled) or linearly interpolated
+        (continuous), as :func:`control.input_output_response` reads them
+        (:mod:`ftcblocks.exogenous`).
 
     Returns
     -------
@@ -168,6 +175,37 @@ def simulate(
         x0 = info.x0
     x0 = check_initial_state(loop, x0)
     check_parameter_keys(params or {}, loop, source="params")
+    sampled = loop.dt not in (0, None)
+    step = loop.dt if sampled else (output_step or 1e-3)
+    U = 0
+    if inputs is not None or loop.ninputs:
+        from ..exogenous import check_inputs, drive
+
+        if inputs is None:
+            raise ValueError(
+                f"this loop has {loop.ninputs} inputs ({', '.join(loop.input_labels[:3])}, ...): "
+                "give inputs= (one row per input, one column per time of the grid)"
+            )
+        T = time_grid(t_final, step)
+        _, U = check_inputs(list(loop.input_labels), T, inputs)
+        if engine != "control":
+            # The engines run closed diagrams: the inputs become table sources.
+            resp = simulate(
+                drive(loop, T, U),
+                t_final,
+                x0=x0,
+                engine=engine,
+                signals=signals,
+                return_states=return_states,
+                output_step=output_step,
+                method=method,
+                rtol=rtol,
+                atol=atol,
+                max_step=max_step,
+                on_violation=on_violation,
+                params=params,
+            )
+            return _as_response_of(loop, resp, U)
     if engine != "control":
         return single_run(
             _BATCH[engine],
@@ -185,8 +223,6 @@ def simulate(
             params=params,
         )
 
-    sampled = loop.dt not in (0, None)
-    step = loop.dt if sampled else (output_step or 1e-3)
     T = time_grid(t_final, step)
     labels = list(loop.output_labels)
     keep = record_plan(None, signals, labels).astype(int)
@@ -198,7 +234,8 @@ def simulate(
             if max_step is not None:
                 solver["max_step"] = max_step
             kwargs = dict(solve_ivp_method=method, solve_ivp_kwargs=solver)
-        resp = ct.input_output_response(loop, times, 0, x0, params=params, **kwargs)
+        u = U if np.ndim(U) == 0 else U[:, : times.size]
+        resp = ct.input_output_response(loop, times, u, x0, params=params, **kwargs)
         first_nonfinite(resp.time, resp.outputs, resp.output_labels)
         return _select(resp, keep, labels, return_states)
 
@@ -230,6 +267,25 @@ def _select(resp, keep, labels, return_states: bool) -> ct.TimeResponseData:
         params=resp.params,
     )
     out.violation = None
+    return out
+
+
+def _as_response_of(loop, resp: ct.TimeResponseData, U: np.ndarray) -> ct.TimeResponseData:
+    """The driven loop's response with the outputs and inputs of ``loop`` (the exogenous one)."""
+    labels = list(resp.output_labels)
+    rows = [labels.index(lab) for lab in loop.output_labels if lab in labels]
+    nt = np.asarray(resp.time).size
+    out = ct.TimeResponseData(
+        resp.time,
+        np.asarray(resp.outputs)[rows],
+        resp.states,
+        U[:, :nt],
+        output_labels=[labels[i] for i in rows],
+        state_labels=list(resp.state_labels) if resp.state_labels else None,
+        input_labels=list(loop.input_labels),
+        sysname=loop.name,
+    )
+    out.violation = getattr(resp, "violation", None)
     return out
 
 
