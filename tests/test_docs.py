@@ -93,3 +93,146 @@ def test_gallery_figures_have_captions():
         body = [ln for ln in block.splitlines()[1:] if ln.strip()]
         caption = [ln for ln in body if not ln.strip().startswith(":")]
         assert caption and caption[0].startswith("   "), block[:60]
+
+
+# --- The model page: its numbers and its equations are the code's --------------------------
+
+MODEL_PAGE = DOCS / "model.rst"
+
+
+def test_model_page_examples_run():
+    """Every ``>>>`` example of docs/model.rst prints what the library computes."""
+    import doctest
+
+    result = doctest.testfile(
+        str(MODEL_PAGE),
+        module_relative=False,
+        optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE,
+        verbose=False,
+        report=True,
+    )
+    assert result.attempted >= 10, f"the page lost its examples ({result.attempted} run)"
+    assert result.failed == 0, f"{result.failed} example(s) of docs/model.rst disagree with code"
+
+
+def _math_block(label: str) -> str:
+    """The body of the ``.. math::`` directive with ``:label: label`` on the model page."""
+    text = MODEL_PAGE.read_text()
+    m = re.search(
+        rf"^( *)\.\. math::\n\1   :label: {re.escape(label)}\n\n((?:\1   .*\n|\s*\n)+)", text, re.M
+    )
+    assert m, f"no math block labelled {label!r} on the model page"
+    return m.group(2)
+
+
+# The drift is typeset in a small subset of LaTeX: products of the factors below, sums and
+# brackets.  Each factor becomes its Python value, so the typeset f can be evaluated.
+_ANGLE = {"phi": "ph", "theta": "th", "psi": "ps"}
+_FACTOR = re.compile(
+    r"\\omega_0\^2|\\omega_0|\\dot\\(?:phi|theta|psi)|[sc]_\\(?:phi|theta|psi)(?:\^2)?"
+    r"|\\sin 2\\(?:phi|theta|psi)|k_[123]|\\sigma|\\tfrac(?:12|32)"
+)
+_SKIP = re.compile(r"\s+|\\,|&|\\\\|\\qquad|\\quad")
+
+
+def _factor(tok: str) -> str:
+    if tok.startswith("\\omega_0"):
+        return "w*w" if tok.endswith("^2") else "w"
+    if tok.startswith("\\dot"):
+        return "d" + _ANGLE[tok[5:]]
+    if tok.startswith("\\sin 2"):
+        return f"math.sin(2*{_ANGLE[tok[7:]]})"
+    if tok[0] in "sc" and tok[1] == "_":
+        fn = "math.sin" if tok[0] == "s" else "math.cos"
+        name, _, power = tok[3:].partition("^")
+        return f"{fn}({_ANGLE[name]})" + (f"**{power}" if power else "")
+    if tok.startswith("k_"):
+        return "k" + tok[2]
+    if tok == "\\sigma":
+        return "sigma"
+    return {"\\tfrac12": "0.5", "\\tfrac32": "1.5"}[tok]
+
+
+def _latex_to_python(body: str) -> tuple[str, str]:
+    body = body.replace("\\begin{aligned}", "").replace("\\end{aligned}", "").replace("{}", "")
+    lhs, _, rhs = body.partition("=")
+    out, pos, prev_operand = [], 0, False
+    while pos < len(rhs):
+        if m := _SKIP.match(rhs, pos):
+            pos = m.end()
+            continue
+        if m := _FACTOR.match(rhs, pos):
+            out.append(("*" if prev_operand else "") + _factor(m.group()))
+            prev_operand, pos = True, m.end()
+            continue
+        for tex, py, operand in (("\\bigl[", "(", False), ("\\bigr]", ")", True),
+                                 ("+", "+", False), ("-", "-", False)):  # fmt: skip
+            if rhs.startswith(tex, pos):
+                out.append(("*" if prev_operand and py == "(" else "") + py)
+                prev_operand, pos = operand, pos + len(tex)
+                break
+        else:
+            raise AssertionError(f"unexpected LaTeX in the drift at {rhs[pos:pos + 30]!r}")
+    return lhs.strip(), "".join(out)
+
+
+def _typeset_drift_error(blocks: dict[int, str]) -> float:
+    """Largest difference between the typeset f and attitude_f over random states."""
+    import math
+
+    import numpy as np
+
+    from ftcblocks.plant import attitude_f
+
+    exprs = []
+    for i in (1, 2, 3):
+        lhs, expr = _latex_to_python(blocks[i])
+        assert lhs == f"f_{i}", lhs
+        exprs.append(compile(expr, f"f{i}", "eval"))  # our own page's formula, not user text
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(50):
+        chi = rng.uniform(-3, 3, 6)
+        k, w, sigma = rng.uniform(-1, 1, 3), rng.uniform(0, 1), rng.choice([-1.0, 1.0])
+        env = dict(zip(["ph", "th", "ps", "dph", "dth", "dps"], chi, strict=True))
+        env.update(k1=k[0], k2=k[1], k3=k[2], w=w, sigma=sigma, math=math)
+        typeset = np.array([eval(e, {"__builtins__": {}}, env) for e in exprs])  # noqa: S307
+        worst = max(worst, float(np.max(np.abs(typeset - attitude_f(chi[:3], chi[3:], k, w,
+                                                                       sigma)))))  # fmt: skip
+    return worst
+
+
+def test_the_typeset_drift_is_the_simulated_one():
+    """f₁, f₂, f₃ as typeset on the model page equal attitude_f at random states."""
+    blocks = {i: _math_block(f"drift-f{i}") for i in (1, 2, 3)}
+    assert _typeset_drift_error(blocks) < 1e-12
+
+
+@pytest.mark.parametrize(
+    "axis, old, new",
+    [
+        (3, r"+ \sigma", r"- \sigma"),  # the sign the paper and the derivation dispute
+        (1, r"c_\theta^2 \sin 2\phi", r"c_\theta \sin 2\phi"),  # a lost square
+        (2, "c_\\psi s_\\phi\n", "c_\\psi c_\\phi\n"),  # sin for cos
+    ],
+)
+def test_the_typeset_drift_check_sees_a_typo(axis, old, new):
+    blocks = {i: _math_block(f"drift-f{i}") for i in (1, 2, 3)}
+    assert old in blocks[axis]
+    blocks[axis] = blocks[axis].replace(old, new, 1)
+    assert _typeset_drift_error(blocks) > 1e-3
+
+
+def test_the_typeset_thruster_matrix_is_the_default():
+    import numpy as np
+
+    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX
+
+    body = _math_block("thruster-matrix")
+    matrix = re.search(r"\\begin\{bmatrix\}(.*?)\\end\{bmatrix\}", body, re.S).group(1)
+    rows = [[float(x) for x in row.split("&")] for row in matrix.split("\\\\")]
+    np.testing.assert_array_equal(np.array(rows), DEFAULT_THRUSTER_MATRIX)
+    diag = re.search(r"\\operatorname\{diag\}\((.*?)\)", body).group(1)
+    typeset = [float(x) for x in diag.replace("\\;", "").split(",")]
+    J = DEFAULT_THRUSTER_MATRIX
+    np.testing.assert_allclose(typeset, np.diag(J @ J.T), rtol=0, atol=5e-5)  # 4 decimals
