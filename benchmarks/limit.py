@@ -1,6 +1,6 @@
 """The limit: the paper's sampled loop (ILO + PPB, exact delays) as one hand-written numba loop.
 
-Written from the specification (``spec/model.md`` §1-§6), independently of the library: no
+Written from the equations of the docs page *The model*, independently of the library: no
 ftcblocks import.  It is the speed limit the compiled engine is measured against and a test
 oracle (tests/test_compiled.py checks that the engine's trajectory equals it to 1e-9); it is
 not library code.
@@ -20,7 +20,7 @@ import numba
 import numpy as np
 from numba import prange
 
-#: The paper's numbers (spec §1-§6) and the project's [G] defaults.
+#: The paper's numbers and the project's [G] defaults.
 PAPER = dict(
     k=np.array([1.0, 0.0, -1.0]),  # I = (200, 400, 200)
     omega0=1.0312e-1,
@@ -50,7 +50,7 @@ OK, BOUND_LOST, DIVERGED = 0, 1, 2
 
 @numba.njit(cache=True, nogil=True)
 def drift(x, k, w, sigma, out):
-    """f(χ) of spec §1, term by term."""
+    """f(χ) of *The model*, term by term."""
     ph, th, ps, dph, dth, dps = x[0], x[1], x[2], x[3], x[4], x[5]
     sph, cph, sth, cth = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th)
     sps, cps = math.sin(ps), math.cos(ps)

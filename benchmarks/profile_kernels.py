@@ -1,4 +1,4 @@
-"""Where a compiled sampled run of the paper's loop spends its time (issue 10).
+"""Where a compiled sampled run of the paper's loop spends its time.
 
 Prints, side by side in one process (minimum over ``--repeats``, the machine being shared):
 

@@ -1,11 +1,11 @@
-"""Backstepping fault-tolerant controllers (spec §5): with and without the prescribed bound.
+"""Backstepping fault-tolerant controllers (:doc:`/model`): with and without the prescribed bound.
 
 PPB law, with e₁ = y − y_d, β = e₁/φ, z₁ = γ = M⁻¹(β), η from :mod:`ftcblocks.performance`:
 
     α₁ = −Λ₁ η⁻¹ z₁ + ẏ_d + φ⁻¹ φ̇ e₁,        z₂ = χ₂ − α₁,
     u  = J⁺ [ −η z₁ − f(χ) − d̂ + α̇₁ − Λ₂ z₂ − ν sgn(z₂) ],
 
-with α̇₁ computed analytically from χ and t (no χ̈ needed; spec §5):
+with α̇₁ computed analytically from χ and t (no χ̈ needed):
 
     α̇₁ = −Λ₁(ḣ z₁ + h ż₁) + ÿ_d + (φ̈/φ − φ̇²/φ²) e₁ + (φ̇/φ) ė₁,   h = η⁻¹,
     ż₁ = η (ė₁ − e₁ φ̇/φ).

@@ -1,4 +1,4 @@
-"""Actuator faults u → u_a per thruster (spec §3, issue 12's fault library).
+"""Actuator faults u → u_a per thruster (equations: :doc:`/model`, *Actuator faults*).
 
 Per thruster i, with onset time t_on,i and the fault's progress
 

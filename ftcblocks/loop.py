@@ -1,4 +1,4 @@
-"""Loop assembly: a closed loop is blocks plus signal names (design principle 8).
+"""Loop assembly: a closed loop is blocks plus signal names.
 
 Blocks connect by signal name (python-control's implicit interconnection).  The paper's
 loop has seven roles (:data:`ROLES`)::

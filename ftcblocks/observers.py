@@ -1,4 +1,4 @@
-"""Learning observers of the lumped disturbance (spec §4): the ILO and the TLO.
+"""Learning observers of the lumped disturbance: the ILO and the TLO (:doc:`/model`).
 
 Improved learning observer (ILO), per axis:
 
@@ -9,7 +9,7 @@ The traditional learning observer (TLO) is the same with l₃ = 0.  The observer
 *commanded* thrust u and the nominal J: the faults live in d_l, which d̂ estimates.  History
 for t < 0 is zero and χ̂₂(0) = χ₂(0) [G].
 
-Two timebases (design.md §4):
+Two timebases:
 
 - ``'sampled'`` (faithful): a discrete block of step h with Tᵢ = N h; the delays are exact
   shift registers of length N, the observer state advances by forward Euler.

@@ -1,4 +1,4 @@
-"""Prescribed performance bound (spec §5).
+"""Prescribed performance bound (equations: :doc:`/model`).
 
 Performance function φᵢ(t) = (φᵢ₀ − φᵢ∞) e^{−δᵢ t} + φᵢ∞, and the bound
 −ϕ̲ᵢ φᵢ(t) < e₁ᵢ(t) < ϕ̄ᵢ φᵢ(t) on the tracking error e₁ = y − y_d.  The error is mapped
@@ -342,7 +342,7 @@ def eta_inverse_value(e, phi, lower, upper):
 
 @inline_kernel
 def eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h):
-    """ḣ, the time derivative of η⁻¹ (spec §5), given h = η⁻¹ at the same point.
+    """ḣ, the time derivative of η⁻¹ (:doc:`/model`), given h = η⁻¹ at the same point.
 
     Parameters
     ----------

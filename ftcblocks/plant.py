@@ -1,4 +1,4 @@
-"""Rigid spacecraft attitude plant of the paper (spec §1–2).
+"""Rigid spacecraft attitude plant of the paper (equations: :doc:`/model`).
 
 The state is χ = [χ₁, χ₂] with χ₁ = [φ, θ, ψ] (roll, pitch, yaw, rad) and χ₂ their rates
 (rad/s):
@@ -8,7 +8,7 @@ The state is χ = [χ₁, χ₂] with χ₁ = [φ, θ, ψ] (roll, pitch, yaw, ra
 J u_a and d enter directly as angular accelerations; the inertias appear only through the
 ratios k₁ = (I_y−I_z)/I_x, k₂ = (I_z−I_x)/I_y, k₃ = (I_x−I_y)/I_z in f.  f is the paper's
 printed (approximate, orbit-relative) design model, reproduced as printed; its last term in
-f₃ carries the sign σ (−1 as printed, +1 from the rigid-body derivation, spec §1).
+f₃ carries the sign σ (−1 as printed, +1 from the rigid-body derivation).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ __all__ = [
     "plant_integration",
 ]
 
-#: Default thruster matrix J (3×4), spec §2 [G]: the copy kept only magnitudes; signs chosen so
+#: Default thruster matrix J (3×4) [G]: the paper kept only magnitudes; signs chosen so
 #: that J has rank 3 and each column is a unit-norm torque direction.
 DEFAULT_THRUSTER_MATRIX = np.array(
     [
@@ -160,7 +160,7 @@ class PlantModel:
 
 @inline_kernel
 def attitude_f_terms(ph, th, ps, dph, dth, dps, k1, k2, k3, w, sigma):
-    """f(χ) of spec §1 on scalars: the one place the equation is written (compiled).
+    """f(χ) of :doc:`/model` on scalars: the one place the equation is written (compiled).
 
     Parameters
     ----------
@@ -185,7 +185,7 @@ def attitude_f_terms(ph, th, ps, dph, dth, dps, k1, k2, k3, w, sigma):
     sth, cth = math.sin(th), math.cos(th)
     sps, cps = math.sin(ps), math.cos(ps)
     s2ph, s2th, s2ps = math.sin(2 * ph), math.sin(2 * th), math.sin(2 * ps)
-    # Laid out term by term as in spec §1, for checking against it.
+    # Laid out term by term as on the docs page *The model*, for checking against it.
     # fmt: off
     f1 = (w * dps * cps * cth - w * dth * sps * sth
           + k1 * (dth * dps + w * dth * cph * sps * sth + w * dth * cps * sph
@@ -245,7 +245,7 @@ def _attitude_f_columns(chi1, chi2, k, omega0, sigma, out):
 def attitude_f(
     chi1: ArrayLike, chi2: ArrayLike, k: ArrayLike, omega0: float, sigma: float
 ) -> np.ndarray:
-    """The paper's attitude drift f(χ) (spec §1), vectorized over a trailing batch axis.
+    """The paper's attitude drift f(χ) (:doc:`/model`), vectorized over a trailing batch axis.
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """An exact rigid-body truth plant, a drop-in for the paper's approximate one.
 
-The paper's f (spec §1) is an approximate design model.  This block integrates the exact
+The paper's f (:doc:`/model`) is an approximate design model.  This block integrates the exact
 physics with the same signals (inputs ``ua``, ``d``; outputs ``chi1``, ``chi2``; the same
 state), so it swaps in for :func:`~ftcblocks.plant.attitude_plant` while the observer and
 controller keep the paper's model: the mismatch becomes part of the lumped disturbance d_l.
@@ -27,7 +27,7 @@ rates χ₂ for the body rate, so the exact plant adds the kinematic coupling (E
 Ė χ₂, second order in the rates).  With ω₀ > 0 the exact linear orbit-coupling terms are those
 of the textbook linearized LVLH equations (φ̈ = −4k₁ω₀²φ + (1−k₁)ω₀ψ̇, θ̈ = 3k₂ω₀²θ,
 ψ̈ = k₃ω₀²ψ − (1+k₃)ω₀φ̇): pitch agrees with the printed f, roll and yaw do not (f₁ has
-(1+k₁)ω₀ψ̇ − 2k₁ω₀²φ): the paper's "mixed-up rotation" (spec §7 item 2) is a model error
+(1+k₁)ω₀ψ̇ − 2k₁ω₀²φ): the paper's "mixed-up rotation" (:doc:`/model`, item 2) is a model error
 already at first order.  The loop's observer sees all of it as part of d_l.
 
 3-2-1 angles are singular at θ = ±90° (E loses rank): the kernels stop the run there with a

@@ -1,6 +1,6 @@
-"""Named scenarios: the paper's Section 5 study (spec §6) and the interpretations it forced.
+"""Named scenarios: the paper's Section 5 study (:doc:`/model`) and the interpretations it forced.
 
-Every [G] item of the spec is a field here with its default, so that each interpretation
+Every [G] judgement of :doc:`/model` is a field here with its default, so that each interpretation
 can be switched one at a time (see :func:`scenario_variants`).
 """
 
@@ -98,7 +98,7 @@ class Scenario:
 
 
 def paper_scenario() -> Scenario:
-    """The paper's Section 5 scenario with the project's [G] defaults (spec §6).
+    """The paper's Section 5 scenario with the project's [G] defaults (:doc:`/model`).
 
     Faults read as loss factors: effectiveness Λ = diag(0.5, 1, 1, 0.7), bias
     Δu = [2, 3, 0, 0], active from t = 0; Λ₁ = 0.6 I, Λ₂ = 10 I, ν = 0.5; 20 s.
@@ -106,7 +106,7 @@ def paper_scenario() -> Scenario:
     return Scenario(
         name="paper",
         description=(
-            "Paper Sec. 5 (spec §6): faults read as loss factors, "
+            "Paper Sec. 5: faults read as loss factors, "
             "Lambda = diag(0.5, 1, 1, 0.7), du = [2, 3, 0, 0] from t = 0; "
             "Lambda1 = 0.6 I, Lambda2 = 10 I, nu = 0.5 [G]"
         ),
@@ -117,7 +117,8 @@ def paper_scenario() -> Scenario:
 def as_printed_scenario() -> Scenario:
     """The paper's fault numbers taken literally: effectiveness Λ = diag(0.5, 0, 0, 0.3).
 
-    Thrusters 2 and 3 deliver nothing, rank(JΛ) = 2; the loop leaves the bound (spec §3).
+    Thrusters 2 and 3 deliver nothing, rank(JΛ) = 2; the loop leaves the bound
+    (:doc:`/model`, interpretation 6).
     """
     return paper_scenario().with_(
         name="as-printed",
@@ -130,7 +131,7 @@ def as_printed_scenario() -> Scenario:
 
 
 def scenario_variants() -> dict[str, Scenario]:
-    """The paper scenario and one variant per interpretation the paper forced (spec §7).
+    """The paper scenario and one variant per interpretation the paper forced (:doc:`/model`).
 
     Returns
     -------

@@ -236,7 +236,7 @@ class ReferenceSignal:
 
     @classmethod
     def paper(cls) -> ReferenceSignal:
-        """The paper's reference y_d = [1.8, 0.1, 0.6 cos 1.5t] rad (spec §6)."""
+        """The paper's reference y_d = [1.8, 0.1, 0.6 cos 1.5t] rad (its Section 5)."""
         return cls.from_harmonic(
             Harmonic(offset=[1.8, 0.1, 0.0], cos=[0.0, 0.0, 0.6], frequency=[0.0, 0.0, 1.5]),
             "y_d = [1.8, 0.1, 0.6 cos(1.5 t)] rad",
@@ -291,7 +291,7 @@ class DisturbanceSignal:
 
     @classmethod
     def paper(cls) -> DisturbanceSignal:
-        """The paper's d(t) = [1.5 sin t, 2 cos 0.5t, 1] (spec §6)."""
+        """The paper's d(t) = [1.5 sin t, 2 cos 0.5t, 1] (its Section 5)."""
         return cls.from_harmonic(
             Harmonic(
                 offset=[0.0, 0.0, 1.0],

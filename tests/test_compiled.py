@@ -396,7 +396,7 @@ def _limit_module():
 
 
 def test_engine_equals_the_hand_written_limit():
-    # benchmarks/limit.py writes the paper's sampled loop (ILO + PPB) from the spec as one
+    # benchmarks/limit.py writes the paper's sampled loop (ILO + PPB) from the equations as one
     # numba loop, independently of the library: an oracle for the whole diagram.
     from ftcblocks.paper import paper_loop
 

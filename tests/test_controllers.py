@@ -25,7 +25,7 @@ def trajectory(t):
 
 
 def ppb_reference(t, chi1, chi2, pf, lam1):
-    """z₁, η, α₁ of spec §5 in closed form (numpy, independent of the kernels)."""
+    """z₁, η, α₁ of the docs' *The model* in closed form (numpy, independent of the kernels)."""
     e, e_dot = chi1 - REF.value(t), chi2 - REF.rate(t)
     phi = (pf.phi0 - pf.phi_inf) * np.exp(-pf.delta * t) + pf.phi_inf
     phi_dot = -pf.delta * (pf.phi0 - pf.phi_inf) * np.exp(-pf.delta * t)

@@ -236,3 +236,88 @@ def test_the_typeset_thruster_matrix_is_the_default():
     typeset = [float(x) for x in diag.replace("\\;", "").split(",")]
     J = DEFAULT_THRUSTER_MATRIX
     np.testing.assert_allclose(typeset, np.diag(J @ J.T), rtol=0, atol=5e-5)  # 4 decimals
+
+
+# --- Nothing cites a document the user does not have ----------------------------------------
+
+ROOT = DOCS.parent
+#: Citations of the developers' own notes (their specification and design files, their
+#: issue tracker), which a user of the package does not have: cite the docs pages instead.
+_CITATION = re.compile(
+    r"spec\s*§|§\s*\d|\bspec/|model\.md|design\.md|design principle|\bthe spec\b|\bspec's"
+    r"|\bthe specification\b|\bissues?\s*#?\d+",
+    re.I,
+)
+_SCANNED = (".py", ".rst", ".md", ".ipynb", ".toml", ".txt", ".cfg")
+
+
+def _shipped_text_files():
+    for top in ("ftcblocks", "docs", "notebooks", "analysis", "tests", "benchmarks"):
+        for path in sorted((ROOT / top).rglob("*")):
+            rel = path.relative_to(ROOT)
+            if (
+                path.suffix not in _SCANNED
+                or not path.is_file()
+                or rel.parts[:2] in {("docs", "_build"), ("docs", "notebooks")}  # generated
+                or any(part.startswith(".") or part == "__pycache__" for part in rel.parts)
+                or path == Path(__file__).resolve()
+            ):
+                continue
+            yield path
+    yield from (ROOT / name for name in ("README.md", "pyproject.toml"))
+
+
+def citations(text: str) -> list[str]:
+    """The citations of unavailable documents in ``text``, as ``'line: text'``."""
+    return [
+        f"{n}: {line.strip()[:90]}"
+        for n, line in enumerate(text.splitlines(), 1)
+        if _CITATION.search(line)
+    ]
+
+
+def test_nothing_cites_documents_users_do_not_have():
+    found = {}
+    for path in _shipped_text_files():
+        if hits := citations(path.read_text(encoding="utf-8", errors="replace")):
+            found[str(path.relative_to(ROOT))] = hits
+    assert not found, (
+        "these lines cite the developers' notes or issue numbers, which users do not have; "
+        "cite a docs page (e.g. :doc:`model`, 'see *The model*') or say it: "
+        + "; ".join(f"{p}:{h}" for p, hits in found.items() for h in hits)
+    )
+
+
+@pytest.mark.parametrize(
+    "line",
+    ["f of spec §1", "(design.md §4)", "see spec/model.md", "design principle 8",
+     "the NaN cases of issue 9", "issue #12's fault kinds", "the spec's readings"],
+)  # fmt: skip
+def test_the_citation_check_sees_each_form(line):
+    assert citations(f"x\n{line}\n") == [f"2: {line}"]
+
+
+@pytest.mark.parametrize(
+    "line",
+    ["from .spec import Campaign", "ftcblocks.campaigns.spec", "spec = importlib.util.x",
+     "the observer's spectrum", "a specific issue with the solver", "See :doc:`model`."],
+)  # fmt: skip
+def test_the_citation_check_passes_ordinary_words(line):
+    assert citations(line) == []
+
+
+def test_readme_lists_every_subcommand():
+    """The README's command table has a row for every sub-command of the CLI."""
+    import argparse
+
+    from ftcblocks.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    table = re.findall(r"^\| `ftcblocks ([\w-]+)", (ROOT / "README.md").read_text(), re.M)
+    missing = sorted(set(sub.choices) - set(table))
+    assert not missing, f"README.md's command table lacks: {missing}"
+
+
+def test_readme_points_to_the_model_page():
+    text = (ROOT / "README.md").read_text()
+    assert "docs/model.rst" in text and (DOCS / "model.rst").is_file()

@@ -97,7 +97,7 @@ def test_fault_thruster_count_must_match_J():
 
 
 def test_lumped_disturbance_matches_spec_formula():
-    """J(u_a − u) + d equals the spec's JΔu + J(Λ − I)u + d without saturation."""
+    """J(u_a − u) + d equals the model's JΔu + J(Λ − I)u + d without saturation."""
     rng = np.random.default_rng(7)
     lam, bias = rng.uniform(0, 1, 4), rng.normal(size=4)
     u, d = rng.normal(size=4), rng.normal(size=3)
@@ -116,7 +116,7 @@ def test_saturation_limits_thrust_and_enters_d_l():
         actuator_fault(limit=0.0)
 
 
-# --- issue 12's fault kinds, each against a hand-computed thrust ------------------------------
+# --- the fault kinds, each against a hand-computed thrust ------------------------------
 
 H = 0.1
 

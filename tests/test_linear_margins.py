@@ -1,4 +1,4 @@
-"""Margins that never return NaN (issue 9): undamped modes of L on the grid, the exact limits
+"""Margins that never return NaN: undamped modes of L on the grid, the exact limits
 (alpha -> 2, L -> infinity), and property-based checks against python-control."""
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ def test_grid_contains_the_undamped_mode():
     assert np.min(np.abs(GRID - 10.0)) < 1e-12
 
 
-# --- the NaN cases of issue 9 ------------------------------------------------------------------
+# --- the loops that gave NaN --------------------------------------------------------------------
 
 
 def test_spinning_satellite_margins_are_finite_on_a_grid_through_the_mode():

@@ -55,7 +55,7 @@ def test_as_printed_scenario_leaves_bound_and_reports_time():
     with pytest.raises(BoundViolationError) as info:
         simulate(loop, 3.5)
     err = info.value
-    # spec §3 [D]: the literal faults leave the bound at about 2.9 s
+    # [D] (docs: *The model*): the literal faults leave the bound at about 2.9 s
     assert 2.8 < err.time < 3.0
     assert err.excess > 0
     assert "left the prescribed bound at t = " in str(err)

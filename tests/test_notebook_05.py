@@ -9,7 +9,7 @@ from _notebooks import execute_notebook
 
 def test_notebook_05_runs_clean():
     text = execute_notebook("05_campaigns.ipynb")
-    # The spec's two readings of the paper's faults: the PPB loops lose the bound in every
+    # The two readings of the paper's faults: the PPB loops lose the bound in every
     # as-printed run and keep it in every loss-factor run.
     printed = re.search(r"as printed .*?= (\{.*?\})", text).group(1)
     factors = re.search(r"loss factors .*?= (\{.*?\})", text).group(1)

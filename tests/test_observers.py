@@ -29,7 +29,7 @@ def test_constant_disturbance_bias(gains, bias):
     d = np.array([1.0, -2.0, 0.5])
     resp = run_bench(gains, DisturbanceSignal.constant(d), timebase="sampled")
     ratio = resp.outputs[3:6, -1] / d
-    assert_allclose(1 - ratio, bias, atol=5e-4)  # the spec's one-decimal percentages
+    assert_allclose(1 - ratio, bias, atol=5e-4)  # the docs' one-decimal percentages
     assert_allclose(ratio, gains.steady_gain, rtol=1e-7)  # and the exact formula
 
 
@@ -127,7 +127,7 @@ def test_one_builder_per_timebase():
 
 
 def numpy_observer_rhs(x, u, gains, n, A, B, C, D):
-    """The continuous observer of spec §4 with Padé delays, in numpy (independent reference)."""
+    """The continuous observer of *The model* with Padé delays, in numpy (independent reference)."""
     from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
 
     model = PlantModel()

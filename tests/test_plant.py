@@ -1,4 +1,4 @@
-"""Tests of ftcblocks.plant against independent truths (spec §1–2 values, scipy, algebra)."""
+"""Tests of ftcblocks.plant against independent truths (the model page's values, scipy, algebra)."""
 
 import numpy as np
 import pytest
@@ -23,7 +23,7 @@ X_REF = np.array([0.5, 0.15, 1.2, 0.5, 1.0, 0.7])
 @pytest.mark.parametrize(
     "omega0, expected, atol",
     [
-        # spec §1 gives three decimals, hence atol 5e-4; ω₀ = 0 is exact.
+        # docs/model.rst gives three decimals, hence atol 5e-4; ω₀ = 0 is exact.
         (PAPER_OMEGA0, [0.748, 0.122, -0.481], 5e-4),
         (LEO_OMEGA0, [0.701, 0.001, -0.500], 5e-4),
         (0.0, [0.7, 0.0, -0.5], 1e-14),

@@ -75,7 +75,7 @@ def test_report_states_definitions(study):
     ):
         assert STUDY_DEFINITIONS[key] in text
     assert "Study runtime" in text
-    assert "94.1" in text and "spec §7.8" in text
+    assert "94.1" in text and "interpretation 12" in text
 
 
 def test_ppb_stays_inside_bound(study):

@@ -1,6 +1,6 @@
 r"""Exact spectral and frequency analysis of the learning observers (ILO and TLO).
 
-Per axis the learning observer of the paper (its Eq. (4), spec §4) is
+Per axis the learning observer of the paper (its Eq. (4); :doc:`/model`) is
 
 .. math::
 

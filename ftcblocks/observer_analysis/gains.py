@@ -33,7 +33,7 @@ def gain_dict(gains: LearningObserverGains, axis: int = 0) -> dict[str, float]:
 
 #: The paper's ILO gains (Section 5): Q = 16, l1 = 0.88, l2 = 9, l3 = 13, delay Tᵢ = 0.02 s.
 PAPER_ILO: dict[str, float] = gain_dict(LearningObserverGains.paper_ilo())
-#: The TLO used for comparison: the same gains with l3 = 0 (spec §4).
+#: The TLO used for comparison: the same gains with l3 = 0.
 PAPER_TLO: dict[str, float] = gain_dict(LearningObserverGains.paper_tlo())
 
 

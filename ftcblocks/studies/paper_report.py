@@ -68,7 +68,8 @@ def _between(t: pd.DataFrame) -> int:
 
 def _rmse_text(t: pd.DataFrame) -> str:
     return (
-        "The paper does not state over which window its Table 1 RMSE is taken (spec §7.8). "
+        "The paper does not state over which window its Table 1 RMSE is taken (docs: "
+        "*The model*, interpretation 12). "
         "With an initial roll error of −1.3 rad, an RMSE over the whole run cannot be below "
         "about 0.1 rad, so the paper's values (≈ 0.01–0.04 rad) must come from a "
         "post-transient window or another definition. Our whole-run RMSE is "
@@ -88,7 +89,7 @@ def _tracking_text(t: pd.DataFrame) -> str:
         f"controller. Our ratios are {_range(t.loc[t['controller'] != 'reduction %', 'ratio'])}; "
         f"the PPB-vs-without reduction is {_range(red['ours'])} % against the paper's "
         f"{_range(red['paper'])} %. Both loops use the same gains Λ₁ = 0.6 I, Λ₂ = 10 I, "
-        "ν = 0.5, which the paper does not give (spec §6 [G])."
+        "ν = 0.5, which the paper does not give (docs: *The model*, interpretation 8)."
     )
 
 
@@ -104,7 +105,8 @@ def _observer_conv_text(t: pd.DataFrame) -> str:
     return (
         'The paper\'s "on average 94.1 % faster" is the roll figure alone: its per-axis '
         "reductions are 94.1 / 57.1 / 90.8 %, mean "
-        f"{mean['paper']:.1f} % (spec §7.7). With the primary criterion (ρ = 0.20) "
+        f"{mean['paper']:.1f} % (docs: *The model*, interpretation 12). "
+        "With the primary criterion (ρ = 0.20) "
         f"{_faster(t, 'ours')} (mean reduction {_fmt(mean['ours'])} %); with ρ = 0.10 "
         f"{_faster(t, 'ours_rho010')} (mean reduction {_fmt(mean['ours_rho010'])} %). "
         'Both thresholds were fixed before the runs. Which observer is "faster" thus '
@@ -122,7 +124,8 @@ def _observer_conv_text(t: pd.DataFrame) -> str:
 def _accuracy_text(t: pd.DataFrame) -> str:
     ilo, tlo = t[t["observer"] == "ILO"], t[t["observer"] == "TLO"]
     return (
-        "The paper reports no bias; the theory (spec §4 [D]) predicts that for slowly "
+        "The paper reports no bias; the theory (docs: *The model*, *Learning observers*) "
+        "predicts that for slowly "
         "varying d_l the estimate settles at 1/(1 + q(1 − l₁)/(l₂ + l₃)) of it: 8.0 % "
         "short for the ILO and 17.6 % for the TLO. Our measured biases are "
         f"{_range(ilo['ours_bias_pct'])} % (ILO) and {_range(tlo['ours_bias_pct'])} % (TLO), "
@@ -141,7 +144,8 @@ def _effort_text(t: pd.DataFrame) -> str:
     return (
         "The paper reports neither thrust magnitude nor control energy. The sgn robust term "
         "makes the commanded thrust chatter at the sample rate in the sampled-data model "
-        "(spec §7.12), which dominates max |u| and the energy. The PPB bound held in "
+        "(docs: *The model*, interpretation 11), which dominates max |u| and the energy. "
+        "The PPB bound held in "
         f"{int(ppb['bound_held'].sum())} of {len(ppb)} PPB runs of this variant; the "
         "smallest margin is reported per axis (the distance from e₁ to the nearer edge)."
     )
@@ -246,7 +250,8 @@ def render_report(
             "deliver nothing, rank(JΛ) = 2) the loop cannot produce the torque the law "
             "asks for, and the PPB run leaves its bound: the time and axis are in the "
             "`stopped` column and in the figure below. This is the reason the project's "
-            "default reads the printed numbers as loss factors (spec §3).",
+            "default reads the printed numbers as loss factors (docs: *The model*, "
+            "interpretation 6).",
         ]
     out += ["", "## Figures", ""]
     out += [f"![{name}]({path})" for name, path in sorted(figures.items())]

@@ -1,6 +1,6 @@
 """The runs of the paper reproduction: which loops, and simulating them.
 
-A *variant* is one interpretation the paper forced (spec §7): a scenario of
+A *variant* is one interpretation the paper forced (:doc:`/model`): a scenario of
 :func:`~ftcblocks.scenarios.scenario_variants` or, for ``'h-half'``, the paper scenario at
 half the sample time.  Each variant is run with the four loops the paper compares
 (ILO/TLO × PPB/without PPB).

@@ -2,7 +2,7 @@
 
 Each builder takes the per-run summaries of :func:`summarize` and returns a DataFrame whose
 columns are stable (tests and the report rely on them).  The paper's values are those
-reported in its Section 5 (spec §6); ``None`` where the paper reports nothing.
+reported in its Section 5; ``None`` where the paper reports nothing.
 """
 
 from __future__ import annotations
@@ -36,12 +36,12 @@ __all__ = [
 #: Axis names of e₁ (roll, pitch, yaw) and of d_l.
 AXES = ("roll", "pitch", "yaw")
 
-#: Values reported in the paper's Section 5 (spec §6), per axis roll, pitch, yaw.
+#: Values reported in the paper's Section 5, per axis roll, pitch, yaw.
 PAPER = {
     "rmse": {"ppb": (0.0094, 0.0152, 0.0081), "backstepping": (0.0213, 0.0387, 0.0195)},
     "tracking_convergence": {"ppb": (5.3, 5.8, 5.7), "backstepping": (7.0, 7.1, 7.2)},
     "observer_convergence": {"ilo": (0.3, 0.42, 0.49), "tlo": (5.1, 0.98, 5.3)},
-    # The paper states "on average 94.1 % faster"; that is the roll figure (spec §7.7).
+    # The paper states "on average 94.1 % faster"; that is the roll figure (see *The model*).
     "observer_reduction_claimed_mean": 94.1,
 }
 

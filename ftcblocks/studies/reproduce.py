@@ -1,8 +1,8 @@
 """``ftcblocks reproduce``: the paper's Section 5 study, side by side with its numbers.
 
-Runs the paper's scenario (spec §6) in the sampled-data model with the ILO and the TLO,
+Runs the paper's scenario (:doc:`/model`) in the sampled-data model with the ILO and the TLO,
 with and without the prescribed performance bound, then the same four loops under each
-interpretation the paper forced (spec §7); writes the figures (PNG), the tables (CSV) and
+interpretation the paper forced; writes the figures (PNG), the tables (CSV) and
 ``report.md`` to one folder.
 
 Run pieces are in :mod:`~ftcblocks.studies.paper_runs` (what is simulated),
