@@ -29,8 +29,20 @@ numpydoc_xref_param_type = False
 autodoc_typehints = "none"
 autodoc_member_order = "bysource"
 exclude_patterns = ["_build", "**.ipynb_checkpoints"]
-html_theme = "alabaster"
+html_theme = "pydata_sphinx_theme"  # the theme of numpy, scipy, pandas, matplotlib
+html_theme_options = {
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+    "secondary_sidebar_items": ["page-toc"],  # no "edit this page"/source links: no repo URL
+}
+html_sidebars = {"**": []}  # the pages are in the top bar; the text gets the width
 html_static_path = ["_static"]
+html_css_files = ["ftcblocks.css"]  # wide tables, code cells and equations scroll, not clip
+# MathJax is served from the docs themselves: the pages are read offline (no CDN).  The
+# files are MathJax 3.2.2's es5 tex-chtml bundle and its woff-v2 fonts, from the npm package
+# ``mathjax@3`` (Apache-2.0, see _static/mathjax/LICENSE); CHTML loads the fonts from
+# output/chtml/fonts/woff-v2 next to the script.
+mathjax_path = "mathjax/tex-chtml.js"
 suppress_warnings = ["ref.citation"]
 
 _blocks_table.write(HERE / "blocks_table.rst")
