@@ -183,6 +183,9 @@ def rebuild_open(
         dt=loop.dt,
         check_unused=False,
     )
+    # The blocks carry their own defaults; values set on the loop (loop.params) must
+    # follow it into the opened copy, or a linearization would silently use the defaults.
+    broken.params.update({k: v for k, v in loop.params.items() if k in broken.params})
     broken.ftc_opening = {"signal": signal, "to": cut, "source": entry["source"]}
     return broken
 

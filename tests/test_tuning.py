@@ -1,0 +1,220 @@
+"""Tests of ftcblocks.tuning: search space, objective, racing study, resume, validation."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from numpy.testing import assert_allclose
+
+from ftcblocks.tuning import (
+    Objective,
+    Racing,
+    bound_step,
+    lower_bound,
+    space_from_dict,
+    table_statistics,
+    tuning_from_dict,
+)
+from ftcblocks.tuning.report import pareto_front
+from ftcblocks.tuning.study import run_tuning
+
+# A small campaign: the paper loop, two dispersed fault entries, 1 s horizon.
+CAMPAIGN = {
+    "campaign": {"name": "small", "runs": 8, "seed": 11, "t_final": 1.0, "chunk_size": 8},
+    "loop": {"factory": "ftcblocks.paper:paper_loop", "scenario": "paper", "h": 1e-3},
+    "variants": [{"name": "ILO-PPB", "observer": "ilo", "controller": "ppb"}],
+    "dispersions": {
+        "fault.effectiveness[0]": {"dist": "uniform", "low": 0.3, "high": 0.7},
+        "fault.bias[1]": {"dist": "normal", "mean": 3.0, "std": 0.5},
+    },
+}
+
+
+def _doc(**sections):
+    doc = {
+        "campaign": CAMPAIGN,
+        "space": {"controller.lambda2": {"low": 1.0, "high": 100.0, "log": True}},
+        "racing": {"first": 4, "factor": 2, "runs": 8},
+    }
+    doc.update(sections)
+    return doc
+
+
+@pytest.mark.parametrize("confidence", [0.9, 0.95, 0.99])
+@pytest.mark.parametrize("method", ["wilson", "clopper-pearson"])
+def test_lower_bound_is_a_one_sided_bound(confidence, method):
+    # Coverage of the one-sided bound, computed exactly from the binomial distribution:
+    # P(bound(K) <= p) >= confidence for every p (Clopper-Pearson is exact; Wilson's
+    # coverage dips a little below nominal for some p, so it is checked on average).
+    from scipy import stats
+
+    n = 40
+    kw = dict(confidence=confidence, method=method)
+    bounds = np.array([lower_bound(k, n, **kw) for k in range(n + 1)])
+    assert np.all(np.diff(bounds) > 0) and bounds[0] == 0.0
+    ps = np.linspace(0.05, 0.95, 91)
+    cover = np.array([stats.binom.pmf(np.arange(n + 1), n, p)[bounds <= p].sum() for p in ps])
+    if method == "clopper-pearson":
+        assert np.all(cover >= confidence - 1e-12)
+    else:
+        assert cover.mean() >= confidence - 0.02
+
+
+def test_clopper_pearson_matches_the_beta_quantile_closed_form():
+    # k = n: the exact bound is (1 - confidence)^(1/n).
+    assert_allclose(lower_bound(50, 50, method="clopper-pearson"), 0.05 ** (1 / 50), rtol=1e-12)
+
+
+def test_tie_break_never_reorders_held_counts():
+    obj = Objective(thrust_scale=1.0)
+    n = 30
+    rows = []
+    for held in range(n + 1):
+        for thrust in (0.0, 1e-3, 1.0, 1e9, math.inf):
+            stats = {"n_controllable": n, "lower_bound": lower_bound(held, n), "thrust": thrust}
+            rows.append((held, thrust, obj.value(stats)))
+    rows = pd.DataFrame(rows, columns=["held", "thrust", "value"])
+    lo = rows.groupby("held")["value"].min()
+    hi = rows.groupby("held")["value"].max()
+    assert np.all(lo.to_numpy()[1:] > hi.to_numpy()[:-1])
+    # Within one held count, less thrust scores higher.
+    one = rows[rows["held"] == 20].sort_values("thrust")["value"].to_numpy()
+    assert np.all(np.diff(one) < 0)
+    assert bound_step(n) > 0
+
+
+def _table(outcomes, controllable, thrust, status=None):
+    n = len(outcomes)
+    return pd.DataFrame(
+        {
+            "status": status or ["ok"] * n,
+            "outcome": outcomes,
+            "controllable": controllable,
+            "max_abs_u": thrust,
+            "control_energy": np.asarray(thrust, float) ** 2,
+        }
+    )
+
+
+def test_table_statistics_counts_given_controllable():
+    t = _table(
+        ["held", "held", "bound_lost", "held", "tumbling", "held"],
+        [True, True, True, False, False, True],
+        [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        status=["ok", "ok", "bound_violation", "ok", "ok", "error"],
+    )
+    s = table_statistics(t, Objective(thrust_quantile=1.0))
+    assert (s["n"], s["held"], s["n_controllable"], s["held_controllable"]) == (5, 3, 3, 2)
+    assert_allclose(s["p_held_controllable"], 2 / 3, rtol=1e-15)
+    assert s["thrust"] == 3.0  # largest peak thrust of the controllable, simulated runs
+    assert_allclose(s["lower_bound"], lower_bound(2, 3), rtol=1e-15)
+
+
+def test_table_statistics_refuses_a_table_without_outcomes():
+    with pytest.raises(ValueError, match="outcome"):
+        table_statistics(pd.DataFrame({"status": ["ok"]}), Objective())
+
+
+def test_pareto_front():
+    pts = np.array([[0.9, 10.0], [0.9, 5.0], [0.8, 1.0], [0.7, 2.0], [0.95, 50.0]])
+    assert sorted(pareto_front(pts)) == [1, 2, 4]
+
+
+@pytest.mark.parametrize(
+    "table, match",
+    [
+        ({"controller.lambda2": {"low": 2.0, "high": 1.0}}, "low must be below high"),
+        ({"controller.lambda2": {"low": 0.0, "high": 1.0, "log": True}}, "low > 0"),
+        ({"controller.lambda2": {"low": 0.1, "high": 1.0, "lg": True}}, "unknown field"),
+        ({"controller.lambda2": {"high": 1.0}}, "needs low"),
+        ({"controller.lambda2": 3.0}, "must be a table"),
+        ({}, "empty"),
+    ],
+)
+def test_space_refuses_bad_dimensions(table, match):
+    with pytest.raises(ValueError, match=match):
+        space_from_dict(table)
+
+
+def test_space_refuses_unknown_keys_with_close_matches():
+    space = space_from_dict({"controller.lamda2": {"low": 1.0, "high": 2.0}})
+    with pytest.raises(ValueError, match="did you mean controller.lambda2"):
+        space.check({"controller.lambda2": np.zeros(3), "controller.lambda1": np.zeros(3)})
+    space = space_from_dict({"controller.lambda2[5]": {"low": 1.0, "high": 2.0}})
+    with pytest.raises(ValueError, match="index out of range"):
+        space.check({"controller.lambda2": np.zeros(3)})
+    space = space_from_dict(
+        {"controller.lambda2": {"low": 1.0, "high": 2.0},
+         "controller.lambda2[1]": {"low": 1.0, "high": 2.0}}
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="same parameter entry"):
+        space.check({"controller.lambda2": np.zeros(3)})
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"tuning": {"sampler": "grid"}}, "sampler must be one of"),
+        ({"tuning": {"trails": 3}}, "unknown key"),
+        ({"racing": {"first": 16, "factor": 2, "runs": 8}}, "must not exceed"),
+        ({"validation": {"seed": 11}}, "is the tuning seed"),
+        ({"objective": {"thrust": "rms"}}, "thrust must be one of"),
+        ({"constraints": {"min_disk_margin": -1.0}}, "must be a number > 0"),
+        ({"bogus": {}}, "unknown key"),
+    ],
+)
+def test_config_refuses_bad_values(change, match):
+    with pytest.raises(ValueError, match=match):
+        tuning_from_dict(_doc(**change))
+
+
+def test_racing_rungs():
+    assert Racing(first=25, factor=2, runs=200).rungs == [25, 50, 100, 200]
+    assert Racing(first=30, factor=3, runs=200).rungs == [30, 90, 200]
+    assert Racing(first=200, factor=2, runs=200).rungs == [200]
+
+
+class _Synthetic:
+    """A noisy objective with a known optimum: P(held) peaks at lambda2 = 12.
+
+    Common random numbers: run i holds when U_i < p(lambda2), the U_i fixed, so a
+    candidate's held count is a deterministic, monotone function of p.
+    """
+
+    optimum = 12.0
+
+    def __init__(self):
+        self.u = np.random.default_rng(5).random(400)
+
+    def p(self, lam):
+        return 0.9 * np.exp(-np.log(lam / self.optimum) ** 2 / 0.5)
+
+    def __call__(self, values, runs):
+        held = int(np.sum(self.u[:runs] < self.p(values["controller.lambda2"])))
+        return {
+            "n": runs, "held": held, "p_held": held / runs, "n_controllable": runs,
+            "held_controllable": held, "p_held_controllable": held / runs,
+            "lower_bound": lower_bound(held, runs), "lower_bound_held": lower_bound(held, runs),
+            "thrust": 1.0, "peak_thrust_max": 1.0,
+        }  # fmt: skip
+
+
+@pytest.mark.parametrize("sampler", ["tpe", pytest.param("cmaes", marks=pytest.mark.slow)])
+def test_tuner_recovers_a_known_optimum_of_a_noisy_objective(tmp_path, sampler):
+    config = tuning_from_dict(
+        _doc(
+            tuning={"name": "synthetic", "sampler": sampler, "trials": 30, "sampler_seed": 3},
+            racing={"first": 100, "factor": 2, "runs": 400},
+        )
+    )
+    res = run_tuning(config, tmp_path / "study", evaluator=_Synthetic(), progress=False)
+    best = res["best"]
+    assert best is not None
+    # The plateau of equal held counts around the optimum is a few per cent wide.
+    assert abs(math.log(best["controller.lambda2"] / _Synthetic.optimum)) < 0.15
+    trials = res["trials"]
+    assert (trials["state"] == "PRUNED").any()  # racing cut some candidates short
+    assert {"study.db", "trials.parquet", "report.md", "convergence.png"} <= {
+        f.name for f in (tmp_path / "study").iterdir()
+    }
