@@ -3,8 +3,8 @@
 The schema (every section but ``[loop]`` optional; documented in ``docs/campaigns.rst``)::
 
     [campaign]    name, runs, seed, t_final, chunk_size, engine, output_step
-    [loop]        factory = "module:function" (default ftcblocks.paper:paper_loop); the
-                  other keys are keyword arguments of the factory
+    [loop]        factory = a registered builder (ftcblocks.registry; default
+                  "paper_loop"); the other keys are keyword arguments of the factory
     [[variants]]  name = "...", plus factory keyword arguments (one loop per variant)
     [params]      fixed parameter values common to every run ("key" or "key[i]" = value)
     [dispersions] "key" = { dist = "uniform" | "normal" | "truncated_normal" |
@@ -25,8 +25,9 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
+from .._toml import tomllib
+from ..overrides import did_you_mean
 from .dispersions import DISTRIBUTIONS, Dispersions, Grid, parse_key
 from .spec import Campaign, MetricOptions, Retention, Variant
 
@@ -48,7 +49,10 @@ SECTIONS: dict[str, tuple[str, ...] | None] = {
 def _check_keys(table: Mapping, allowed, where: str) -> None:
     unknown = sorted(set(table) - set(allowed))
     if unknown:
-        raise ValueError(f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}")
+        raise ValueError(
+            f"unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}"
+            + did_you_mean(unknown, allowed)
+        )
 
 
 def _table(doc: Mapping, name: str) -> dict:
@@ -136,7 +140,11 @@ def campaign_from_dict(doc: Mapping, *, source: str = "<dict>") -> Campaign:
     camp = _table(doc, "campaign")
     _check_keys(camp, SECTIONS["campaign"], "[campaign]")
     loop = _table(doc, "loop")
-    factory = loop.pop("factory", "ftcblocks.paper:paper_loop")
+    factory = loop.pop("factory", "paper_loop")
+    if not isinstance(factory, str):
+        raise ValueError(
+            f"[loop] factory must be the name of a registered builder; got {factory!r}"
+        )
     variants_doc = doc.get("variants", [])
     if not isinstance(variants_doc, list):
         raise ValueError("variants must be an array of tables ([[variants]])")
