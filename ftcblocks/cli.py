@@ -37,6 +37,11 @@ _COMMANDS = {
         "ftcblocks.studies.campaign_cmd",
         "run a Monte Carlo fault campaign from a TOML file",
     ),
+    "tune": ("ftcblocks.studies.tune_cmd", "tune loop parameters against campaign statistics"),
+    "sensitivity": (
+        "ftcblocks.studies.sensitivity_cmd",
+        "Sobol indices of campaign outcomes (Saltelli design, SALib)",
+    ),
 }
 
 #: Exit code of a usage error (argparse uses the same).

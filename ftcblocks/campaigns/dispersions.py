@@ -396,13 +396,30 @@ class Dispersions:
         The full-factorial grid (may be empty).
     seed : int
         Campaign seed.
+    design : dict, optional
+        An explicit design: key → one value per run (run i takes row i), e.g. a Saltelli
+        sample for Sobol indices (:mod:`ftcblocks.sensitivity`).
     """
 
     random: dict[str, tuple] = field(default_factory=dict)
     grid: Grid = field(default_factory=Grid)
     seed: int = 0
+    design: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self):
+        design = {}
+        for text, values in self.design.items():
+            key = parse_key(text)
+            arr = np.asarray(values, dtype=float)
+            if arr.ndim != 1 or not arr.size or not np.all(np.isfinite(arr)):
+                raise ValueError(
+                    f"design column {text!r} must be a non-empty 1-D array of finite values"
+                )
+            design[key.text] = arr
+        sizes = {len(v) for v in design.values()}
+        if len(sizes) > 1:
+            raise ValueError(f"design columns have different lengths {sorted(sizes)}")
+        object.__setattr__(self, "design", design)
         norm = {}
         for name, (keys, dist) in self.random.items():
             keys = (keys,) if isinstance(keys, ParamKey) else tuple(keys)
@@ -418,7 +435,13 @@ class Dispersions:
         out = [k for keys, _ in self.random.values() for k in keys]
         for keys, _ in self.grid.axes.values():
             out += list(keys)
+        out += [parse_key(text) for text in self.design]
         return out
+
+    @property
+    def design_runs(self) -> int | None:
+        """Rows of the explicit design (None without one)."""
+        return len(next(iter(self.design.values()))) if self.design else None
 
     def check(self, base: Mapping[str, np.ndarray]) -> None:
         """Check that every key addresses a parameter of ``base`` and no entry is set twice.
@@ -479,6 +502,15 @@ class Dispersions:
         for name, value in self.grid.cell(run).items():
             for key in self.grid.axes[name][0]:
                 out[key.text] = np.full(self._shape(key, base), value)
+        if self.design:
+            if not 0 <= run < self.design_runs:
+                raise ValueError(
+                    f"run {run} is outside the design's {self.design_runs} rows"
+                )
+            for text, values in self.design.items():
+                out[parse_key(text).text] = np.full(
+                    self._shape(parse_key(text), base), values[run]
+                )
         return out
 
     @staticmethod

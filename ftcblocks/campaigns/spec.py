@@ -283,6 +283,11 @@ class Campaign:
                 f"runs = {self.runs} is not a multiple of the grid's {grid.n_cells} cells "
                 f"(shape {grid.shape}); give runs = r * {grid.n_cells}"
             )
+        rows = self.dispersions.design_runs
+        if rows is not None and self.runs > rows:
+            raise ValueError(
+                f"runs = {self.runs} exceeds the design's {rows} rows; give runs <= {rows}"
+            )
         for key in self.params:
             parse_key(key)
         self.metrics.windows(self.t_final)
@@ -371,6 +376,16 @@ class Campaign:
                     for name, (keys, vals) in d.grid.axes.items()
                 },
                 "seed": d.seed,
+                **(
+                    {
+                        "design": {
+                            k: hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest()[:16]
+                            for k, v in d.design.items()
+                        }
+                    }
+                    if d.design
+                    else {}
+                ),
                 "t_final": self.t_final,
                 "engine": self.engine,
                 "output_step": self.output_step,
