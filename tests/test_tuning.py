@@ -22,7 +22,7 @@ from ftcblocks.tuning.study import run_tuning
 # A small campaign: the paper loop, two dispersed fault entries, 1 s horizon.
 CAMPAIGN = {
     "campaign": {"name": "small", "runs": 8, "seed": 11, "t_final": 1.0, "chunk_size": 8},
-    "loop": {"factory": "ftcblocks.paper:paper_loop", "scenario": "paper", "h": 1e-3},
+    "loop": {"factory": "paper_loop", "scenario": "paper", "h": 1e-3},
     "variants": [{"name": "ILO-PPB", "observer": "ilo", "controller": "ppb"}],
     "dispersions": {
         "fault.effectiveness[0]": {"dist": "uniform", "low": 0.3, "high": 0.7},
@@ -218,3 +218,179 @@ def test_tuner_recovers_a_known_optimum_of_a_noisy_objective(tmp_path, sampler):
     assert {"study.db", "trials.parquet", "report.md", "convergence.png"} <= {
         f.name for f in (tmp_path / "study").iterdir()
     }
+
+
+def _toml(doc) -> str:
+    """A small TOML writer for the test documents (tables of scalars and lists)."""
+
+    def val(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return f'"{v}"'
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f'"{k}" = {val(x)}' for k, x in v.items()) + " }"
+        return repr(v)
+
+    lines = []
+
+    def table(prefix, body):
+        scalars = {k: v for k, v in body.items() if not isinstance(v, (dict, list))
+                   or (isinstance(v, dict) and prefix in ("space", "campaign.dispersions"))
+                   or (isinstance(v, list) and not (v and isinstance(v[0], dict)))}  # fmt: skip
+        lines.append(f"[{prefix}]")
+        lines.extend(f'"{k}" = {val(v)}' for k, v in scalars.items())
+        for k, v in body.items():
+            if k in scalars:
+                continue
+            if isinstance(v, list):
+                for item in v:
+                    lines.append(f"[[{prefix}.{k}]]")
+                    lines.extend(f'"{a}" = {val(b)}' for a, b in item.items())
+            else:
+                table(f"{prefix}.{k}", v)
+
+    for name, body in doc.items():
+        table(name, body)
+    return "\n".join(lines) + "\n"
+
+
+def _write(tmp_path, **sections):
+    path = tmp_path / "tune.toml"
+    path.write_text(_toml(_doc(**sections)))
+    return path
+
+
+def _study_states(out):
+    from ftcblocks.tuning import study_trials
+
+    return study_trials(out)
+
+
+def test_every_candidate_sees_the_same_draws_and_the_holdout_others(tmp_path):
+    config = tuning_from_dict(_doc(tuning={"name": "crn", "trials": 3, "sampler_seed": 1}))
+    res = run_tuning(config, tmp_path / "crn", progress=False)
+    from ftcblocks.campaigns import read_runs
+
+    draws = ["fault.effectiveness[0]", "fault.bias[1]"]
+    tables = [read_runs(f) for f in sorted((tmp_path / "crn" / "evaluations").iterdir())]
+    tables += [read_runs(tmp_path / "crn" / "validation" / "baseline")]
+    assert len(tables) >= 3
+    ref = tables[0].sort_values("run").set_index("run")[draws]
+    for t in tables[1:-1]:
+        t = t.sort_values("run").set_index("run")[draws]
+        assert_allclose(t.to_numpy(), ref.loc[t.index].to_numpy(), rtol=0, atol=0)
+    held_out = tables[-1].sort_values("run").set_index("run")[draws]
+    assert res["validation"]["holdout_seed"] != res["validation"]["tuning_seed"]
+    assert not np.any(held_out.to_numpy() == ref.loc[held_out.index].to_numpy())
+    val = res["validation"]
+    for name in ("baseline", "best"):
+        e = val[name]
+        assert e["runs"] == 8 and 0 <= e["p_held_interval95"][0] <= e["p_held"]
+        assert e["thrust"]["peak"]["q1"] >= e["thrust"]["peak"]["q0.5"]
+    best = (tmp_path / "crn" / "best.toml").read_text()
+    assert "[controller_gains]" in best and "lambda2" in best
+
+
+def test_margin_constraint_marks_candidates_infeasible(tmp_path):
+    config = tuning_from_dict(
+        _doc(tuning={"name": "margin", "trials": 2}, constraints={"min_disk_margin": 0.99,
+             "n_freq": 40})  # fmt: skip
+    )
+    res = run_tuning(config, tmp_path / "m", progress=False)
+    t = res["trials"]
+    assert (t["value"] < -1).all() and (t["feasible"] == False).all()  # noqa: E712
+    assert (t["disk_margin"] < 0.99).all()
+    assert res["best"] is None
+    assert not (tmp_path / "m" / "evaluations").exists()  # no run was spent on them
+    assert "No feasible candidate" in (tmp_path / "m" / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_killed_study_resumes_without_losing_or_repeating(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from ftcblocks.campaigns import read_runs
+
+    cfg = _write(tmp_path, tuning={"name": "kill", "trials": 5, "sampler_seed": 2})
+    out = tmp_path / "k"
+    cmd = [sys.executable, "-m", "ftcblocks", "tune", str(cfg), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    before = None
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.5)
+        if (out / "study.db").exists():
+            try:
+                t = _study_states(out)
+            except Exception:  # the database is being created
+                continue
+            if len(t) and (t["state"] == "COMPLETE").sum() >= 1 and (t["state"] == "RUNNING").any():
+                before = t
+                break
+    assert before is not None, "the study never had a finished and a running trial"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = before[before["state"] == "COMPLETE"].set_index("number")["value"]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert run.returncode == 0, run.stderr
+    after = _study_states(out)
+    assert ((after["state"] == "COMPLETE") | (after["state"] == "PRUNED")).sum() == 5
+    # Nothing finished was lost or changed.
+    kept = after.set_index("number").loc[done_before.index, "value"]
+    assert_allclose(kept.to_numpy(), done_before.to_numpy(), rtol=0, atol=0)
+    # The interrupted trial was failed and its parameters queued again.
+    assert (after["state"] == "FAIL").sum() >= 1
+    assert "retry_of" in after and after["retry_of"].notna().any()
+    # No run was simulated twice: every candidate folder holds each run once.
+    for folder in (out / "evaluations").iterdir():
+        t = read_runs(folder)
+        assert not t.duplicated(["variant", "run"]).any()
+
+
+def test_a_trial_left_running_is_failed_and_queued_again(tmp_path):
+    # What a kill leaves: a trial RUNNING in the database with nobody working on it.
+    from ftcblocks.tuning.study import _check_manifest, _study
+
+    config = tuning_from_dict(_doc(tuning={"name": "stale", "trials": 3, "sampler_seed": 2}))
+    out = tmp_path / "s"
+    _check_manifest(out, config)
+    study = _study(config, out)
+    stale = study.ask()
+    lam = stale.suggest_float("controller.lambda2", 1.0, 100.0, log=True)
+    res = run_tuning(config, out, evaluator=_Synthetic(), progress=False)
+    t = res["trials"]
+    assert t.loc[t["number"] == stale.number, "state"].item() == "FAIL"
+    retried = t[t["retry_of"] == stale.number]
+    assert len(retried) == 1 and retried["state"].item() in ("COMPLETE", "PRUNED")
+    assert retried["controller.lambda2"].item() == lam
+    assert t["state"].isin(["COMPLETE", "PRUNED"]).sum() == 3
+
+
+def test_two_workers_share_one_study(tmp_path):
+    config = tuning_from_dict(_doc(tuning={"name": "two", "trials": 6, "sampler_seed": 4}))
+    res = run_tuning(config, tmp_path / "w", workers=2, progress=False, evaluator=_Synthetic())
+    t = res["trials"]
+    finished = t[t["state"].isin(["COMPLETE", "PRUNED"])]
+    assert len(finished) >= 6
+    assert finished["number"].is_unique
+    # Both processes wrote trials into the one database.
+    assert t["datetime_start"].notna().all()
+    # More trials on a rerun add trials; none is repeated.
+    res2 = run_tuning(config, tmp_path / "w", trials=8, progress=False, evaluator=_Synthetic())
+    t2 = res2["trials"]
+    assert (t2["state"].isin(["COMPLETE", "PRUNED"])).sum() >= 8
+    assert set(finished["number"]) <= set(t2["number"])
+
+
+def test_another_study_in_the_same_folder_is_refused(tmp_path):
+    config = tuning_from_dict(_doc(tuning={"name": "one", "trials": 1}))
+    run_tuning(config, tmp_path / "x", progress=False, validate=False)
+    other = config.with_(objective=Objective(confidence=0.9))
+    with pytest.raises(ValueError, match="different tuning study"):
+        run_tuning(other, tmp_path / "x", progress=False, validate=False)

@@ -345,7 +345,7 @@ def best_trial(trials: pd.DataFrame, config: TuningConfig) -> pd.Series | None:
     config : TuningConfig
         The study.
     """
-    if trials.empty or "feasible" not in trials:
+    if trials.empty or "feasible" not in trials or "runs" not in trials:
         return None
     full = trials[
         (trials["state"] == "COMPLETE")
