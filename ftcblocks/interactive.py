@@ -151,8 +151,10 @@ class DesignExplorer:
     def _build_figure(self) -> None:
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(11, 7.5), layout="constrained")
-        grid = fig.add_gridspec(3, 3)
+        # A fixed layout: a layout engine would measure every label again at each redraw.
+        fig = Figure(figsize=(11, 7.5))
+        grid = fig.add_gridspec(3, 3, left=0.06, right=0.99, bottom=0.07, top=0.95,
+                                wspace=0.25, hspace=0.4)  # fmt: skip
         self.lines: dict[str, object] = {}
         self.axes: dict[str, object] = {}
         for i, name in enumerate(("roll", "pitch", "yaw")):
@@ -163,8 +165,8 @@ class DesignExplorer:
             ax.set_title(f"{name} error e [rad]", fontsize=9)
             self.axes[f"e[{i}]"] = ax
             ax = fig.add_subplot(grid[1, i])
-            (self.lines[f"d_l[{i}]"],) = ax.plot([], [], "k-", lw=1.0, label="d_l (true)")
-            (self.lines[f"dhat[{i}]"],) = ax.plot([], [], "r--", lw=1.0, label="d̂")
+            (self.lines[f"d_l[{i}]"],) = ax.plot([], [], "k-", lw=1.0, label=r"$d_l$ (true)")
+            (self.lines[f"dhat[{i}]"],) = ax.plot([], [], "r--", lw=1.0, label=r"$\hat{d}$")
             ax.set_title(f"{name} lumped disturbance", fontsize=9)
             self.axes[f"d[{i}]"] = ax
         self.axes["e[0]"].legend(fontsize=7)

@@ -394,3 +394,17 @@ def test_another_study_in_the_same_folder_is_refused(tmp_path):
     other = config.with_(objective=Objective(confidence=0.9))
     with pytest.raises(ValueError, match="different tuning study"):
         run_tuning(other, tmp_path / "x", progress=False, validate=False)
+
+
+@pytest.mark.parametrize("name", ["paper.toml"])
+def test_shipped_tuning_files_load(name):
+    from pathlib import Path
+
+    from ftcblocks.tuning import load_tuning
+
+    path = Path(__file__).resolve().parents[1] / "analysis" / "tuning" / name
+    config = load_tuning(path)
+    loop = config.design_campaign().build_loop(config.design_campaign().variants[0])
+    config.space.check(loop.params)
+    assert config.holdout_seed != config.seed
+    assert config.racing.rungs == [50, 100, 200]
