@@ -770,9 +770,11 @@ def __getattr__(name: str):
     # The paper's factory lives in ftcblocks.paper; the old import path keeps working for
     # one release with a warning.
     if name in _MOVED:
+        import importlib
         import warnings
 
-        from . import paper
+        # Imported by name when asked: the paper's module builds on this one.
+        paper = importlib.import_module("ftcblocks.paper")
 
         warnings.warn(
             f"ftcblocks.loop.{name} moved to ftcblocks.paper.{name}; import it from there "
@@ -782,9 +784,11 @@ def __getattr__(name: str):
         )
         return getattr(paper, name)
     if name in _RENAMED:
+        import importlib
         import warnings
 
-        from . import paper
+        # Imported by name when asked: the paper's module builds on this one.
+        paper = importlib.import_module("ftcblocks.paper")
 
         warnings.warn(
             f"ftcblocks.loop.{name} is the paper's: use ftcblocks.paper.{_RENAMED[name]} (the "

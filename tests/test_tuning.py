@@ -12,12 +12,12 @@ from ftcblocks.tuning import (
     Racing,
     bound_step,
     lower_bound,
+    run_tuning,
     space_from_dict,
     table_statistics,
     tuning_from_dict,
 )
 from ftcblocks.tuning.report import pareto_front
-from ftcblocks.tuning.study import run_tuning
 
 # A small campaign: the paper loop, two dispersed fault entries, 1 s horizon.
 CAMPAIGN = {
@@ -396,7 +396,7 @@ def test_another_study_in_the_same_folder_is_refused(tmp_path):
         run_tuning(other, tmp_path / "x", progress=False, validate=False)
 
 
-@pytest.mark.parametrize("name", ["paper.toml"])
+@pytest.mark.parametrize("name", ["paper.toml", "flight.toml"])
 def test_shipped_tuning_files_load(name):
     from pathlib import Path
 

@@ -44,7 +44,7 @@ def run(
     Returns
     -------
     dict
-        :func:`~ftcblocks.tuning.study.run_tuning`'s result.
+        :func:`~ftcblocks.tuning.run.run_tuning`'s result.
     """
     from ..tuning import load_tuning, run_tuning
 

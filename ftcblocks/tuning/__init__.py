@@ -6,13 +6,14 @@ A study (:class:`~ftcblocks.tuning.config.TuningConfig`, read from TOML by
 controllable) of a campaign, then to minimise thrust (:mod:`~ftcblocks.tuning.objective`),
 subject to a margin constraint (:mod:`~ftcblocks.tuning.margin`); candidates race on
 growing run counts and the winner is checked on a held-out seed
-(:func:`~ftcblocks.tuning.study.run_tuning`).
+(:func:`~ftcblocks.tuning.run.run_tuning`).
 """
 
 from .config import Constraints, Racing, TuningConfig, load_tuning, tuning_from_dict
 from .objective import Objective, bound_step, lower_bound, table_statistics
+from .run import run_tuning
 from .space import Dimension, SearchSpace, space_from_dict
-from .study import best_trial, candidate_id, run_tuning, study_trials
+from .study import best_trial, candidate_id, study_trials
 
 __all__ = [
     "TuningConfig",
