@@ -50,8 +50,10 @@ def main(argv=None) -> int:
               if conf is not None else {})  # fmt: skip
     summ = fdi_summary(table)
     if "paired" in summ:
-        print("\n| kind | thrusters | runs | P(held) passive | P(held) active | peak passive | "
-              "peak active |\n|---|---|---|---|---|---|---|")
+        print(
+            "\n| kind | thrusters | runs | P(held) passive | P(held) active | peak passive | "
+            "peak active |\n|---|---|---|---|---|---|---|"
+        )
         for r in summ["paired"]:
             vals = list(r.values())
             print("| " + " | ".join(f"{v:.3g}" if isinstance(v, float) else str(v)

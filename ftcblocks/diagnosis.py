@@ -79,6 +79,7 @@ DIAGNOSIS_OUTPUTS = (
     "lambda_std",
 )
 
+
 class DiagnosisSettings:
     """Tuning of :func:`fault_diagnosis` (each a block parameter ``diagnosis.<field>``).
 
@@ -827,9 +828,7 @@ def reconfiguring_allocator(
     """
     J = validate_thruster_matrix(DEFAULT_THRUSTER_MATRIX if J is None else J)
     m = J.shape[1]
-    layout = ParamLayout(
-        [Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=J)]
-    )
+    layout = ParamLayout([Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=J)])
     kern = Kernel(name, 0, 4 * m + 1, m, layout, allocator_output)
     inputs = (signal_names(signal, m) + signal_names("lambda_hat", m)
               + signal_names("bias_hat", m) + signal_names("isolated", m) + ["alarm"])  # fmt: skip

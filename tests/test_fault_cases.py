@@ -38,14 +38,25 @@ def test_case_equals_the_fault_library(kind):
         "bias": ActuatorFault([1] * 4, [0, 0.4, 0, 0.4], onset=onset),
         "stuck": ActuatorFault([1] * 4, [0] * 4, onset=onset, stuck=[0, 1, 0, 1]),
         "drift": ActuatorFault([1] * 4, [0] * 4, onset=onset, drift=[0, 0.4, 0, 0.4]),
-        "intermittent": ActuatorFault([1, 0.4, 1, 0.4], [0] * 4, onset=onset,
-                                      intermittent_window=[0, 0.02, 0, 0.02],
-                                      intermittent_duty=[1, 0.5, 1, 0.5],
-                                      intermittent_seed=[4, 5, 6, 7]),
+        "intermittent": ActuatorFault(
+            [1, 0.4, 1, 0.4],
+            [0] * 4,
+            onset=onset,
+            intermittent_window=[0, 0.02, 0, 0.02],
+            intermittent_duty=[1, 0.5, 1, 0.5],
+            intermittent_seed=[4, 5, 6, 7],
+        ),
     }[kind]
     ref = actuator_fault(fault, lock_in_place=True)
-    case = fault_case(kind, mask if kind != "none" else (), severity=sev, onset=onset,
-                      window=0.02, duty=0.5, seed=4)
+    case = fault_case(
+        kind,
+        mask if kind != "none" else (),
+        severity=sev,
+        onset=onset,
+        window=0.02,
+        duty=0.5,
+        seed=4,
+    )
     rng = np.random.default_rng(1)
     times = np.arange(200) * 1e-3
     inputs = rng.normal(size=(200, 7))

@@ -193,7 +193,8 @@ def fdi_summary(table: pd.DataFrame, *, confidence: float = 0.95) -> dict:
                     "false_alarms": int(cell["fdi_false_alarm"].sum()),
                     "delay": _quant(faulty["fdi_delay"]),
                     "isolation_rate": float(faulty["fdi_isolation_correct"].fillna(0).mean())
-                    if len(faulty) else None,  # fmt: skip
+                    if len(faulty)
+                    else None,  # fmt: skip
                     "lambda_err": _quant(faulty["fdi_lambda_err"]),
                     "p_held": float(cell["bound_held"].mean()),
                     "peak_thrust": _quant(cell["fdi_peak_thrust"]),
@@ -208,7 +209,8 @@ def fdi_summary(table: pd.DataFrame, *, confidence: float = 0.95) -> dict:
             "fault_free_hours": hours,
             "false_alarms_per_hour": k / hours if hours else None,
             "false_alarms_per_hour_upper": garwood_upper(k, hours, confidence=confidence)
-            if hours else None,  # fmt: skip
+            if hours
+            else None,  # fmt: skip
             "cells": cells,
             "confusion": {r: {c: int(v) for c, v in row.items()} for r, row in conf.iterrows()},
         }
