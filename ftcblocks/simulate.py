@@ -123,6 +123,11 @@ def simulate(
                 f"this loop has {loop.ninputs} inputs ({', '.join(loop.input_labels[:3])}, ...): "
                 "give inputs= (one row per input, one column per time of the grid)"
             )
+        if not loop.ninputs:
+            raise ValueError(
+                "this loop has no exogenous inputs: build it with exogenous=('reference', "
+                "'disturbance') (or one of them) to drive it with inputs="
+            )
         T = time_grid(t_final, step)
         _, U = check_inputs(list(loop.input_labels), T, inputs)
         if engine in ("compiled", "fast"):
