@@ -598,6 +598,9 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
 
     α = 1 / max_ω μ_Δ(S + (σ−1)/2·I), Δ diagonal complex; μ's upper bound from SLICOT
     AB13MD (the same computation as :func:`control.disk_margins`, refined at the peak).
+    The grid's peak is AB13MD's over every grid point, found with a fraction of the calls
+    (see :func:`_grid_mu_peak`: every 8th point, then only where a D-scaled bound could
+    beat the best value found).
     A closed-loop pole on the grid (S infinite) gives α = 0 (AB13MD is not called there).
 
     Parameters
