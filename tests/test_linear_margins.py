@@ -318,7 +318,7 @@ def test_multiloop_search_finds_a_resonance_between_the_coarse_points():
     stride = margins_module._MU_STRIDE
     # The resonance half-way (in log ω) between two coarse points: a search on the coarse
     # points alone misses most of its peak (checked below, so this test can fail).
-    k = 300 + stride // 2
+    k = stride * (w.size // (2 * stride)) + stride // 2
     L = sharp_resonance(float(w[k]), zeta=0.005)
     dense = _dense_mu(L, w)
     coarse = dense[::stride]
