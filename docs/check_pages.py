@@ -111,8 +111,10 @@ def check_pages(html_dir: Path, *, screenshots: Path | None = None,
     shots : tuple of str, optional
         Pages (paths relative to ``html_dir``) to photograph.
     """
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
     from playwright.sync_api import sync_playwright
 
+    html_dir = html_dir.resolve()
     pages = sorted(
         p for p in html_dir.rglob("*.html")
         if not any(part.startswith(("_", ".")) for part in p.relative_to(html_dir).parts)
@@ -140,17 +142,21 @@ def check_pages(html_dir: Path, *, screenshots: Path | None = None,
                 ),
             )
             page.goto(path.as_uri(), wait_until="load")
+            loaded = []
             if page.evaluate("() => document.querySelector('.math') !== null"):
-                page.wait_for_function(
-                    "() => window.MathJax && MathJax.startup && MathJax.startup.promise",
-                    timeout=30_000,
-                )
-                page.evaluate("() => MathJax.startup.promise")
-                page.evaluate("() => document.fonts.ready")
+                try:
+                    page.wait_for_function(
+                        "() => window.MathJax && MathJax.startup && MathJax.startup.promise",
+                        timeout=30_000,
+                    )
+                    page.evaluate("() => MathJax.startup.promise")
+                    page.evaluate("() => document.fonts.ready")
+                except PlaywrightTimeout:
+                    loaded.append("MathJax did not start within 30 s")
             page.evaluate("() => window.scrollTo(0, document.body.scrollHeight)")
             page.wait_for_timeout(100)
             res = page.evaluate(_PAGE_CHECK)
-            problems = list(res["problems"])
+            problems = loaded + list(res["problems"])
             problems += [f"network request refused: {u}" for u in external]
             problems += [f"missing file: {u}" for u in missing]
             status = "ok  " if not problems else "FAIL"
