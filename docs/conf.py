@@ -19,6 +19,7 @@ copyright = "2026, ftcblocks developers"
 extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax served from the docs themselves: pages read offline
     "sphinx.ext.viewcode",
     "numpydoc",
     "myst_nb",
@@ -38,11 +39,8 @@ html_theme_options = {
 html_sidebars = {"**": []}  # the pages are in the top bar; the text gets the width
 html_static_path = ["_static"]
 html_css_files = ["ftcblocks.css"]  # wide tables, code cells and equations scroll, not clip
-# MathJax is served from the docs themselves: the pages are read offline (no CDN).  The
-# files are MathJax 3.2.2's es5 tex-chtml bundle and its woff-v2 fonts, from the npm package
-# ``mathjax@3`` (Apache-2.0, see _static/mathjax/LICENSE); CHTML loads the fonts from
-# output/chtml/fonts/woff-v2 next to the script.
-mathjax_path = "mathjax/tex-chtml.js"
+# MathJax comes from the sphinx-mathjax-offline package (a dev dependency), copied into
+# _static/mathjax at build time: no CDN is needed to read the pages.
 suppress_warnings = ["ref.citation"]
 
 _blocks_table.write(HERE / "blocks_table.rst")
