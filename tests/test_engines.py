@@ -368,7 +368,7 @@ def test_simulate_records_only_what_is_asked(sampled_loop, engine):
     assert list(trajectory_frame(some).columns) == ["time", *some.output_labels]
     ref = _control(sampled_loop, 0.05)
     assert_allclose(full.states, ref.states, rtol=0, atol=SAMPLED_TOL)
-    with pytest.raises(ValueError, match=r"unknown signal 'ee'; did you mean \['e'"):
+    with pytest.raises(ValueError, match=r"unknown signal 'ee' \(did you mean \['e'"):
         simulate(sampled_loop, 0.05, engine=engine, signals=["ee"])
 
 

@@ -138,8 +138,8 @@ def record_plan(flat: FlatDiagram, signals, labels) -> np.ndarray:
         if not hit:
             bases = list(dict.fromkeys(lab.split("[")[0] for lab in labels))
             close = difflib.get_close_matches(s, bases + list(labels), n=3)
-            hint = f"; did you mean {close}?" if close else ""
-            raise ValueError(f"unknown signal {s!r}{hint} outputs are {labels}")
+            hint = f" (did you mean {close}?)" if close else ""
+            raise ValueError(f"unknown signal {s!r}{hint}; the outputs are {labels}")
         keep += hit
     return np.array(sorted(set(keep)))
 
