@@ -234,7 +234,9 @@ def test_a_run_that_raises_is_recorded_and_the_others_go_on(tmp_path):
     bad = table["fault.effectiveness[0]"] > 1.0
     assert 0 < bad.sum() < 8  # the seed gives both kinds
     assert (table.loc[bad, "status"] == "error").all()
-    assert table.loc[bad, "message"].str.contains("ValueError: fault.effectiveness").all()
+    # (the compiled engine names the run of the batch it was retried in: run 0)
+    message = r"ValueError: params_batch run 0: fault.effectiveness must lie in \[0, 1\]"
+    assert table.loc[bad, "message"].str.contains(message).all()
     assert table.loc[bad, "min_margin"].isna().all()
     assert (table.loc[~bad, "status"] == "ok").all()
     assert table.loc[~bad, "min_margin"].notna().all()
