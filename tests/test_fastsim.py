@@ -277,7 +277,9 @@ def test_bad_inputs_raise_value_error(sampled_loop):
             x0_batch=np.zeros((n, 2)),
             params_batch={"fault.effectiveness": EFFECTIVENESS[:, :3]},
         )
-    with pytest.raises(ValueError, match="not parameters"):
+    with pytest.raises(
+        ValueError, match=r"^params_batch: unknown parameter 'fault.efectiveness'; did you mean"
+    ):
         simulate_batch(sampled_loop, 0.01, params_batch={"fault.efectiveness": np.ones((4, 2))})
     with pytest.raises(ValueError, match="disagree on the batch size"):
         simulate_batch(
