@@ -382,6 +382,7 @@ def _compensator_rate(x, p, aux, y, z2, terms, rate):
     rate[0] = -p[kx] * x[0] - shrink * x[0] + t0
     rate[1] = -p[kx + 1] * x[1] - shrink * x[1] + t1
     rate[2] = -p[kx + 2] * x[2] - shrink * x[2] + t2
+    return shrink
 
 
 @inline_kernel
@@ -391,11 +392,17 @@ def _compensator_step(t, x, u, p, out, info, ppb, aux, sampled):
     code = _affine_command(t, x, u, p, y, info, ppb, aux, terms, z2)
     if code != OK:
         return code
-    _compensator_rate(x, p, aux, y, z2, terms, out)
+    shrink = _compensator_rate(x, p, aux, y, z2, terms, out)
     if sampled:
+        # Semi-implicit Euler: the decay terms −(K_ξ + s/‖ξ‖²) ξ taken at the new sample.
+        # s/‖ξ‖² reaches 1e5 1/s near the ball, where explicit Euler at h = 1 ms would
+        # overshoot by orders of magnitude; this step is stable for any h and has the same
+        # fixed points (ξ = 0 stays 0 exactly while Δτ = 0).
         h = p[aux + _AUX_H]
+        kx = aux + _AUX_KXI
         for i in range(3):
-            out[i] = x[i] + h * out[i]
+            decay = p[kx + i] + shrink
+            out[i] = (x[i] + h * (out[i] + decay * x[i])) / (1.0 + h * decay)
     return OK
 
 
@@ -415,7 +422,10 @@ def affine_backstepping_output(t, x, u, p, y, info):
 
 @kernel
 def affine_ppb_update(t, x, u, p, xn, info):
-    """Sampled compensator of the PPB law: ξ⁺ = ξ + h ξ̇ (forward Euler)."""
+    """Sampled compensator of the PPB law: ξ⁺ = (ξ + h Δτ)/(1 + h(K_ξ + s/‖ξ‖²)).
+
+    s = |z₂ᵀΔτ| + ½ΔτᵀΔτ (0 inside the ball ‖ξ‖ < ξ₀): semi-implicit Euler.
+    """
     return _compensator_step(t, x, u, p, xn, info, True, _AUX_PPB, True)
 
 

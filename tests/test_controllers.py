@@ -256,7 +256,8 @@ def test_exact_law_gives_the_designed_acceleration_on_the_truth_plant(builder, o
 
 def test_compensator_stays_at_zero_without_saturation_and_follows_the_excess():
     """ξ(0) = 0: with no limit (or one never reached) ξ stays exactly 0; with a limit that
-    clips, the first step is h Δτ, Δτ = J (sat(u) − u) (paper model, G = I)."""
+    clips, the first (semi-implicit) step is h Δτ/(1 + h K_ξ), Δτ = J (sat(u) − u) (paper
+    model, G = I)."""
     block = ppb_controller(saturation="auxiliary")
     t, inp = _random_inputs(np.random.default_rng(3), 1)[0]
     assert np.array_equal(block.dynamics(t, np.zeros(3), inp), np.zeros(3))
@@ -266,7 +267,17 @@ def test_compensator_stays_at_zero_without_saturation_and_follows_the_excess():
     limit = 0.5 * np.abs(u).max()
     excess = DEFAULT_THRUSTER_MATRIX @ (np.clip(u, -limit, limit) - u)
     xn = block.dynamics(t, np.zeros(3), inp, params={"fault.thrust_limit": limit})
-    assert_allclose(xn, 1e-3 * excess, rtol=1e-13, atol=0)
+    assert_allclose(xn, 1e-3 * excess / (1 + 1e-3 * 6.0), rtol=1e-13, atol=0)
+    # Outside the ball: ξ⁺ (1 + h(K_ξ + s/‖ξ‖²)) = ξ + h Δτ with s from the law's own z₂.
+    xi = np.array([0.2, -0.1, 0.3])
+    u = block.output(t, xi, inp, params={"fault.thrust_limit": limit})
+    excess = DEFAULT_THRUSTER_MATRIX @ (np.clip(u, -limit, limit) - u)
+    cont = ppb_controller(saturation="auxiliary", timebase="continuous")
+    rate = cont.dynamics(t, xi, inp, params={"fault.thrust_limit": limit})
+    s_over = -(rate - excess + 6.0 * xi) / xi  # s/‖ξ‖², the same on every axis
+    assert_allclose(s_over, s_over[0], rtol=1e-10)
+    xn = block.dynamics(t, xi, inp, params={"fault.thrust_limit": limit})
+    assert_allclose(xn * (1 + 1e-3 * (6.0 + s_over)), xi + 1e-3 * excess, rtol=1e-12)
 
 
 def test_compensator_rate_is_the_auxiliary_system():

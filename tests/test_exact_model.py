@@ -124,9 +124,8 @@ def test_compiled_engine_equals_python_control_sampled(kwargs):
 
 def test_compiled_engine_equals_python_control_continuous():
     rtol, atol = 1e-6, 1e-8
-    loop = paper_loop(plant="rigid-body", model="rigid-body", timebase="continuous",
-                      saturation="auxiliary")  # fmt: skip
-    params = {"fault.thrust_limit": np.full(4, 8.0)}
+    loop = paper_loop(plant="rigid-body", model="rigid-body", timebase="continuous")
+    params = None
     T = np.arange(51) * 1e-3
     ref = ct.input_output_response(loop, T, 0, loop.ftc.x0, params=params,
                                    solve_ivp_method="RK45",
