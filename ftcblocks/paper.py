@@ -151,8 +151,7 @@ def paper_loop(
         if plant_name == "paper":
             plant_block = attitude_plant(sc.plant, substeps=substeps, **kw)
         else:
-            model = RigidBodyModel.from_plant_model(sc.plant)
-            plant_block = rigid_body_plant(model, substeps=substeps, **kw)
+            plant_block = rigid_body_plant(design["rigid_body"], substeps=substeps, **kw)
     if obs_block is None:
         gains = sc.observer_gains if obs_name == "ilo" else sc.observer_gains.traditional()
         obs_block = learning_observer(
