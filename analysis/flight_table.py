@@ -67,7 +67,7 @@ def main(argv=None) -> None:
     counts = outcome_counts(table).set_index("variant")
     q = metric_quantiles(table, q=(0.5, 0.95, 1.0), metrics=["max_abs_u"]).set_index("variant")
     rows = [["variant", "n", "P(held)", "95 % interval", "n ctrl", "P(held | ctrl)",
-             "95 % interval", *OUTCOMES[:-1], "error", "max |u| q50/q95/max"]]  # fmt: skip
+             "95 % interval", *OUTCOMES[:-1], "error", "max abs(u) q50/q95/max"]]  # fmt: skip
     for v, r in held.iterrows():
         c = counts.loc[v]
         rows.append(

@@ -17,7 +17,7 @@ the kinds below combine freely on each thruster:
 - **thrust limit** Lᵢ > 0 (``fault.thrust_limit``; +inf, the default, is no limit and gives
   today's unsaturated thrust bit for bit): sat(v) clips v to [−Lᵢ, Lᵢ].  The command is
   clipped (a thruster cannot be driven beyond its maximum) and so is what it delivers (a
-  biased or drifting thruster still cannot exceed its maximum), so that |u_a,i| ≤ Lᵢ always:
+  biased or drifting thruster still cannot exceed its maximum), so that abs(u_a,i) ≤ Lᵢ always:
 
     u_a,i(t) = sat(Λᵢ(t) sat(uᵢ(t)) + Δuᵢ(t));
 

@@ -8,9 +8,9 @@ Outcome classes (:data:`OUTCOMES`), decided in this order, the first that applie
   divergence limit (a :class:`~ftcblocks.errors.SimulationDivergedError`, the kernels'
   ``DIVERGED`` status, also the rigid-body plant's 3-2-1 singularity);
 - ``'tumbling'``: the tracking error left [−π, π] on some axis at some recorded sample,
-  ``max_t max_i |e_i(t)| > π`` (:data:`TUMBLE_ANGLE`): the attitude went more than half a
+  ``max_t max_i abs(e_i(t)) > π`` (:data:`TUMBLE_ANGLE`): the attitude went more than half a
   turn from the reference, whatever the bound did.  A loop without the bound (no PPB) is
-  never stopped by it, so a run that spins up to |e| = 384 rad reaches the horizon with the
+  never stopped by it, so a run that spins up to abs(e) = 384 rad reaches the horizon with the
   status ``'ok'``: its outcome says ``'tumbling'``;
 - ``'bound_lost'``: the error left the prescribed band (−lower·φ(t), upper·φ(t)) on some
   axis at some time (a PPB loop is stopped there; for a loop without the bound, the first
@@ -65,7 +65,7 @@ __all__ = [
 #: Outcome classes, from the best to the worst (see the module).
 OUTCOMES = ("held", "bound_lost", "tumbling", "diverged", "error")
 
-#: |e_i| beyond this on some axis is a tumble [rad].
+#: abs(e_i) beyond this on some axis is a tumble [rad].
 TUMBLE_ANGLE = math.pi
 
 #: ``controllable`` iff σ_min(J Λ_eff) > CONTROLLABILITY_RTOL · σ₁(J).

@@ -305,7 +305,7 @@ class Misalignment(Distribution):
 
     Column j of the nominal matrix (thruster j's direction of action) is turned by the
     rotation vector θⱼ ~ N(0, std² I₃) (Rodrigues' formula), so each column keeps its
-    length and turns by |θⱼ| (Maxwell-distributed, mean std·√(8/π)) about a random axis.
+    length and turns by ‖θⱼ‖ (Maxwell-distributed, mean std·√(8/π)) about a random axis.
 
     Parameters
     ----------
@@ -339,7 +339,7 @@ class Misalignment(Distribution):
 
 
 def rotation_matrix(theta: ArrayLike) -> np.ndarray:
-    """The rotation by the rotation vector ``theta`` (axis θ/|θ|, angle |θ|), Rodrigues' form.
+    """The rotation by the rotation vector ``theta`` (axis θ/‖θ‖, angle ‖θ‖), Rodrigues' form.
 
     Parameters
     ----------
