@@ -96,7 +96,10 @@ def test_harmonic_reference_has_consistent_derivatives(tmp_path):
 @pytest.mark.parametrize(
     "text, match",
     [
-        ("colour = 1\n", r"unknown key\(s\) \['colour'\]; allowed: actuator_lag, angle_noise, base, chi1_0"),
+        (
+            "colour = 1\n",
+            r"unknown key\(s\) \['colour'\]; allowed: actuator_lag, angle_noise, base, chi1_0",
+        ),
         ("[fault]\nonsett = 1.0\n", r"\[fault\]: unknown key\(s\) \['onsett'\]; allowed: bias,"),
         ("[observer_gains]\nT = 0.02\n", r"allowed: delay, l1, l2, l3, q"),
         ("[reference]\nkind = 'paper'\nvalue = 1\n", r"\(kind = 'paper'\): unknown key"),
