@@ -24,6 +24,14 @@ plant's ``plant.*`` key, so a deliberate model mismatch is ``params={"model.J": 
 J⁺ = Jᵀ(JJᵀ)⁻¹ is derived from the nominal J when the parameters are packed, so a batch over
 J gives each run its own J⁺.
 
+``model='rigid-body'`` gives the same laws derived for the control-affine form
+χ̈₁ = F + G (J u_a + d) of :mod:`ftcblocks.affine_model`: u = J⁺ G⁻¹ [−η z₁ − F − G d̂ + α̇₁ −
+Λ₂ z₂ − ν ρ(z₂)], d̂ the body-frame lumped disturbance; with F = f and G = I it is the paper's
+law bit for bit.  ``saturation='auxiliary'`` adds the auxiliary system of Chen, Ge & Ren
+(Automatica 47(3), 2011) driven by the saturation excess Δτ = G J (sat(u) − u) at the limit
+``fault.thrust_limit``, and replaces Λ₂ z₂ by Λ₂ (z₂ − ξ).  The derivation is in the docs
+(Exact-model control).
+
 Outside the bound γ is undefined: the PPB kernel returns ``BOUND_LOST`` with the axis, the
 error and the edge it crossed; the block raises :class:`~ftcblocks.errors.BoundViolationError`
 from it and the engines record it per run.
@@ -80,12 +88,6 @@ __all__ = [
     "SATURATION_MODES",
     "THRUST_LIMIT_KEY",
     "check_thrust_limit",
-    "affine_ppb_output",
-    "affine_backstepping_output",
-    "affine_ppb_update",
-    "affine_ppb_derivative",
-    "affine_backstepping_update",
-    "affine_backstepping_derivative",
 ]
 
 ROBUST_TERMS = ("sgn", "tanh")
@@ -380,6 +382,7 @@ def _compensator_rate(x, p, aux, y, z2, terms, rate):
     rate[0] = -p[kx] * x[0] - shrink * x[0] + t0
     rate[1] = -p[kx + 1] * x[1] - shrink * x[1] + t1
     rate[2] = -p[kx + 2] * x[2] - shrink * x[2] + t2
+    return shrink
 
 
 @inline_kernel
@@ -389,11 +392,17 @@ def _compensator_step(t, x, u, p, out, info, ppb, aux, sampled):
     code = _affine_command(t, x, u, p, y, info, ppb, aux, terms, z2)
     if code != OK:
         return code
-    _compensator_rate(x, p, aux, y, z2, terms, out)
+    shrink = _compensator_rate(x, p, aux, y, z2, terms, out)
     if sampled:
+        # Semi-implicit Euler: the decay terms −(K_ξ + s/‖ξ‖²) ξ taken at the new sample.
+        # s/‖ξ‖² reaches 1e5 1/s near the ball, where explicit Euler at h = 1 ms would
+        # overshoot by orders of magnitude; this step is stable for any h and has the same
+        # fixed points (ξ = 0 stays 0 exactly while Δτ = 0).
         h = p[aux + _AUX_H]
+        kx = aux + _AUX_KXI
         for i in range(3):
-            out[i] = x[i] + h * out[i]
+            decay = p[kx + i] + shrink
+            out[i] = (x[i] + h * (out[i] + decay * x[i])) / (1.0 + h * decay)
     return OK
 
 
@@ -413,7 +422,10 @@ def affine_backstepping_output(t, x, u, p, y, info):
 
 @kernel
 def affine_ppb_update(t, x, u, p, xn, info):
-    """Sampled compensator of the PPB law: ξ⁺ = ξ + h ξ̇ (forward Euler)."""
+    """Sampled compensator of the PPB law: ξ⁺ = (ξ + h Δτ)/(1 + h(K_ξ + s/‖ξ‖²)).
+
+    s = |z₂ᵀΔτ| + ½ΔτᵀΔτ (0 inside the ball ‖ξ‖ < ξ₀): semi-implicit Euler.
+    """
     return _compensator_step(t, x, u, p, xn, info, True, _AUX_PPB, True)
 
 
