@@ -31,8 +31,7 @@ def main(argv=None) -> None:
     parser.add_argument("--t-final", type=float, default=10.0)
     args = parser.parse_args(argv)
 
-    from ftcblocks.simulate import simulate_batch
-
+    from ftcblocks import simulate_batch
     from ftcblocks.interactive import DesignExplorer
 
     ex = DesignExplorer(t_final=args.t_final, throttle=0.0, margins=False)

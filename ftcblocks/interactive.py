@@ -188,7 +188,7 @@ class DesignExplorer:
     # --------------------------------------------------------------------- update
     def update(self) -> None:
         """Re-simulate with the current values and replace the figure's data."""
-        from .simulate import simulate_batch
+        from .engines.api import simulate_batch
 
         with self._lock:
             self._last = time.monotonic()

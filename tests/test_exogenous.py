@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from ftcblocks import simulate
 from ftcblocks.paper import paper_loop
 from ftcblocks.runrules import time_grid
 from ftcblocks.scenarios import get_scenario
-from ftcblocks.simulate import simulate
 
 T_FINAL = 0.5
 STEP = 1e-3

@@ -6,9 +6,9 @@ import json
 
 import numpy as np
 import pytest
-from ftcblocks.simulate import simulate
 from numpy.testing import assert_allclose
 
+from ftcblocks import simulate
 from ftcblocks.cli import main
 from ftcblocks.paper import paper_loop
 from ftcblocks.rigid_body import validate_inertia

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from ftcblocks.simulate import simulate
 from numpy.testing import assert_allclose
 
+from ftcblocks import simulate
 from ftcblocks.interactive import DesignExplorer, Slider
 from ftcblocks.paper import paper_loop
 

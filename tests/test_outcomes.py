@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from ftcblocks.simulate import simulate_batch
 from numpy.testing import assert_allclose
 
+from ftcblocks import simulate_batch
 from ftcblocks.errors import BoundViolationError, SimulationDivergedError
 from ftcblocks.faults import ActuatorFault, delivered_effectiveness
 from ftcblocks.outcomes import (

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ftcblocks.simulate import ENGINES, simulate, simulate_batch
 from numpy.testing import assert_allclose, assert_array_equal
 
+from ftcblocks import simulate, simulate_batch
+from ftcblocks.engines.api import ENGINES
 from ftcblocks.faults import ActuatorFault, actuator_fault
 from ftcblocks.paper import paper_loop
 from ftcblocks.scenarios import paper_scenario

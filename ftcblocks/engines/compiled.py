@@ -61,7 +61,7 @@ class CompiledFallbackWarning(UserWarning):
 
 
 class CompiledDiagram:
-    """A diagram compiled to one fused step (see :mod:`ftcblocks.compiled`).
+    """A diagram compiled to one fused step (see :mod:`ftcblocks.engines.compiled`).
 
     The generated module is loaded (from the disk cache, or compiled) on first use of
     :attr:`module`, so that parameters are packed and checked before anything compiles.
