@@ -235,7 +235,7 @@ def siegmund_arl(mean: float, drift: float, threshold: float) -> float:
 
     For i.i.d. N(μ, 1) observations, g_k = max(0, g_{k−1} + x_k − ν), alarm at g_k > H:
     ARL ≈ (e^{−2Δb} + 2Δb − 1)/(2Δ²) with Δ = μ − ν and b = H + 1.166 (b² when Δ = 0)
-    (Siegmund 1985; Basseville & Nikiforov 1993, §5.2).
+    (Siegmund 1985; Basseville & Nikiforov 1993, section 5.2).
 
     Parameters
     ----------

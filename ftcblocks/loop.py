@@ -598,6 +598,9 @@ def closed_loop(
     unknown = sorted(set(initial) - set(wired))
     if unknown:
         raise ValueError(f"initial states given for roles {unknown} not in the loop {list(wired)}")
+    # Inserted blocks are logged: their outputs (a lag's u_lag, a sensor's chi1_meas) follow
+    # the selected ones, as when they are inserted one at a time with Loop.insert.
+    logged = tuple(dict.fromkeys((*logged, *(ins.role for ins in resolved if ins.role in wired))))
     labels_out = _select_outputs(wired, outputs, logged)
     sys = ct.interconnect(
         list(wired.values()), inputs=loop_inputs, outputs=labels_out, name=name, dt=dt,

@@ -351,6 +351,7 @@ def paper_loop(
         scenario=sc,
         labels=labels,
         outputs=PAPER_OUTPUTS,
+        logged=tuple(r for r in parts if r not in PAPER_ROLES),  # diagnosis, allocator
         bindings={r: b for r, b in bindings.items() if kernel_of(parts[r]) is not None},
         exogenous=exogenous,
     )

@@ -206,5 +206,5 @@ def test_integers_and_variant_params_from_a_file():
     with pytest.raises(ValueError, match="whole numbers"):
         Integers(0.5, 3)
     bad = Campaign(variants=(Variant("x", {}, {"model.nonsense": 1.0}),))
-    with pytest.raises(ValueError, match="not a parameter of the loop"):
+    with pytest.raises(ValueError, match="unknown parameter .model.nonsense."):
         bad.base_params(bad.build_loop(bad.variants[0]), bad.variants[0])

@@ -154,17 +154,16 @@ def test_model_keys_fall_back_to_the_plant():
 
 
 def test_batch_of_J_gives_each_run_its_own_pseudo_inverse():
-    from ftcblocks.flatten import BatchedParams
+    from ftcblocks import simulate, simulate_batch
+    from ftcblocks.paper import paper_loop
 
-    block = backstepping_controller()
+    loop = paper_loop(controller="backstepping")
     rng = np.random.default_rng(3)
-    Js = [DEFAULT_THRUSTER_MATRIX + 0.05 * rng.normal(size=(3, 4)) for _ in range(4)]
-    params = BatchedParams(dict(block.params), [{**block.params, "plant.J": J} for J in Js])
-    U = np.stack([controller_input(0.5, *trajectory(0.5), rng.normal(size=3)) for _ in range(4)], 1)
-    batch = block.outfcn(0.5, np.zeros((0, 4)), U, params)
-    for j in range(4):
-        single = block.output(0.5, [], U[:, j], params={"plant.J": Js[j]})
-        assert_allclose(batch[:, j], single, rtol=1e-14)
+    Js = np.stack([DEFAULT_THRUSTER_MATRIX + 0.05 * rng.normal(size=(3, 4)) for _ in range(3)], -1)
+    res = simulate_batch(loop, 0.01, params_batch={"plant.J": Js}, signals=["u"], progress=False)
+    for j in range(3):
+        single = simulate(loop, 0.01, params={"plant.J": Js[..., j]}, signals=["u"])
+        assert_allclose(res.outputs[:, :, j], np.asarray(single.outputs).T, rtol=1e-13, atol=0)
 
 
 @pytest.mark.parametrize(

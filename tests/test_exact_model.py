@@ -114,7 +114,7 @@ def test_compiled_engine_equals_python_control_sampled(kwargs):
     params = {"fault.thrust_limit": np.full(4, 8.0)} if "saturation" in kwargs else None
     T = np.arange(101) * 1e-3
     ref = ct.input_output_response(loop, T, 0, loop.ftc.x0, params=params)
-    res = simulate(loop, 0.1, params=params)
+    res = simulate(loop, 0.1, params=params, return_states=True)
     assert_allclose(res.states, ref.states, rtol=0, atol=SAMPLED_TOL)
     assert_allclose(res.outputs, ref.outputs, rtol=0, atol=SAMPLED_TOL)
     if params:  # the limit is reached, so the compensator is exercised
@@ -130,7 +130,7 @@ def test_compiled_engine_equals_python_control_continuous():
     ref = ct.input_output_response(loop, T, 0, loop.ftc.x0, params=params,
                                    solve_ivp_method="RK45",
                                    solve_ivp_kwargs=dict(rtol=rtol, atol=atol))  # fmt: skip
-    res = simulate(loop, 0.05, rtol=rtol, atol=atol, params=params)
+    res = simulate(loop, 0.05, rtol=rtol, atol=atol, params=params, return_states=True)
     scale = 1 + np.abs(ref.states).max()
     assert np.abs(res.states - ref.states).max() <= 10 * rtol * scale
 
@@ -150,7 +150,7 @@ def test_saturation_aware_loop_keeps_the_thrust_it_asks_for_bounded():
     """With a limit that binds, the compensator's state moves and the run stays finite."""
     loop = paper_loop(plant="rigid-body", model="rigid-body", saturation="auxiliary")
     resp = simulate(loop, 2.0, params={"fault.thrust_limit": np.full(4, 8.0)},
-                    on_violation="truncate")  # fmt: skip
+                    on_violation="truncate", return_states=True)  # fmt: skip
     xi = resp.states[loop.state_slices()["controller"]]
     assert np.all(np.isfinite(xi)) and np.abs(xi).max() > 1e-3
 

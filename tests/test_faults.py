@@ -63,18 +63,17 @@ def test_outage():
 
 def test_batch_of_fault_magnitudes():
     """Effectiveness given per run (m, B) gives each run its own delivered thrust."""
-    from ftcblocks.flatten import BatchedParams
+    from ftcblocks import simulate_batch
+    from ftcblocks.paper import paper_loop
 
-    block = actuator_fault(ActuatorFault.healthy(4))
+    loop = paper_loop()
     lam = RNG.uniform(0, 1, (4, 5))
-    params = BatchedParams(
-        dict(block.params), [{**block.params, "fault.effectiveness": lam[:, b]} for b in range(5)]
-    )
-    u = RNG.normal(size=(4, 5))
-    inp = np.concatenate([u, np.zeros((3, 5))])
-    out = block.outfcn(0.0, np.zeros((0, 5)), inp, params)
-    assert out.shape == (7, 5)
-    assert_allclose(out[:4], lam * u, rtol=1e-14)
+    res = simulate_batch(loop, 0.01, params_batch={"fault.effectiveness": lam},
+                         signals=["u", "ua"], progress=False)  # fmt: skip
+    u, ua = res.output("u[0]"), res.output("ua[0]")
+    bias = np.asarray(loop.params["fault.bias"])[0]
+    # Thruster 1 delivers lambda_1 * u_1 + bias_1 in every run, each with its own lambda_1.
+    assert_allclose(ua, lam[0][None, :] * u + bias, rtol=1e-13, atol=1e-13)
 
 
 @pytest.mark.parametrize(

@@ -57,9 +57,9 @@ def test_monitor_and_controller_read_one_bound():
 
 def test_old_per_block_keys_are_gone():
     loop = paper_loop()
-    with pytest.raises(ValueError, match="not parameters"):
+    with pytest.raises(ValueError, match="unknown parameter"):
         simulate_batch(loop, 0.01, params_batch={"controller.phi0": np.full((3, 2), 3.5)})
-    with pytest.raises(ValueError, match="not parameters"):
+    with pytest.raises(ValueError, match="unknown parameter"):
         simulate_batch(loop, 0.01, params_batch={"observer.omega0": np.zeros(2)})
 
 

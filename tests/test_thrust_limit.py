@@ -41,7 +41,7 @@ def test_delivered_thrust_within_the_limit_at_every_step(runs, engine):
 
 def test_engines_agree_with_the_limit(runs):
     ref = runs["control"].outputs
-    for eng in ("compiled", "fast"):
+    for eng in ("compiled", "interpreted"):
         assert_allclose(runs[eng].outputs, ref, atol=1e-9, rtol=0)
 
 

@@ -25,8 +25,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import tomllib
-
+from .._toml import tomllib
 from ..campaigns import Campaign, campaign_from_dict, load_campaign
 from .objective import Objective
 from .space import SearchSpace, space_from_dict
