@@ -124,6 +124,7 @@ def test_bad_arguments_rejected(make, match):
         make()
 
 
+@pytest.mark.slow
 def test_lag_parameters_vary_per_run_in_a_batch():
     """A run of a batch equals the same run alone (the kernel gets its own parameters)."""
     from ftcblocks.engines.api import simulate_batch
@@ -139,6 +140,7 @@ def test_lag_parameters_vary_per_run_in_a_batch():
     assert np.abs(both.outputs[:, col, 0] - both.outputs[:, col, 1]).max() > 1e-3
 
 
+@pytest.mark.slow
 def test_saturation_and_rate_limit_in_the_loop(engine):
     from ftcblocks.engines.api import simulate, trajectory_frame
     from ftcblocks.paper import paper_loop

@@ -421,6 +421,7 @@ def test_an_unreachable_scheduler_writes_nothing(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_folder_holding_no_run_is_reused(reference, tmp_path):
     """A folder left by a refused start (manifest, empty runs/) is not 'another campaign'."""
     camp, ref, out = reference

@@ -512,8 +512,10 @@ def _variants():
     return list(scenario_variants())
 
 
-@pytest.mark.parametrize("controller", ["ppb", "backstepping"])
-@pytest.mark.parametrize("observer", ["ilo", "tlo"])
+@pytest.mark.parametrize(
+    "controller", ["ppb", pytest.param("backstepping", marks=pytest.mark.slow)]
+)
+@pytest.mark.parametrize("observer", ["ilo", pytest.param("tlo", marks=pytest.mark.slow)])
 def test_paper_loops_every_variant_sampled(observer, controller):
     from ftcblocks.paper import paper_loop
 

@@ -253,6 +253,7 @@ def test_exact_law_gives_the_designed_acceleration_on_the_truth_plant(builder, o
         assert_allclose(acc, designed, atol=1e-11 * max(1.0, np.abs(designed).max()), rtol=0)
 
 
+@pytest.mark.slow
 def test_compensator_stays_at_zero_without_saturation_and_follows_the_excess():
     """ξ(0) = 0: with no limit (or one never reached) ξ stays exactly 0; with a limit that
     clips, the first (semi-implicit) step is h Δτ/(1 + h K_ξ), Δτ = J (sat(u) − u) (paper

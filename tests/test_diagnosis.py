@@ -59,7 +59,9 @@ def _run_exact(lam, bias, *, onset=3.0, t_final=20.0, d=(0.3, -0.2, 0.1), mask=N
                 bias=y[3 + 2 * m:3 + 3 * m], std=y[3 + 3 * m:])  # fmt: skip
 
 
-@pytest.mark.parametrize("thruster", [0, 1, 2, 3])
+@pytest.mark.parametrize(
+    "thruster", [0, *(pytest.param(i, marks=pytest.mark.slow) for i in (1, 2, 3))]
+)
 def test_exact_recovery_and_isolation_of_each_thruster(thruster):
     # Noise-free, exact d_l with a constant disturbance d present: λ and Δu recovered to
     # 1e-9, the faulty thruster isolated alone, d not taken for a fault.

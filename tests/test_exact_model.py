@@ -135,7 +135,7 @@ def test_compiled_engine_equals_python_control_continuous():
     assert np.abs(res.states - ref.states).max() <= 10 * rtol * scale
 
 
-@pytest.mark.parametrize("model", ["paper", "rigid-body"])
+@pytest.mark.parametrize("model", [pytest.param("paper", marks=pytest.mark.slow), "rigid-body"])
 def test_saturation_aware_loop_is_the_papers_law_while_the_limit_is_not_reached(model):
     """No limit (the default +inf) or one never reached: the saturation-aware loop's
     trajectory is the plain loop's, bit for bit (ξ stays 0, sat(u) = u)."""

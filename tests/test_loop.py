@@ -136,6 +136,7 @@ def test_identity_insertion_changes_nothing(signal, to, engine):
     assert loop.output_labels[base.noutputs] == f"{signal}_ident[0]"
 
 
+@pytest.mark.slow
 def test_insert_routes_only_to_the_chosen_readers():
     base = paper_loop()
     loop = base.insert(transport_delay(steps=[3, 0, 0, 0]), "u", to="fault")

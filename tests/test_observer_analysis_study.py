@@ -9,9 +9,11 @@ from __future__ import annotations
 import math
 
 import pandas as pd
+import pytest
 from numpy.testing import assert_allclose
 
 
+@pytest.mark.slow
 def test_study_writes_files(tmp_path):
     from ftcblocks.studies import observer_gains
 

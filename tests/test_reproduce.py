@@ -118,6 +118,7 @@ def test_bad_variant_is_refused(tmp_path):
         run(tmp_path, variants="as-printed")
 
 
+@pytest.mark.slow
 def test_every_variant_runs(tmp_path):
     """The full study's plumbing on a short horizon: every variant, batched as in the main
     job (a batch of ω₀/σ per run once broke only here)."""

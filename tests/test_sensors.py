@@ -66,6 +66,7 @@ def test_noise_is_reproducible_and_seeded():
     assert np.abs(a - c).max() > 1e-3
 
 
+@pytest.mark.slow
 def test_noise_of_a_run_does_not_depend_on_the_batch():
     from ftcblocks.engines.api import simulate_batch
     from ftcblocks.paper import paper_loop

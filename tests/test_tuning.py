@@ -372,6 +372,7 @@ def test_a_trial_left_running_is_failed_and_queued_again(tmp_path):
     assert t["state"].isin(["COMPLETE", "PRUNED"]).sum() == 3
 
 
+@pytest.mark.slow
 def test_two_workers_share_one_study(tmp_path):
     config = tuning_from_dict(_doc(tuning={"name": "two", "trials": 6, "sampler_seed": 4}))
     res = run_tuning(config, tmp_path / "w", workers=2, progress=False, evaluator=_Synthetic())

@@ -16,6 +16,7 @@ def _check(channel, **kwargs):
     return check
 
 
+@pytest.mark.slow
 def test_destabilizing_delay_matches_both_linear_margins_on_thruster_0():
     check = _check(0, models=("continuous", "sampled"), n_freq=600)
     assert check.tolerance("sampled") == H and check.tolerance("continuous") == 1.5 * H
