@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from ..campaigns.stats import wilson_interval
+from ..campaigns.stats import sample_quantile, wilson_interval
 
 __all__ = [
     "INTERVALS",
@@ -185,7 +185,7 @@ def table_statistics(table: pd.DataFrame, objective: Objective) -> dict:
     values = sim.loc[ctrl, col].to_numpy(float) if col in sim else np.array([])
     values = values[np.isfinite(values)]
     if values.size:
-        thrust = float(np.quantile(values, objective.thrust_quantile, method="linear"))
+        thrust = float(sample_quantile(values, objective.thrust_quantile))
     else:
         thrust = float("inf")
     peak = sim["max_abs_u"].to_numpy(float) if "max_abs_u" in sim else np.array([])

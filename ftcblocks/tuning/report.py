@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..campaigns.stats import wilson_interval
+from ..campaigns.stats import QUANTILE_DEFINITION, sample_quantile, wilson_interval
 from .config import TuningConfig
 from .objective import THRUST_MEASURES
 from .study import (
@@ -141,7 +141,7 @@ def _validation_entry(config, table, stats, margin) -> dict:
         v = ctrl[col].to_numpy(float)
         v = v[np.isfinite(v)]
         thrust[name] = (
-            {f"q{q:g}": float(np.quantile(v, q, method="linear")) for q in (0.5, 0.95, 1.0)}
+            {f"q{q:g}": float(sample_quantile(v, q)) for q in (0.5, 0.95, 1.0)}
             if v.size
             else {}
         )
@@ -168,7 +168,7 @@ def _validate(config: TuningConfig, out: Path, values, scheduler, workers) -> di
         "holdout_seed": config.holdout_seed,
         "runs": config.holdout_runs,
         "interval": "two-sided 95 % Wilson score intervals; lower_bound is the objective's",
-        "quantiles": "numpy 'linear' (type 7) quantiles over the controllable runs",
+        "quantiles": f"over the controllable runs; {QUANTILE_DEFINITION}",
     }
     for name, cand in (("baseline", {}), ("best", values)):
         table, stats = evaluate_candidate(

@@ -28,6 +28,17 @@ from .study import (
 __all__ = ["run_tuning"]
 
 
+def _current_value(params, key: str) -> float:
+    """The loop's present value of a tuned key (the first entry of a whole parameter)."""
+    import numpy as np
+
+    from ..campaigns.dispersions import parse_key
+
+    k = parse_key(key)
+    arr = np.asarray(params[k.base], float)
+    return float(arr.reshape(-1)[0] if k.index is None else arr[k.index])
+
+
 def run_tuning(
     config: TuningConfig,
     out_dir: str | Path,
@@ -118,6 +129,12 @@ def run_tuning(
         fcntl.flock(lock, fcntl.LOCK_SH)
     else:
         fcntl.flock(lock, fcntl.LOCK_SH)
+    if not study.trials:
+        # The design as it stands is the first candidate: the tuned result can then never
+        # score below the baseline on the tuning draws.
+        base = {d.key: _current_value(loop.params, d.key) for d in config.space.dimensions}
+        if config.space.contains(base):
+            study.enqueue_trial(base, user_attrs={"baseline": True})
     show = sys.stderr.isatty() if progress is None else bool(progress)
     done0 = _count_done(study)
     try:
