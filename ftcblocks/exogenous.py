@@ -22,11 +22,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .kernels import OK, Kernel, Param, ParamLayout, kernel, kernel_system
+from .loop import EXOGENOUS_ROLES, closed_loop
 
 __all__ = ["EXOGENOUS_ROLES", "input_table_source", "drive", "check_inputs"]
 
-#: Roles that :func:`~ftcblocks.loop.closed_loop` can expose as loop inputs.
-EXOGENOUS_ROLES = ("reference", "disturbance")
 
 #: Role of the table block :func:`drive` puts in the loop.
 _TABLE_ROLE = "exogenous_inputs"
@@ -147,7 +146,6 @@ def drive(loop, T: ArrayLike, U: ArrayLike):
         The same blocks plus a table source under the role ``'exogenous_inputs'``; same
         state vector as ``loop`` (the table has no state).
     """
-    from .loop import closed_loop
 
     info = loop.info
     if not info.exogenous:

@@ -34,6 +34,7 @@ from .scenarios import Scenario
 from .wiring import Wiring, resolve_wiring
 
 __all__ = [
+    "EXOGENOUS_ROLES",
     "Insertion",
     "LoopInfo",
     "Loop",
@@ -41,6 +42,9 @@ __all__ = [
     "loop_roles",
 ]
 
+
+#: Source roles a loop can leave out so that their signals become its inputs.
+EXOGENOUS_ROLES = ("reference", "disturbance")
 
 def _base(label: str) -> str:
     return label.split("[")[0]
@@ -558,7 +562,7 @@ def closed_loop(
         Role → initial state (array) or rule ``rule(conditions) -> x0``
         (:meth:`Loop.initial_state`), for blocks whose kernel declares none.
     exogenous : sequence of str, optional
-        Source roles (of :data:`~ftcblocks.exogenous.EXOGENOUS_ROLES`: ``'reference'``,
+        Source roles (of :data:`EXOGENOUS_ROLES`: ``'reference'``,
         ``'disturbance'``) to leave out of the diagram: the signals they produce (``yd``,
         ``yd_dot``, ``yd_ddot``; ``d``) become the loop's inputs, in that order, for
         :func:`control.input_output_response` or ``simulate(..., inputs=U)``.  Their
@@ -728,8 +732,6 @@ def _rebound(sys, kern, spaces: dict):
 
 
 def _exogenous_roles(exogenous, blocks: dict) -> tuple:
-    from .exogenous import EXOGENOUS_ROLES
-
     exo = _as_tuple(exogenous) or ()
     bad = [role for role in exo if role not in EXOGENOUS_ROLES]
     if bad:

@@ -300,7 +300,7 @@ class LoopTransfers:
         FrequencyResponseData
             Inputs and outputs named as ``L``'s; ``dt`` as ``L``'s.
         """
-        from .margins import frequency_grid, sampled_frequency_grid
+        from .grids import frequency_grid, sampled_frequency_grid
 
         sampled = self.L.isdtime(strict=True)
         if omega is None:
