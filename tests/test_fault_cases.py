@@ -129,6 +129,7 @@ def test_fdi_scoring_definitions():
     assert row["fdi_free_hours"] == pytest.approx(18.5 / 3600)
 
 
+@pytest.mark.slow
 def test_simulate_command_writes_fdi(tmp_path):
     import json
 

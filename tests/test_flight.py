@@ -105,7 +105,7 @@ def test_scenario_file_keys_and_checks():
             scenario_from_dict({"base": "paper", **bad}, source="bad.toml")
 
 
-@pytest.mark.parametrize("model", ["paper", "rigid-body"])
+@pytest.mark.parametrize("model", ["paper", pytest.param("rigid-body", marks=pytest.mark.slow)])
 def test_cli_runs_both_models_on_flight(tmp_path, model):
     out = tmp_path / model
     code = main(["simulate", "--scenario", "flight", "--model", model, "--t-final", "0.1",

@@ -81,6 +81,7 @@ def test_the_widget_sliders_drive_the_same_logic():
     assert image.value[:8] == b"\x89PNG\r\n\x1a\n"  # the picture was redrawn
 
 
+@pytest.mark.slow
 def test_margins_of_the_current_gains_arrive_in_the_background():
     ex = DesignExplorer(paper_loop(), t_final=1.0, throttle=0.0, margins=True)
     text = ex.wait_margins(600)

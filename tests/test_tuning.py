@@ -200,7 +200,8 @@ class _Synthetic:
         }  # fmt: skip
 
 
-@pytest.mark.parametrize("sampler", ["tpe", pytest.param("cmaes", marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("sampler", ["tpe", "cmaes"])
 def test_tuner_recovers_a_known_optimum_of_a_noisy_objective(tmp_path, sampler):
     config = tuning_from_dict(
         _doc(
