@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._toml import tomllib
+from .._toml import read_toml
 from ..overrides import did_you_mean
 from .dispersions import DISTRIBUTIONS, Dispersions, Grid, parse_key
 from .spec import Campaign, MetricOptions, Retention, Variant
@@ -227,11 +227,5 @@ def load_campaign(path: str | Path) -> Campaign:
         The file.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ValueError(f"campaign file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"campaign file {str(path)!r} is not valid TOML: {err}") from None
+    doc = read_toml(path, "campaign file")
     return campaign_from_dict(doc, source=str(path))

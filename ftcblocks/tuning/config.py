@@ -25,7 +25,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from .._toml import tomllib
+from .._toml import read_toml
 from ..campaigns import Campaign, campaign_from_dict, load_campaign
 from .objective import Objective
 from .space import SearchSpace, space_from_dict
@@ -284,11 +284,5 @@ def load_tuning(path: str | Path) -> TuningConfig:
         The file.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ValueError(f"tuning file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"tuning file {str(path)!r} is not valid TOML: {err}") from None
+    doc = read_toml(path, "tuning file")
     return tuning_from_dict(doc, source=str(path), root=path.parent)
