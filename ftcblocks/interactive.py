@@ -23,7 +23,46 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Slider", "DEFAULT_SLIDERS", "DesignExplorer"]
+__all__ = ["Slider", "DEFAULT_SLIDERS", "DesignExplorer", "png_bytes"]
+
+
+def png_bytes(rgb: np.ndarray, *, level: int = 1) -> bytes:
+    """Encode an RGB image as PNG: no row filter, zlib at a fast level.
+
+    Pillow's encoder chooses a filter per row, which costs several times the compression
+    itself; a plot's large flat areas compress well without one.
+
+    Parameters
+    ----------
+    rgb : ndarray, shape (height, width, 3), uint8
+        The pixels.
+    level : int, optional
+        zlib's compression level, 0-9.
+    """
+    import struct
+    import zlib
+
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise ValueError(
+            f"rgb must be a uint8 array of shape (height, width, 3); got {rgb.dtype} {rgb.shape}"
+        )
+    height, width, _ = rgb.shape
+    rows = np.empty((height, 1 + 3 * width), np.uint8)
+    rows[:, 0] = 0  # filter type 0 (none) on every row
+    rows[:, 1:] = rgb.reshape(height, -1)
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        crc = zlib.crc32(tag + data)
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", crc)
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(rows.tobytes(), level))
+        + chunk(b"IEND", b"")
+    )
 
 
 @dataclass(frozen=True)
@@ -126,6 +165,8 @@ class DesignExplorer:
         self._lock = threading.Lock()
         self.margin_text = "margins: not computed"
         self.updates = 0
+        self.full_redraws = 0
+        self._html = None
         self._build_figure()
         bases = {name.split("[")[0] for name in self.lines}
         self._signals = [b for b in ("e", "bound_lo", "bound_hi", "u", "dhat", "d_l") if b in bases]
@@ -148,11 +189,11 @@ class DesignExplorer:
         return Dispersions().apply(values, self._base)
 
     # --------------------------------------------------------------------- figure
-    def _build_figure(self) -> None:
+    def _build_figure(self, *, text_panel: bool = True) -> None:
         from matplotlib.figure import Figure
 
         # A fixed layout: a layout engine would measure every label again at each redraw.
-        fig = Figure(figsize=(11, 7.5))
+        fig = Figure(figsize=(11, 7.5), dpi=80)
         grid = fig.add_gridspec(3, 3, left=0.06, right=0.99, bottom=0.07, top=0.95,
                                 wspace=0.25, hspace=0.4)  # fmt: skip
         self.lines: dict[str, object] = {}
@@ -171,7 +212,7 @@ class DesignExplorer:
             self.axes[f"d[{i}]"] = ax
         self.axes["e[0]"].legend(fontsize=7)
         self.axes["d[0]"].legend(fontsize=7)
-        ax = fig.add_subplot(grid[2, :2])
+        ax = fig.add_subplot(grid[2, :2] if text_panel else grid[2, :])
         m = sum(lab.startswith("u[") for lab in self.loop.output_labels)
         for j in range(m):
             (self.lines[f"u[{j}]"],) = ax.plot([], [], lw=1.0, label=f"u{j + 1}")
@@ -179,11 +220,15 @@ class DesignExplorer:
         ax.set_xlabel("t [s]")
         ax.legend(fontsize=7, ncol=m)
         self.axes["u"] = ax
-        ax = fig.add_subplot(grid[2, 2])
-        ax.axis("off")
-        self._text = ax.text(0.0, 1.0, "", va="top", family="monospace", fontsize=8)
-        self.axes["text"] = ax
+        self._text = None
+        if text_panel:
+            ax = fig.add_subplot(grid[2, 2])
+            ax.axis("off")
+            self._text = ax.text(0.0, 1.0, "", va="top", family="monospace", fontsize=8)
+            self.axes["text"] = ax
         self.figure = fig
+        self._background = None
+        self._limits_changed = True
 
     # --------------------------------------------------------------------- update
     def update(self) -> None:
@@ -207,8 +252,8 @@ class DesignExplorer:
                 if name in index:
                     line.set_data(t, y[:, index[name]])
             for key, ax in self.axes.items():
-                if key != "text":
-                    self._scale(ax, t)
+                if key != "text" and self._scale(ax, t):
+                    self._limits_changed = True
             self.data = {"time": t, **{lab: y[:, i] for lab, i in index.items()}}
             self.status = status
             self.updates += 1
@@ -218,32 +263,105 @@ class DesignExplorer:
             self._start_margins()
 
     @staticmethod
-    def _scale(ax, t) -> None:
-        # Limits from the data directly: relim/autoscale walk every artist (slower).
+    def _wanted_limits(ax, t) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """The limits this axes' data needs (``None`` if it has no finite data)."""
+        # From the data directly: relim/autoscale walk every artist (slower).
         vals = [np.asarray(line.get_ydata(), float) for line in ax.get_lines()]
         vals = np.concatenate([v[np.isfinite(v)] for v in vals]) if vals else np.zeros(0)
-        if vals.size:
-            lo, hi = float(vals.min()), float(vals.max())
-            pad = 0.05 * (hi - lo) or 0.05 * max(abs(hi), 1.0)
-            ax.set_ylim(lo - pad, hi + pad)
-        if len(t):
-            ax.set_xlim(float(t[0]), float(t[-1]))
+        if not vals.size or not len(t):
+            return None
+        return (float(t[0]), float(t[-1])), (float(vals.min()), float(vals.max()))
 
-    def _render(self) -> None:
-        """Redraw the widget's picture (only once a widget shows it)."""
+    @staticmethod
+    def _scale(ax, t) -> bool:
+        """Rescale ``ax`` only when its data leaves the limits or fills too little of them.
+
+        A y-range is kept while the data lies inside it and spans at least a third of it;
+        otherwise it becomes the data's range with 10 % headroom on each side.  Keeping
+        the limits keeps the ticks, so the picture can be redrawn by drawing the lines
+        alone over a saved background.  Returns whether the limits changed.
+        """
+        wanted = DesignExplorer._wanted_limits(ax, t)
+        if wanted is None:
+            return False
+        (t0, t1), (lo, hi) = wanted
+        changed = False
+        if ax.get_xlim() != (t0, t1):
+            ax.set_xlim(t0, t1)
+            changed = True
+        ylo, yhi = ax.get_ylim()
+        span = hi - lo
+        inside = ylo <= lo and hi <= yhi
+        if not (inside and span >= (yhi - ylo) / 3.0):
+            pad = 0.1 * span or 0.05 * max(abs(hi), 1.0)
+            ax.set_ylim(lo - pad, hi + pad)
+            changed = True
+        return changed
+
+    def _render(self, *, full: bool = False) -> None:
+        """Redraw the widget's picture (only once a widget shows it).
+
+        Parameters
+        ----------
+        full : bool, optional
+            Draw everything again even if no axes changed its limits.
+
+        The axes, ticks, titles and legends are drawn once into a background; while no
+        axes changes its limits, an update restores that background and draws only the
+        lines and the text box over it (blitting), which costs a few per cent of a full
+        draw.  The result equals a full draw except where a line crosses a spine or a
+        legend (drawn under instead of over it).
+        """
         image = getattr(self, "_image", None)
         if image is not None:
-            import io
+            image.value = self.picture(full=full)
 
-            buf = io.BytesIO()
-            self.figure.savefig(buf, format="png", dpi=80)
-            image.value = buf.getvalue()
+    def picture(self, *, full: bool = False) -> bytes:
+        """The figure as PNG bytes, blitted over the saved background where possible.
+
+        Parameters
+        ----------
+        full : bool, optional
+            Draw everything again even if no axes changed its limits.
+        """
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        fig = self.figure
+        canvas = fig.canvas
+        if not isinstance(canvas, FigureCanvasAgg):
+            canvas = FigureCanvasAgg(fig)
+        dynamic = [*self.lines.values(), *([self._text] if self._text is not None else [])]
+        if full or self._background is None or self._limits_changed:
+            # Animated artists are left out of a draw; only for the background, so an
+            # ordinary draw of the figure (a notebook showing it) still has everything.
+            for artist in dynamic:
+                artist.set_animated(True)
+            try:
+                canvas.draw()
+            finally:
+                for artist in dynamic:
+                    artist.set_animated(False)
+            self._background = canvas.copy_from_bbox(fig.bbox)
+            self._limits_changed = False
+            self.full_redraws += 1
+        else:
+            canvas.restore_region(self._background)
+        for artist in dynamic:
+            artist.axes.draw_artist(artist)
+        return png_bytes(np.asarray(canvas.buffer_rgba())[..., :3])
 
     def _write_text(self) -> None:
         vals = "\n".join(
             f"{self._specs[k].label or k:>12} = {v:.4g}" for k, v in self.values.items()
         )
-        self._text.set_text(f"{vals}\n\n{self.status}\n{self.margin_text}")
+        if self._text is not None:
+            self._text.set_text(f"{vals}\n\n{self.status}\n{self.margin_text}")
+        if self._html is not None:
+            import html
+
+            # The sliders show the values; text is cheaper as text than as pixels.
+            text = f"{self.status}\n{self.margin_text}"
+            self._html.value = f"<pre>{html.escape(text)}</pre>"
 
     def set(self, key: str, value: float) -> None:
         """Move one slider (the same as releasing it at ``value``).
@@ -348,10 +466,15 @@ class DesignExplorer:
                 self._sliders[key] = w
         if getattr(self, "_image", None) is None:
             # A PNG the kernel redraws on every update: works in any front end, no
-            # interactive matplotlib back end needed.
+            # interactive matplotlib back end needed.  The status and margins go to an
+            # HTML box below it (the sliders show the values), so the picture holds only
+            # what moves with the data and can be blitted.
             self._image = widgets.Image(format="png")
-            self._render()
-        return widgets.HBox([widgets.VBox(list(self._sliders.values())), self._image])
+            self._html = widgets.HTML()
+            self._build_figure(text_panel=False)
+            self.update()
+        return widgets.HBox([widgets.VBox(list(self._sliders.values())),
+                             widgets.VBox([self._image, self._html])])  # fmt: skip
 
     def _on_slider(self, key):
         def handler(change):

@@ -77,8 +77,11 @@ def test_the_widget_sliders_drive_the_same_logic():
     n = ex.updates
     ex.sliders["controller.nu"].value = 1.0
     assert ex.updates == n + 1 and ex.values["controller.nu"] == 1.0
-    image = box.children[1]
+    image, text = box.children[1].children
     assert image.value[:8] == b"\x89PNG\r\n\x1a\n"  # the picture was redrawn
+    assert "held the bound" in text.value and "margins" in text.value
+    # The widget's figure has no text panel (the HTML box carries it): thrust spans the row.
+    assert "text" not in ex.axes and ex._text is None
 
 
 @pytest.mark.slow
@@ -86,3 +89,61 @@ def test_margins_of_the_current_gains_arrive_in_the_background():
     ex = DesignExplorer(paper_loop(), t_final=1.0, throttle=0.0, margins=True)
     text = ex.wait_margins(600)
     assert "multiloop disk margin" in text, text
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
+
+
+def _plain_draw(ex) -> np.ndarray:
+    """The figure drawn by matplotlib the ordinary way (no saved background, no blitting)."""
+    import io
+
+    buf = io.BytesIO()
+    ex.figure.savefig(buf, format="png", dpi=ex.figure.dpi)
+    return _pixels(buf.getvalue())
+
+
+def test_the_blitted_picture_equals_an_ordinary_draw(explorer):
+    explorer.set("controller.lambda2", 10.0)
+    before = _pixels(explorer.picture(full=True))
+    n = explorer.full_redraws
+    explorer.set("controller.lambda2", 10.5)  # a small move: every axes keeps its limits
+    blitted = _pixels(explorer.picture())
+    assert explorer.full_redraws == n, "a small move should not redraw the background"
+    truth = _plain_draw(explorer)
+    assert blitted.shape == truth.shape
+    differ = np.any(blitted != truth, axis=-1).mean()
+    changed = np.any(before != truth, axis=-1).mean()
+    # Equal but where a line crosses a spine or a legend (drawn under it in an ordinary
+    # draw, over it when blitted): well under 1 % of the pixels; the old picture differs more.
+    assert differ < 0.01, differ
+    assert changed > 2 * differ, (changed, differ)
+
+
+def test_a_move_that_leaves_the_limits_redraws_everything(explorer):
+    explorer.picture(full=True)
+    n = explorer.full_redraws
+    explorer.set("fault.bias[0]", 4.0)  # the disturbance estimate leaves its old range
+    explorer.picture()
+    assert explorer.full_redraws == n + 1
+    explorer.set("fault.bias[0]", 0.0)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (7, 13), (600, 880)])
+def test_png_bytes_decode_to_the_same_pixels(shape):
+    from ftcblocks.interactive import png_bytes
+
+    rgb = np.random.default_rng(0).integers(0, 256, (*shape, 3), dtype=np.uint8)
+    assert_allclose(_pixels(png_bytes(rgb)), rgb, rtol=0, atol=0)  # lossless: exact
+
+
+def test_png_bytes_refuses_what_is_not_rgb():
+    from ftcblocks.interactive import png_bytes
+
+    with pytest.raises(ValueError, match=r"shape \(height, width, 3\)"):
+        png_bytes(np.zeros((4, 4, 4), np.uint8))
