@@ -277,6 +277,12 @@ def plot_sobol(indices: pd.DataFrame):
         ax.set_xticks(x, sub["parameter"], rotation=45, ha="right", fontsize=8)
         ax.set_title(out)
         ax.axhline(0, color="0.6", lw=0.8)
+        if not np.isfinite(sub[["S1", "ST"]].to_numpy(float)).any():
+            # Said on the panel, not left as an empty chart that reads as "zero".
+            ax.text(0.5, 0.5, "constant over the design:\nindices undefined", ha="center",
+                    va="center", transform=ax.transAxes, fontsize=9, color="0.3",
+                    bbox={"facecolor": "white", "edgecolor": "none"})  # fmt: skip
+            ax.set_yticks([])
     axes[0][0].set_ylabel("Sobol index (95 % interval)")
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
