@@ -32,8 +32,16 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .kernels import Param, inline_kernel, kernel
-from .plant import PlantModel, attitude_f_terms, model_params
+from .kernels import LayoutTemplate, Param, inline_kernel, kernel
+from .plant import (
+    MODEL_ENTRIES,
+    MODEL_PSEUDO_INVERSE,
+    PlantModel,
+    attitude_f_terms,
+    check_omega0,
+    check_thruster_matrix,
+    model_defaults,
+)
 from .rigid_body import RigidBodyModel, validate_inertia
 
 __all__ = [
@@ -41,6 +49,9 @@ __all__ = [
     "PAPER_MODEL",
     "RIGID_BODY_MODEL",
     "AFFINE_SIZE",
+    "MODEL_ENTRY",
+    "affine_model_entries",
+    "affine_model_defaults",
     "affine_model_params",
     "model_size",
     "model_j_offset",
@@ -55,9 +66,6 @@ PAPER_MODEL, RIGID_BODY_MODEL = 0, 1
 #: Length of the array :func:`affine_terms` fills: F (3), G (3 × 3), G⁻¹ = E (3 × 3).
 AFFINE_SIZE = 21
 
-# Floats of each kind's physical parameters (after the kind, before J):
-# paper k (3), ω₀, σ; rigid body I (9), I⁻¹ (9), ω₀.
-_PAPER_SIZE, _RIGID_SIZE = 5, 19
 
 
 @inline_kernel
@@ -92,7 +100,7 @@ def _rigid_terms(x0, x1, x2, x3, x4, x5, p, off, out):
     sph, cph = math.sin(x0), math.cos(x0)
     sth, cth = math.sin(x1), math.cos(x1)
     sps, cps = math.sin(x2), math.cos(x2)
-    ia, iv, w0 = off + 1, off + 10, p[off + 19]
+    ia, iv, w0 = off + _RIGID_I, off + _RIGID_IINV, p[off + _RIGID_W]
     # E (body rate per Euler rate) and G = E⁻¹.
     E = out[12:21]
     E[0], E[1], E[2] = 1.0, 0.0, -sth
@@ -165,8 +173,9 @@ def affine_terms(x0, x1, x2, x3, x4, x5, p, off, out):
     """
     if p[off] == PAPER_MODEL:
         f1, f2, f3 = attitude_f_terms(
-            x0, x1, x2, x3, x4, x5, p[off + 1], p[off + 2], p[off + 3], p[off + 4], p[off + 5]
-        )
+            x0, x1, x2, x3, x4, x5, p[off + _PAPER_K], p[off + _PAPER_K + 1],
+            p[off + _PAPER_K + 2], p[off + _PAPER_W], p[off + _PAPER_SIGMA],
+        )  # fmt: skip
         out[0], out[1], out[2] = f1, f2, f3
         _identity(out)
         return 1.0
@@ -178,33 +187,81 @@ def _affine_terms_call(x, p, off, out):
     return affine_terms(x[0], x[1], x[2], x[3], x[4], x[5], p, off, out)
 
 
-def _check_omega0(value, key):
-    val = float(np.asarray(value, dtype=float).reshape(-1)[0]) if np.size(value) == 1 else None
-    if val is None or not np.isfinite(val) or val < 0:
-        raise ValueError(f"{key} must be a finite orbit rate >= 0 rad/s; got {value!r}")
-    return val
-
-
 def _check_inertia(value, key):
     return validate_inertia(value, name=key)
-
-
-def _check_J(value, key):
-    from .plant import validate_thruster_matrix
-
-    return validate_thruster_matrix(value, name=key)
-
-
-def _pinv(values):
-    from .plant import thruster_pseudo_inverse
-
-    return thruster_pseudo_inverse(values["model.J"])
 
 
 def _check_model(model: str) -> str:
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}; got {model!r}")
     return model
+
+
+def _inverse_inertia(values):
+    return np.linalg.inv(values["model.inertia"])
+
+
+#: The model entry of each nominal model, as layout-template entries (absolute keys, J sized
+#: by the thruster count m): the kind code first, then the kind's parameters, then J.
+MODEL_ENTRY = {
+    "paper": (Param("model_kind", (), constant=float(PAPER_MODEL)), *MODEL_ENTRIES),
+    "rigid-body": (
+        Param("model_kind", (), constant=float(RIGID_BODY_MODEL)),
+        Param("model.inertia", (3, 3), fallback="plant.inertia", check=_check_inertia),
+        Param("model.inertia_inv", (3, 3), derive=_inverse_inertia),
+        Param("model.omega0", (), fallback="plant.omega0", check=check_omega0),
+        Param("model.J", (3, "m"), fallback="plant.J", check=check_thruster_matrix),
+    ),
+}
+
+
+_PAPER_TEMPLATE, _RIGID_TEMPLATE = (LayoutTemplate(MODEL_ENTRY[k]) for k in MODELS)
+# Offsets inside a model entry (from its kind code), read from the entries: the paper's
+# k, ω₀, σ; the rigid body's I, I⁻¹, ω₀; and each kind's size before J.
+_PAPER_K, _PAPER_W, _PAPER_SIGMA, _PAPER_SIZE = (
+    _PAPER_TEMPLATE.offset(k) for k in ("model.k", "model.omega0", "model.sigma", "model.J")
+)
+_RIGID_I, _RIGID_IINV, _RIGID_W, _RIGID_SIZE = (
+    _RIGID_TEMPLATE.offset(k)
+    for k in ("model.inertia", "model.inertia_inv", "model.omega0", "model.J")
+)
+_PAPER_SIZE, _RIGID_SIZE = _PAPER_SIZE - 1, _RIGID_SIZE - 1  # without the kind code
+
+
+def affine_model_entries(model: str = "paper", *, pseudo_inverse: bool = True) -> tuple:
+    """The model entry of ``model`` for a block's layout template (:data:`MODEL_ENTRY`,
+    then J⁺ if ``pseudo_inverse``); :func:`affine_model_defaults` gives its defaults.
+
+    Parameters
+    ----------
+    model : {'paper', 'rigid-body'}
+        Nominal model.
+    pseudo_inverse : bool, optional
+        Append J⁺ = Jᵀ(JJᵀ)⁻¹ (derived from J at packing time).
+    """
+    _check_model(model)
+    return MODEL_ENTRY[model] + ((MODEL_PSEUDO_INVERSE,) if pseudo_inverse else ())
+
+
+def affine_model_defaults(model: str = "paper", *, plant: PlantModel | None = None,
+                          rigid_body: RigidBodyModel | None = None) -> dict:  # fmt: skip
+    """Values of the model entry's keys for a block used alone, by template key.
+
+    Parameters
+    ----------
+    model : {'paper', 'rigid-body'}
+        Nominal model.
+    plant : PlantModel, optional
+        Defaults of the paper's model (the paper's if omitted).
+    rigid_body : RigidBodyModel, optional
+        Defaults of the rigid-body model (the rigid body of ``plant`` if omitted).
+    """
+    _check_model(model)
+    plant = PlantModel() if plant is None else plant
+    if model == "paper":
+        return model_defaults(plant)
+    rb = RigidBodyModel.from_plant_model(plant) if rigid_body is None else rigid_body
+    return {"model.inertia": rb.inertia, "model.omega0": rb.omega0, "model.J": rb.J}
 
 
 def affine_model_params(
@@ -236,24 +293,9 @@ def affine_model_params(
     pseudo_inverse : bool, optional
         Append J⁺ = Jᵀ(JJᵀ)⁻¹.
     """
-    _check_model(model)
-    plant = PlantModel() if plant is None else plant
-    if model == "paper":
-        return [Param("model_kind", (), constant=float(PAPER_MODEL)),
-                *model_params(m, plant, pseudo_inverse=pseudo_inverse)]  # fmt: skip
-    rb = RigidBodyModel.from_plant_model(plant) if rigid_body is None else rigid_body
-    entries = [
-        Param("model_kind", (), constant=float(RIGID_BODY_MODEL)),
-        Param("model.inertia", (3, 3), fallback="plant.inertia", check=_check_inertia,
-              default=rb.inertia),
-        Param("model.inertia_inv", (3, 3), derive=lambda v: np.linalg.inv(v["model.inertia"])),
-        Param("model.omega0", (), fallback="plant.omega0", check=_check_omega0,
-              default=rb.omega0),
-        Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=rb.J),
-    ]  # fmt: skip
-    if pseudo_inverse:
-        entries.append(Param("model.J_pinv", (m, 3), derive=_pinv))
-    return entries
+    template = LayoutTemplate(affine_model_entries(model, pseudo_inverse=pseudo_inverse))
+    defaults = affine_model_defaults(model, plant=plant, rigid_body=rigid_body)
+    return list(template.build("model", sizes={"m": m}, defaults=defaults).params)
 
 
 def affine_model(

@@ -41,30 +41,33 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_positive_scalar, as_vector, diagonal_gain, timebase_dt
-from .affine_model import AFFINE_SIZE, MODELS, affine_terms, model_j_offset, model_size
+from .affine_model import (
+    AFFINE_SIZE,
+    MODELS,
+    affine_model_defaults,
+    affine_model_entries,
+    affine_terms,
+    model_j_offset,
+)
 from .kernels import (
     BOUND_LOST,
+    BUILD,
     OK,
     Kernel,
+    LayoutTemplate,
     Param,
-    ParamLayout,
     inline_kernel,
     kernel,
     kernel_system,
 )
 from .performance import (
-    PERF_DELTA,
-    PERF_LOWER,
-    PERF_PHI0,
-    PERF_PHI_INF,
-    PERF_SIZE,
-    PERF_UPPER,
     PerformanceFunction,
     band_edges,
     decay_factors,
@@ -74,7 +77,13 @@ from .performance import (
     performance_params,
     phi_terms_of,
 )
-from .plant import PlantModel, attitude_f_terms, model_params
+from .plant import (
+    MODEL_ENTRIES,
+    MODEL_PSEUDO_INVERSE,
+    PlantModel,
+    attitude_f_terms,
+    model_defaults,
+)
 from .rigid_body import RigidBodyModel
 from .signals import signal_names
 
@@ -151,10 +160,51 @@ CONTROLLER_INPUTS = (
     + signal_names("yd_ddot", 3)
 )
 
-# Parameter vector: λ₁ (3), λ₂ (3), ν, ε, robust (0 sgn, 1 tanh), [the bound (16), PPB only],
-# then the nominal model k (3), ω₀, σ, J (3m), J⁺ (3m).
-_P_L1, _P_L2, _P_NU, _P_EPS, _P_ROBUST, _P_PERF = 0, 3, 6, 7, 8, 9
-_MODEL_PPB, _MODEL_BS = _P_PERF + PERF_SIZE, _P_PERF
+#: Key of the per-thruster thrust limit the saturation-aware controller reads (the
+#: actuator chain's own key; +inf, no limit, when the diagram does not set it).
+THRUST_LIMIT_KEY = "fault.thrust_limit"
+
+
+def _check_diagonal_gain(value, key):
+    return diagonal_gain(value, 3, key)
+
+
+def _check_positive_scalar(value, key):
+    if np.size(value) != 1:
+        raise ValueError(f"{key} must be a scalar > 0; got {value!r}")
+    return as_positive_scalar(np.asarray(value, dtype=float).reshape(-1)[0], key)
+
+
+def _check_positive_vector(value, key):
+    return as_vector(value, 3, key, positive=True)
+
+
+# The layouts: the gains λ₁ (3), λ₂ (3), ν, ε and the robust term's code (0 sgn, 1 tanh),
+# [the bound (PPB)], then the nominal model k, ω₀, σ, J (3 × m) and J⁺ (m × 3).
+_GAINS = (
+    Param("lambda1", (3,), check=_check_diagonal_gain),
+    Param("lambda2", (3,), check=_check_diagonal_gain),
+    Param("nu", (), check=_check_positive_scalar),
+    Param("epsilon", (), check=_check_positive_scalar),
+    Param("robust", (), constant=BUILD),
+)
+_MODEL = (*MODEL_ENTRIES, MODEL_PSEUDO_INVERSE)
+#: Layout templates of the paper's controllers, with and without the prescribed bound.
+PPB_PARAMS = LayoutTemplate((*_GAINS, *performance_params(), *_MODEL))
+BACKSTEPPING_PARAMS = LayoutTemplate((*_GAINS, *_MODEL))
+
+_L1, _L2, _NU, _EPS, _ROBUST = (
+    BACKSTEPPING_PARAMS.offset(k) for k in ("lambda1", "lambda2", "nu", "epsilon", "robust")
+)
+_PHI0, _PHI_INF, _DELTA, _LOWER, _UPPER = (
+    PPB_PARAMS.offset(f"performance.{k}") for k in ("phi0", "phi_inf", "delta", "lower", "upper")
+)
+# The nominal model's start, its k, ω₀, σ from that start, and J⁺ at a + b m.
+_MODEL_PPB, _MODEL_BS = PPB_PARAMS.offset("model.k"), BACKSTEPPING_PARAMS.offset("model.k")
+_M_K, _M_W, _M_SIGMA = (BACKSTEPPING_PARAMS.offset(k) - _MODEL_BS
+                        for k in ("model.k", "model.omega0", "model.sigma"))  # fmt: skip
+_PINV_PPB = PPB_PARAMS.linear_offset("model.J_pinv", "m")
+_PINV_BS = BACKSTEPPING_PARAMS.linear_offset("model.J_pinv", "m")
 
 
 @inline_kernel
@@ -165,11 +215,11 @@ def _law_value(z2, zc, p, i, f, dhat, z1, eta_, alpha1_dot):
     one; ``f`` and ``dhat`` are the axis's drift and disturbance term (F_i and (G d̂)_i in
     the control-affine form).
     """
-    if p[_P_ROBUST] != 0.0:
-        rho = math.tanh(z2 / p[_P_EPS])
+    if p[_ROBUST] != 0.0:
+        rho = math.tanh(z2 / p[_EPS])
     else:
         rho = 1.0 if z2 > 0 else (-1.0 if z2 < 0 else 0.0)
-    return -eta_ * z1 - f - dhat + alpha1_dot - p[_P_L2 + i] * zc - p[_P_NU] * rho
+    return -eta_ * z1 - f - dhat + alpha1_dot - p[_L2 + i] * zc - p[_NU] * rho
 
 
 @inline_kernel
@@ -181,18 +231,18 @@ def _axis_acceleration(u, p, i, f, z1, eta_, alpha1, alpha1_dot):
 
 @inline_kernel
 def _nominal_drift(u, p, model):
-    """f(χ) of the nominal model at p[model:], χ = u[0:6]."""
+    """f(χ) of the nominal model whose entries start at p[model], χ = u[0:6]."""
     return attitude_f_terms(
         u[0], u[1], u[2], u[3], u[4], u[5],
-        p[model], p[model + 1], p[model + 2], p[model + 3], p[model + 4],
+        p[model + _M_K], p[model + _M_K + 1], p[model + _M_K + 2], p[model + _M_W],
+        p[model + _M_SIGMA],
     )  # fmt: skip
 
 
 @inline_kernel
-def _thrust(a0, a1, a2, p, model, y):
-    """y = J⁺ (a0, a1, a2), J⁺ (m × 3, C order) following the nominal J."""
+def _thrust(a0, a1, a2, p, pinv, y):
+    """y = J⁺ (a0, a1, a2), J⁺ (m × 3, C order) at p[pinv]."""
     m = y.size
-    pinv = model + 5 + 3 * m
     for j in range(m):
         acc = 0.0
         acc += p[pinv + 3 * j] * a0
@@ -214,10 +264,9 @@ def _ppb_axis(decay_factor, u, p, i, f, info):
 def _ppb_terms(decay_factor, u, p, i, info):
     """(status, z₁, η, α₁, α̇₁) of the PPB law on axis i; BOUND_LOST outside the band."""
     e = u[i] - u[9 + i]
-    lower, upper = p[_P_PERF + PERF_LOWER + i], p[_P_PERF + PERF_UPPER + i]
+    lower, upper = p[_LOWER + i], p[_UPPER + i]
     phi, phi_dot, phi_ddot = phi_terms_of(
-        decay_factor, p[_P_PERF + PERF_PHI0 + i], p[_P_PERF + PERF_PHI_INF + i],
-        p[_P_PERF + PERF_DELTA + i],
+        decay_factor, p[_PHI0 + i], p[_PHI_INF + i], p[_DELTA + i],
     )  # fmt: skip
     lo, hi = band_edges(phi, lower, upper)
     if not (e > lo and e < hi):
@@ -227,7 +276,7 @@ def _ppb_terms(decay_factor, u, p, i, info):
         return BOUND_LOST, 0.0, 0.0, 0.0, 0.0
     e_dot = u[3 + i] - u[12 + i]
     yd_dot, yd_ddot = u[12 + i], u[15 + i]
-    lam1 = p[_P_L1 + i]
+    lam1 = p[_L1 + i]
     z1 = m_inverse(e / phi, lower, upper)
     h = eta_inverse_value(e, phi, lower, upper)
     eta_ = 1.0 / h
@@ -251,7 +300,7 @@ def ppb_output(t, x, u, p, y, info):
     output is written (axes in order, so ``info`` names the first one outside).
     """
     f0, f1, f2 = _nominal_drift(u, p, _MODEL_PPB)
-    delta = _P_PERF + PERF_DELTA
+    delta = _DELTA
     e0, e1, e2 = decay_factors(t, p[delta], p[delta + 1], p[delta + 2])
     code, a0 = _ppb_axis(e0, u, p, 0, f0, info)
     if code != OK:
@@ -262,7 +311,7 @@ def ppb_output(t, x, u, p, y, info):
     code, a2 = _ppb_axis(e2, u, p, 2, f2, info)
     if code != OK:
         return code
-    _thrust(a0, a1, a2, p, _MODEL_PPB, y)
+    _thrust(a0, a1, a2, p, _PINV_PPB[0] + _PINV_PPB[1] * y.size, y)
     return OK
 
 
@@ -271,7 +320,7 @@ def _backstepping_terms(u, p, i):
     """(z₁, η, α₁, α̇₁) of the law without PPB on axis i: z₁ = e₁, η = 1."""
     e = u[i] - u[9 + i]
     e_dot = u[3 + i] - u[12 + i]
-    lam1 = p[_P_L1 + i]
+    lam1 = p[_L1 + i]
     alpha1 = -lam1 * e + u[12 + i]
     alpha1_dot = -lam1 * e_dot + u[15 + i]
     return e, 1.0, alpha1, alpha1_dot
@@ -290,16 +339,55 @@ def backstepping_output(t, x, u, p, y, info):
     a0 = _backstepping_axis(u, p, 0, f0)
     a1 = _backstepping_axis(u, p, 1, f1)
     a2 = _backstepping_axis(u, p, 2, f2)
-    _thrust(a0, a1, a2, p, _MODEL_BS, y)
+    _thrust(a0, a1, a2, p, _PINV_BS[0] + _PINV_BS[1] * y.size, y)
     return OK
 
 
-# The control-affine law (exact-model and saturation-aware controllers).  Parameter vector:
-# the gains (and the bound, PPB), then the auxiliary entries (compensator on/off, K_ξ (3),
-# ξ₀, the step h, m), then the nominal model entry of ftcblocks.affine_model (with J and
-# J⁺), then the thrust limit (m).
-_AUX_COMP, _AUX_KXI, _AUX_XI0, _AUX_H, _AUX_M, _AUX_SIZE = 0, 1, 4, 5, 6, 7
-_AUX_PPB, _AUX_BS = _P_PERF + PERF_SIZE, _P_PERF
+# The control-affine law (exact-model and saturation-aware controllers).  Layout: the gains
+# (and the bound, PPB), then the auxiliary entries (compensator on/off, K_ξ (3), ξ₀, the
+# step h, m), the thrust limit (m), then the nominal model entry of ftcblocks.affine_model
+# (with J and J⁺; its size depends on its kind, so it comes last).
+_AUX = (
+    Param("compensate", (), constant=BUILD),
+    Param("k_xi", (3,), check=_check_positive_vector),
+    Param("xi0", (), check=_check_positive_scalar),
+    Param("h", (), constant=BUILD),
+    Param("n_thrusters", (), constant=BUILD),
+)
+
+
+def _affine_template(ppb: bool, model: str, comp: bool) -> LayoutTemplate:
+    """The layout template of a control-affine controller."""
+    aux = _AUX if comp else (_AUX[0], Param("k_xi", (3,), constant=BUILD),
+                             Param("xi0", (), constant=BUILD), *_AUX[3:])  # fmt: skip
+    limit = (Param(THRUST_LIMIT_KEY, ("m",)) if comp
+             else Param("thrust_limit", ("m",), constant=BUILD))  # fmt: skip
+    bound = tuple(performance_params()) if ppb else ()
+    return LayoutTemplate((*_GAINS, *bound, *aux, limit, *affine_model_entries(model)))
+
+
+_AFFINE_PPB, _AFFINE_BS = (_affine_template(ppb, "paper", False) for ppb in (True, False))
+# Start of the auxiliary entries, then every offset the kernels read relative to it (the
+# model entry at aux + a + b m).
+_AUX_PPB, _AUX_BS = (t.offset("compensate") for t in (_AFFINE_PPB, _AFFINE_BS))
+_AUX_KXI, _AUX_XI0, _AUX_H, _AUX_M, _AUX_LIMIT = (
+    _AFFINE_BS.offset(k) - _AUX_BS for k in ("k_xi", "xi0", "h", "n_thrusters", "thrust_limit")
+)
+_AUX_MODEL, _AUX_MODEL_M = _AFFINE_BS.linear_offset("model_kind", "m")
+_AUX_MODEL -= _AUX_BS
+
+
+def _check_affine_offsets(template: LayoutTemplate, ppb: bool) -> None:
+    # The kernels' constants come from the paper-model templates; a variant (the rigid-body
+    # model entry, the compensator's own keys) must place what they read alike: every entry
+    # up to the model entry's start, position by position.
+    ref = _AFFINE_PPB if ppb else _AFFINE_BS
+    k = next(i for i, e in enumerate(ref.params) if e.key == "model_kind")
+    if template.params[k].key != "model_kind" or any(
+        template.affine(a.key) != ref.affine(b.key)
+        for a, b in zip(template.params[: k + 1], ref.params[: k + 1], strict=True)
+    ):
+        raise AssertionError("a controller layout places its entries apart from its kernels'")
 
 
 @inline_kernel
@@ -310,12 +398,13 @@ def _affine_command(t, x, u, p, y, info, ppb, aux, terms, z2):
     state) when the compensator is on, else 0; z₂ is written to ``z2`` and (F, G, E) to
     ``terms``.
     """
-    model = aux + _AUX_SIZE
+    m = y.size
+    model = aux + _AUX_MODEL + _AUX_MODEL_M * m
     affine_terms(u[0], u[1], u[2], u[3], u[4], u[5], p, model, terms)
-    comp = p[aux + _AUX_COMP] != 0.0
+    comp = p[aux] != 0.0
     e0, e1, e2 = 0.0, 0.0, 0.0
     if ppb:
-        delta = _P_PERF + PERF_DELTA
+        delta = _DELTA
         e0, e1, e2 = decay_factors(t, p[delta], p[delta + 1], p[delta + 2])
     a0, a1, a2 = 0.0, 0.0, 0.0
     for i in range(3):
@@ -342,7 +431,6 @@ def _affine_command(t, x, u, p, y, info, ppb, aux, terms, z2):
     b0 = terms[12] * a0 + terms[13] * a1 + terms[14] * a2
     b1 = terms[15] * a0 + terms[16] * a1 + terms[17] * a2
     b2 = terms[18] * a0 + terms[19] * a1 + terms[20] * a2
-    m = y.size
     pinv = model_j_offset(p, model) + 3 * m
     for j in range(m):
         acc = 0.0
@@ -360,10 +448,10 @@ def _compensator_rate(x, p, aux, y, z2, terms, rate):
     ξ̇ = −K_ξ ξ − (|z₂ᵀΔτ| + ½ΔτᵀΔτ) ξ/‖ξ‖² + Δτ for ‖ξ‖ ≥ ξ₀; inside the ball the
     singular term is left out (ξ̇ = −K_ξ ξ + Δτ), so that ξ leaves its zero start.
     """
-    model = aux + _AUX_SIZE
     m = y.size
+    model = aux + _AUX_MODEL + _AUX_MODEL_M * m
     jo = model_j_offset(p, model)
-    lim = model + model_size(p, model, m, True)
+    lim = aux + _AUX_LIMIT
     jd0, jd1, jd2 = 0.0, 0.0, 0.0
     for j in range(m):
         L = p[lim + j]
@@ -480,13 +568,6 @@ class SaturationCompensator:
 
 #: Saturation handling of the controllers: the paper's law, or the auxiliary compensator.
 SATURATION_MODES = ("none", "auxiliary")
-#: Key of the per-thruster thrust limit the saturation-aware controller reads (the
-#: actuator chain's own key; +inf, no limit, when the diagram does not set it).
-THRUST_LIMIT_KEY = "fault.thrust_limit"
-
-
-def _check_positive_vector(value, key):
-    return as_vector(value, 3, key, positive=True)
 
 
 def check_thrust_limit(value, key, m=None):
@@ -511,8 +592,6 @@ def check_thrust_limit(value, key, m=None):
 
 def _affine_controller_block(ppb, gains, performance, plant, *, model, rigid_body, saturation,
                              compensator, timebase, h, name):  # fmt: skip
-    from .affine_model import affine_model_params
-
     if saturation not in SATURATION_MODES:
         raise ValueError(f"saturation must be one of {SATURATION_MODES}; got {saturation!r}")
     gains = ControllerGains() if gains is None else gains
@@ -521,35 +600,25 @@ def _affine_controller_block(ppb, gains, performance, plant, *, model, rigid_bod
     comp = saturation == "auxiliary"
     compensator = SaturationCompensator() if compensator is None else compensator
     dt = timebase_dt(timebase, h)
-    entries = [
-        Param(f"{name}.lambda1", (3,), check=_check_diagonal_gain),
-        Param(f"{name}.lambda2", (3,), check=_check_diagonal_gain),
-        Param(f"{name}.nu", (), check=_check_positive_scalar),
-        Param(f"{name}.epsilon", (), check=_check_positive_scalar),
-        Param("robust", (), constant=float(ROBUST_TERMS.index(gains.robust))),
-    ]
     params = gains.params(name)
     if ppb:
-        entries += performance_params()
         params.update(performance.params())
-    entries.append(Param("compensate", (), constant=1.0 if comp else 0.0))
-    if comp:
-        entries += [Param(f"{name}.k_xi", (3,), check=_check_positive_vector),
-                    Param(f"{name}.xi0", (), check=_check_positive_scalar)]  # fmt: skip
-        params.update(compensator.params(name))
-    else:
-        entries += [Param("k_xi", (3,), constant=np.zeros(3)),
-                    Param("xi0", (), constant=1.0)]  # fmt: skip
-    entries += [Param("h", (), constant=float(dt) if dt else 0.0),
-                Param("n_thrusters", (), constant=float(m))]  # fmt: skip
-    entries += affine_model_params(m, model, plant=plant, rigid_body=rigid_body)
+    constants = {"robust": float(ROBUST_TERMS.index(gains.robust)),
+                 "compensate": 1.0 if comp else 0.0, "h": float(dt) if dt else 0.0,
+                 "n_thrusters": float(m)}  # fmt: skip
+    defaults = affine_model_defaults(model, plant=plant, rigid_body=rigid_body)
+    checks = {}
     unlimited = np.full(m, np.inf)
     if comp:
-        entries.append(Param(THRUST_LIMIT_KEY, (m,), default=unlimited,
-                             check=lambda v, k: check_thrust_limit(v, k, m)))  # fmt: skip
+        params.update(compensator.params(name))
+        defaults[THRUST_LIMIT_KEY] = unlimited
+        checks[THRUST_LIMIT_KEY] = partial(check_thrust_limit, m=m)
     else:
-        entries.append(Param("thrust_limit", (m,), constant=unlimited))
-    layout = ParamLayout(entries)
+        constants.update(k_xi=np.zeros(3), xi0=1.0, thrust_limit=unlimited)
+    template = _affine_template(ppb, model, comp)
+    _check_affine_offsets(template, ppb)
+    layout = template.build(name, sizes={"m": m}, constants=constants, checks=checks,
+                            defaults=defaults)  # fmt: skip
     output = affine_ppb_output if ppb else affine_backstepping_output
     state_fn = {(True, True): affine_ppb_update, (True, False): affine_ppb_derivative,
                 (False, True): affine_backstepping_update,
@@ -568,33 +637,18 @@ def _affine_controller_block(ppb, gains, performance, plant, *, model, rigid_bod
     )
 
 
-def _check_diagonal_gain(value, key):
-    return diagonal_gain(value, 3, key)
-
-
-def _check_positive_scalar(value, key):
-    if np.size(value) != 1:
-        raise ValueError(f"{key} must be a scalar > 0; got {value!r}")
-    return as_positive_scalar(np.asarray(value, dtype=float).reshape(-1)[0], key)
-
-
 def _controller_block(output, gains, performance, plant, *, timebase, h, name):
     gains = ControllerGains() if gains is None else gains
     plant = PlantModel() if plant is None else plant
     m = plant.n_thrusters
-    entries = [
-        Param(f"{name}.lambda1", (3,), check=_check_diagonal_gain),
-        Param(f"{name}.lambda2", (3,), check=_check_diagonal_gain),
-        Param(f"{name}.nu", (), check=_check_positive_scalar),
-        Param(f"{name}.epsilon", (), check=_check_positive_scalar),
-        Param("robust", (), constant=float(ROBUST_TERMS.index(gains.robust))),
-    ]
     params = gains.params(name)
+    template = BACKSTEPPING_PARAMS
     if performance is not None:
-        entries += performance_params()
+        template = PPB_PARAMS
         params.update(performance.params())
-    entries += model_params(m, plant)
-    layout = ParamLayout(entries)
+    layout = template.build(name, sizes={"m": m},
+                            constants={"robust": float(ROBUST_TERMS.index(gains.robust))},
+                            defaults=model_defaults(plant))  # fmt: skip
     kern = Kernel(name, 0, len(CONTROLLER_INPUTS), m, layout, output)
     return kernel_system(
         kern,

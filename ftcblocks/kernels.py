@@ -382,24 +382,31 @@ class LayoutTemplate:
             )
         return const
 
-    def linear_offset(self, key: str, size: str) -> tuple[int, int]:
+    def linear_offset(self, key: str, size: str, *more: str) -> tuple[int, ...]:
         """Start of entry ``key`` as ``(a, b)``: it starts at ``a + b * size`` in ``p``.
 
         For layouts of per-channel entries (n values each): a kernel computes the start
-        from n (``u.size``) and these two generated constants.
+        from n (``u.size``) and these two generated constants.  With more sizes named
+        (``linear_offset(key, 's', 'm')``) it is ``(a, b_s, b_m)``: the start is
+        ``a + b_s * s + b_m * m``.
 
         Parameters
         ----------
         key : str
             A template key.
         size : str
-            The one named size the offset may depend on.
+            The named size the offset may depend on.
+        *more : str
+            Further named sizes it may depend on.
         """
         const, per = self.affine(key)
-        other = sorted(set(per) - {size})
+        sizes = (size, *more)
+        other = sorted(set(per) - set(sizes))
         if other:
-            raise ValueError(f"entry {key!r} starts after entries sized by {other}, not {size!r}")
-        return const, per.get(size, 0)
+            raise ValueError(
+                f"entry {key!r} starts after entries sized by {other}, not {list(sizes)}"
+            )
+        return (const, *(per.get(s, 0) for s in sizes))
 
     def build(self, name: str, *, sizes: Mapping | None = None,
               constants: Mapping | None = None, checks: Mapping | None = None,

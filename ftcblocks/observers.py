@@ -36,7 +36,7 @@ constant of the block.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import control as ct
 import numba
@@ -48,13 +48,24 @@ from ._validation import as_positive_scalar, as_vector, step_count
 from .affine_model import (
     AFFINE_SIZE,
     MODELS,
-    affine_model_params,
+    affine_model_defaults,
+    affine_model_entries,
     affine_terms,
     model_j_offset,
-    model_size,
 )
-from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
-from .plant import PlantModel, attitude_f_terms, model_params
+from .controllers import THRUST_LIMIT_KEY, check_thrust_limit
+from .kernels import (
+    BUILD,
+    OK,
+    Kernel,
+    LayoutTemplate,
+    Param,
+    SignalState,
+    inline_kernel,
+    kernel,
+    kernel_system,
+)
+from .plant import MODEL_ENTRIES, PlantModel, attitude_f_terms, model_defaults
 from .rigid_body import RigidBodyModel
 from .signals import signal_names
 
@@ -222,30 +233,31 @@ def learning_law_value(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
 
 
 @inline_kernel
-def _observer_rate_terms(chi, c1, c2, hat, h0, dh0, dh1, dh2, ucmd, u0, m, p):
-    """f(χ) + J u + Q χ̃₂ + d̂ per axis (scalars), the nominal model at p[_P_MODEL:].
+def _observer_rate_terms(chi, c1, c2, hat, h0, dh0, dh1, dh2, ucmd, u0, m, p, mo):
+    """f(χ) + J u + Q χ̃₂ + d̂ per axis (scalars), the nominal model's entries at p[mo:].
 
     Arrays with offsets rather than slices (this runs at every sample): χ₁ = chi[c1:c1+3],
     χ₂ = chi[c2:c2+3], χ̂₂ = hat[h0:h0+3], u = ucmd[u0:u0+m]; d̂ = (dh0, dh1, dh2).
     """
     f1, f2, f3 = attitude_f_terms(
         chi[c1], chi[c1 + 1], chi[c1 + 2], chi[c2], chi[c2 + 1], chi[c2 + 2],
-        p[_P_MODEL], p[_P_MODEL + 1], p[_P_MODEL + 2], p[_P_MODEL + 3], p[_P_MODEL + 4],
+        p[mo + _M_K], p[mo + _M_K + 1], p[mo + _M_K + 2], p[mo + _M_W], p[mo + _M_SIGMA],
     )  # fmt: skip
+    jo = mo + _M_J
     return (
-        _observer_rate_axis(f1, chi, c2, hat, h0, dh0, ucmd, u0, m, p, 0),
-        _observer_rate_axis(f2, chi, c2, hat, h0, dh1, ucmd, u0, m, p, 1),
-        _observer_rate_axis(f3, chi, c2, hat, h0, dh2, ucmd, u0, m, p, 2),
+        _observer_rate_axis(f1, chi, c2, hat, h0, dh0, ucmd, u0, m, p, jo, 0),
+        _observer_rate_axis(f2, chi, c2, hat, h0, dh1, ucmd, u0, m, p, jo, 1),
+        _observer_rate_axis(f3, chi, c2, hat, h0, dh2, ucmd, u0, m, p, jo, 2),
     )
 
 
 @inline_kernel
-def _observer_rate_axis(f, chi, c2, hat, h0, dhat, ucmd, u0, m, p, i):
+def _observer_rate_axis(f, chi, c2, hat, h0, dhat, ucmd, u0, m, p, jo, i):
     ju = 0.0
     for j in range(m):
-        ju += p[_P_MODEL + 5 + i * m + j] * ucmd[u0 + j]
+        ju += p[jo + i * m + j] * ucmd[u0 + j]
     xt = chi[c2 + i] - hat[h0 + i]
-    return f + ju + p[_P_Q + i] * xt + dhat
+    return f + ju + p[_Q + i] * xt + dhat
 
 
 @numba.vectorize(["float64(float64, float64, float64, float64, float64, float64)"], cache=True)
@@ -294,39 +306,184 @@ def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
     J : ndarray, shape (3, m)
         Nominal thruster matrix.
     """
-    p = np.concatenate([np.broadcast_to(np.asarray(q, float), (3,)), np.zeros(9),
-                        np.asarray(model_k, float).reshape(3), [float(omega0), float(sigma)],
-                        np.asarray(J, float).reshape(-1)])  # fmt: skip
+    J = np.asarray(J, float)
+    m = J.shape[1] if J.ndim == 2 else J.size // 3
+    # The sampled observer's own packing (the learning gains and the constants are not read).
+    layout = SAMPLED_OBSERVER_PARAMS.build("observer", sizes={"m": m},
+                                           constants={"h": 1.0, "delay_steps": 1.0})  # fmt: skip
+    p = np.zeros(layout.size)
+    p[layout.offsets["observer.q"]] = np.broadcast_to(np.asarray(q, float), (3,))
+    p[layout.offsets["model.k"]] = np.asarray(model_k, float).reshape(3)
+    p[layout.offset("model.omega0")], p[layout.offset("model.sigma")] = float(omega0), float(sigma)
+    p[layout.offsets["model.J"]] = J.reshape(-1)
     chi = np.concatenate([np.asarray(chi1, float).reshape(3), np.asarray(chi2, float).reshape(3)])
     ucmd = np.ascontiguousarray(u, dtype=float).reshape(-1)
     dhat = np.asarray(dhat, dtype=float).reshape(3)
     hat = np.ascontiguousarray(chi2hat, dtype=float).reshape(3)
     return np.array(_observer_rate_terms(chi, 0, 3, hat, 0, dhat[0], dhat[1], dhat[2], ucmd, 0,
-                                         ucmd.size, p))  # fmt: skip
+                                         ucmd.size, p, _S_MODEL))  # fmt: skip
 
 
-# Parameter vector: q, l₁, l₂, l₃ (3 each), the nominal model k (3), ω₀, σ, J (3m), then the
-# build-time constants (sampled: h, N; continuous: n, D, A (n×n), B (n), C (n)).
-_P_Q, _P_L1, _P_L2, _P_L3, _P_MODEL = 0, 3, 6, 9, 12
+def _check_q(value, key):
+    return as_vector(value, 3, key, positive=True)
+
+
+def _check_finite(value, key):
+    return as_vector(value, 3, key)
+
+
+# The layouts.  Every observer's vector starts with the gains q, l₁, l₂, l₃ (3 each) and its
+# timebase's build-time constants (sampled: h, N; continuous: the Padé order n, D, then A
+# (n × n), B (n), C (n) in one entry sized s = n² + 2n); the control-affine forms then have
+# the thrust limit (m); the nominal model entry comes last (its size depends on its kind).
+_GAINS = (
+    Param("q", (3,), check=_check_q),
+    Param("l1", (3,), check=_check_l1),
+    Param("l2", (3,), check=_check_finite),
+    Param("l3", (3,), check=_check_finite),
+)
+_SAMPLED_ENTRIES = (Param("h", (), constant=BUILD), Param("delay_steps", (), constant=BUILD))
+_PADE_ENTRIES = (
+    Param("pade_order", (), constant=BUILD),
+    Param("pade_D", (), constant=BUILD),
+    Param("pade", ("s",), constant=BUILD),
+)
+_LIMIT = Param("thrust_limit", ("m",), constant=BUILD)
+_SATURATED_LIMIT = Param(THRUST_LIMIT_KEY, ("m",))
+
+
+def _observer_template(timebase: str, model: str | None, saturated: bool = False):
+    """The layout template of an observer: ``model`` None for the paper's own kernels."""
+    own = _SAMPLED_ENTRIES if timebase == "sampled" else _PADE_ENTRIES
+    if model is None:
+        return LayoutTemplate((*_GAINS, *own, *MODEL_ENTRIES))
+    limit = _SATURATED_LIMIT if saturated else _LIMIT
+    return LayoutTemplate((*_GAINS, *own, limit,
+                           *affine_model_entries(model, pseudo_inverse=False)))  # fmt: skip
+
+
+#: Layout templates of the paper's sampled and continuous observers.
+SAMPLED_OBSERVER_PARAMS = _observer_template("sampled", None)
+CONTINUOUS_OBSERVER_PARAMS = _observer_template("continuous", None)
+_AFFINE_SAMPLED, _AFFINE_CONTINUOUS = (_observer_template(tb, "paper")
+                                       for tb in ("sampled", "continuous"))  # fmt: skip
+
+_Q, _L1, _L2, _L3 = (SAMPLED_OBSERVER_PARAMS.offset(k) for k in ("q", "l1", "l2", "l3"))
+_H, _N = (SAMPLED_OBSERVER_PARAMS.offset(k) for k in ("h", "delay_steps"))
+_PADE_N, _PADE_D, _PADE = (CONTINUOUS_OBSERVER_PARAMS.offset(k)
+                           for k in ("pade_order", "pade_D", "pade"))  # fmt: skip
+# The nominal model's start (sampled: a constant; continuous: a + b s) and its entries'
+# offsets from that start.
+_S_MODEL = SAMPLED_OBSERVER_PARAMS.offset("model.k")
+_C_MODEL, _C_MODEL_S = CONTINUOUS_OBSERVER_PARAMS.linear_offset("model.k", "s")
+_M_K, _M_W, _M_SIGMA, _M_J = (SAMPLED_OBSERVER_PARAMS.offset(k) - _S_MODEL
+                              for k in ("model.k", "model.omega0", "model.sigma", "model.J"))
+# Control-affine forms: the thrust limit and the model entry (sampled a + b m; continuous
+# a + b s + c m).
+_AS_LIMIT = _AFFINE_SAMPLED.offset("thrust_limit")
+_AS_MODEL, _AS_MODEL_M = _AFFINE_SAMPLED.linear_offset("model_kind", "m")
+_AC_LIMIT, _AC_LIMIT_S = _AFFINE_CONTINUOUS.linear_offset("thrust_limit", "s")
+_AC_MODEL, _AC_MODEL_S, _AC_MODEL_M = _AFFINE_CONTINUOUS.linear_offset("model_kind", "s", "m")
+
+
+def _model_start(template: LayoutTemplate) -> int:
+    return next(i for i, p in enumerate(template.params) if p.key.startswith("model"))
+
+
+def _check_offsets(template: LayoutTemplate, timebase: str, affine: bool) -> None:
+    # The kernels' constants come from the representative templates above; a variant (the
+    # rigid-body model entry, the saturated limit's key) must place what they read alike:
+    # every entry up to the model entry's start.
+    if affine:
+        ref = _AFFINE_SAMPLED if timebase == "sampled" else _AFFINE_CONTINUOUS
+    else:
+        ref = SAMPLED_OBSERVER_PARAMS if timebase == "sampled" else CONTINUOUS_OBSERVER_PARAMS
+    k = _model_start(template)
+    if k != _model_start(ref) or any(
+        template.affine(a.key) != ref.affine(b.key)
+        for a, b in zip(template.params[: k + 1], ref.params[: k + 1], strict=True)
+    ):
+        raise AssertionError("an observer layout places its entries apart from its kernels'")
+
+
+@inline_kernel
+def _register_estimate(x, p, n_delay, e, i):
+    """d̂ on axis i by the learning law on the innovation e (χ̃₂ or ε) of that axis.
+
+    The delayed d̂ and innovation are the oldest entries of the two shift registers.
+    """
+    oldest_d = 3 + 3 * (n_delay - 1)
+    oldest_x = oldest_d + 3 * n_delay
+    return learning_law_value(x[oldest_d + i], e, x[oldest_x + i],
+                              p[_L1 + i], p[_L2 + i], p[_L3 + i])  # fmt: skip
+
+
+@inline_kernel
+def _shift_registers(x, xn, n_delay, d0, d1, d2, e0, e1, e2):
+    """The registers of d̂ and of the innovation, newest first: the oldest falls off."""
+    dreg, xreg = 3, 3 + 3 * n_delay
+    for k in range(3 * (n_delay - 1) - 1, -1, -1):
+        xn[dreg + 3 + k] = x[dreg + k]
+        xn[xreg + 3 + k] = x[xreg + k]
+    xn[dreg], xn[dreg + 1], xn[dreg + 2] = d0, d1, d2
+    xn[xreg], xn[xreg + 1], xn[xreg + 2] = e0, e1, e2
+
+
+@inline_kernel
+def _pade_estimate(x, p, innovation, dhat):
+    """d̂ by the learning law through the Padé states of the two delays, in closed form.
+
+    The delayed d̂ is C p_d + D d̂: the law is solved for d̂.  ``innovation`` is χ̃₂ or ε.
+    """
+    n = int(p[_PADE_N])
+    D = p[_PADE_D]
+    c0 = _PADE + n * n + n
+    pd, px = 3, 3 + 3 * n
+    for i in range(3):
+        cpd, cpx = 0.0, 0.0
+        for j in range(n):
+            cpd += p[c0 + j] * x[pd + 3 * j + i]
+            cpx += p[c0 + j] * x[px + 3 * j + i]
+        l1 = p[_L1 + i]
+        partial = learning_law_value(cpd, innovation[i], cpx + D * innovation[i], l1,
+                                     p[_L2 + i], p[_L3 + i])  # fmt: skip
+        dhat[i] = partial / (1.0 - l1 * D)
+
+
+@inline_kernel
+def _pade_rates(x, p, dhat, innovation, dx):
+    """ṗ = A p + B (d̂, innovation) of the Padé states of the two delays."""
+    n = int(p[_PADE_N])
+    a0 = _PADE
+    b0 = a0 + n * n
+    pd, px = 3, 3 + 3 * n
+    for j in range(n):
+        for i in range(3):
+            ad, ax = 0.0, 0.0
+            for k in range(n):
+                ad += p[a0 + j * n + k] * x[pd + 3 * k + i]
+                ax += p[a0 + j * n + k] * x[px + 3 * k + i]
+            dx[pd + 3 * j + i] = ad + p[b0 + j] * dhat[i]
+            dx[px + 3 * j + i] = ax + p[b0 + j] * innovation[i]
+
+
+@inline_kernel
+def _pade_size(p):
+    n = int(p[_PADE_N])
+    return n * n + 2 * n
 
 
 @inline_kernel
 def _sampled_estimate(x, u, p, n_delay, i):
-    """(d̂, χ̃₂) on axis i, the delayed values read from the oldest register entries."""
-    oldest_d = 3 + 3 * (n_delay - 1)
-    oldest_x = 3 + 3 * n_delay + 3 * (n_delay - 1)
+    """(d̂, χ̃₂) on axis i of the paper's observer."""
     xtilde = u[3 + i] - x[i]
-    dhat = learning_law_value(x[oldest_d + i], xtilde, x[oldest_x + i],
-                              p[_P_L1 + i], p[_P_L2 + i], p[_P_L3 + i])  # fmt: skip
-    return dhat, xtilde
+    return _register_estimate(x, p, n_delay, xtilde, i), xtilde
 
 
 @kernel
 def sampled_observer_output(t, x, u, p, y, info):
     """Sampled observer kernel: y = (d̂, χ̂₂), the delayed values read from the registers."""
-    m = u.size - 6
-    base = _P_MODEL + 5 + 3 * m
-    n_delay = int(p[base + 1])
+    n_delay = int(p[_N])
     for i in range(3):
         y[i] = _sampled_estimate(x, u, p, n_delay, i)[0]
         y[3 + i] = x[i]
@@ -337,44 +494,23 @@ def sampled_observer_output(t, x, u, p, y, info):
 def sampled_observer_update(t, x, u, p, xn, info):
     """Sampled observer kernel: forward Euler on χ̂₂, shift registers newest first."""
     m = u.size - 6
-    base = _P_MODEL + 5 + 3 * m
-    h, n_delay = p[base], int(p[base + 1])
+    h, n_delay = p[_H], int(p[_N])
     d0, xt0 = _sampled_estimate(x, u, p, n_delay, 0)
     d1, xt1 = _sampled_estimate(x, u, p, n_delay, 1)
     d2, xt2 = _sampled_estimate(x, u, p, n_delay, 2)
-    r0, r1, r2 = _observer_rate_terms(u, 0, 3, x, 0, d0, d1, d2, u, 6, m, p)
+    r0, r1, r2 = _observer_rate_terms(u, 0, 3, x, 0, d0, d1, d2, u, 6, m, p, _S_MODEL)
     xn[0] = x[0] + h * r0
     xn[1] = x[1] + h * r1
     xn[2] = x[2] + h * r2
-    # The oldest entry (t − Tᵢ) falls off the end of each register.
-    dreg, xreg = 3, 3 + 3 * n_delay
-    for k in range(3 * (n_delay - 1) - 1, -1, -1):
-        xn[dreg + 3 + k] = x[dreg + k]
-        xn[xreg + 3 + k] = x[xreg + k]
-    xn[dreg], xn[dreg + 1], xn[dreg + 2] = d0, d1, d2
-    xn[xreg], xn[xreg + 1], xn[xreg + 2] = xt0, xt1, xt2
+    _shift_registers(x, xn, n_delay, d0, d1, d2, xt0, xt1, xt2)
     return OK
 
 
 @inline_kernel
 def _continuous_estimate(x, u, p, dhat, xtilde):
-    m = u.size - 6
-    base = _P_MODEL + 5 + 3 * m
-    n = int(p[base])
-    D = p[base + 1]
-    c0 = base + 2 + n * n + n
-    pd, px = 3, 3 + 3 * n
     for i in range(3):
         xtilde[i] = u[3 + i] - x[i]
-        cpd, cpx = 0.0, 0.0
-        for j in range(n):
-            cpd += p[c0 + j] * x[pd + 3 * j + i]
-            cpx += p[c0 + j] * x[px + 3 * j + i]
-        l1 = p[_P_L1 + i]
-        # The delayed d̂ is C p_d + D d̂: solve the learning law for d̂.
-        partial = learning_law_value(cpd, xtilde[i], cpx + D * xtilde[i], l1, p[_P_L2 + i],
-                                     p[_P_L3 + i])  # fmt: skip
-        dhat[i] = partial / (1.0 - l1 * D)
+    _pade_estimate(x, p, xtilde, dhat)
 
 
 @kernel
@@ -392,39 +528,27 @@ def continuous_observer_output(t, x, u, p, y, info):
 def continuous_observer_derivative(t, x, u, p, dx, info):
     """Continuous observer kernel: χ̂̇₂ and the Padé states ṗ = A p + B (d̂, χ̃₂)."""
     m = u.size - 6
-    base = _P_MODEL + 5 + 3 * m
-    n = int(p[base])
-    a0 = base + 2
-    b0 = a0 + n * n
     dhat, xtilde = np.empty(3), np.empty(3)
     _continuous_estimate(x, u, p, dhat, xtilde)
+    mo = _C_MODEL + _C_MODEL_S * _pade_size(p)
     dx[0], dx[1], dx[2] = _observer_rate_terms(u, 0, 3, x, 0, dhat[0], dhat[1], dhat[2], u, 6,
-                                               m, p)  # fmt: skip
-    pd, px = 3, 3 + 3 * n
-    for j in range(n):
-        for i in range(3):
-            ad, ax = 0.0, 0.0
-            for k in range(n):
-                ad += p[a0 + j * n + k] * x[pd + 3 * k + i]
-                ax += p[a0 + j * n + k] * x[px + 3 * k + i]
-            dx[pd + 3 * j + i] = ad + p[b0 + j] * dhat[i]
-            dx[px + 3 * j + i] = ax + p[b0 + j] * xtilde[i]
+                                               m, p, mo)  # fmt: skip
+    _pade_rates(x, p, dhat, xtilde, dx)
     return OK
 
 
-# The observers in control-affine form (exact nominal model, saturation-aware input).
-# Parameter vector: q, l₁, l₂, l₃ (3 each), the model entry of ftcblocks.affine_model (kind,
-# parameters, J), the thrust limit (m), then the build-time constants as above.
+# The observers in control-affine form (exact nominal model, saturation-aware input): the
+# same learning law and delays on ε = E(χ₁) χ̃₂, the rates of the control-affine model.
 
 
 @inline_kernel
-def _affine_innovation(x, u, p, terms, eps):
+def _affine_innovation(x, u, p, mo, terms, eps):
     """(F, G, E) at the measured χ into ``terms``; ε = E(χ₁) χ̃₂ into ``eps``.
 
     The learning law runs on ε, the rate error in body axes: with χ̃̇₂ = G d̃ − Q χ̃₂ and Q a
     multiple of I its steady value is Q⁻¹ d̃, so d̂ keeps the paper's steady gain.
     """
-    affine_terms(u[0], u[1], u[2], u[3], u[4], u[5], p, _P_MODEL, terms)
+    affine_terms(u[0], u[1], u[2], u[3], u[4], u[5], p, mo, terms)
     xt0, xt1, xt2 = u[3] - x[0], u[4] - x[1], u[5] - x[2]
     eps[0] = terms[12] * xt0 + terms[13] * xt1 + terms[14] * xt2
     eps[1] = terms[15] * xt0 + terms[16] * xt1 + terms[17] * xt2
@@ -432,11 +556,10 @@ def _affine_innovation(x, u, p, terms, eps):
 
 
 @inline_kernel
-def _affine_rates(x, u, p, terms, d0, d1, d2, out):
-    """χ̂̇₂ = F + G J sat(u) + Q χ̃₂ + G d̂ into ``out`` (sat at the thrust limit)."""
+def _affine_rates(x, u, p, mo, lim, terms, d0, d1, d2, out):
+    """χ̂̇₂ = F + G J sat(u) + Q χ̃₂ + G d̂ into ``out`` (sat at the thrust limit p[lim:])."""
     m = u.size - 6
-    jo = model_j_offset(p, _P_MODEL)
-    lim = _P_MODEL + model_size(p, _P_MODEL, m, False)
+    jo = model_j_offset(p, mo)
     ju0, ju1, ju2 = 0.0, 0.0, 0.0
     for j in range(m):
         L = p[lim + j]
@@ -454,31 +577,22 @@ def _affine_rates(x, u, p, terms, d0, d1, d2, out):
         gd += g0 * d0
         gd += g1 * d1
         gd += g2 * d2
-        out[i] = terms[i] + gju + p[_P_Q + i] * (u[3 + i] - x[i]) + gd
-
-
-@inline_kernel
-def _affine_base(p, m):
-    """Offset of the build-time constants (after the model entry and the thrust limit)."""
-    return _P_MODEL + model_size(p, _P_MODEL, m, False) + m
+        out[i] = terms[i] + gju + p[_Q + i] * (u[3 + i] - x[i]) + gd
 
 
 @inline_kernel
 def _affine_sampled_dhat(x, p, n_delay, eps, dhat):
-    oldest_d = 3 + 3 * (n_delay - 1)
-    oldest_x = 3 + 3 * n_delay + 3 * (n_delay - 1)
     for i in range(3):
-        dhat[i] = learning_law_value(x[oldest_d + i], eps[i], x[oldest_x + i],
-                                     p[_P_L1 + i], p[_P_L2 + i], p[_P_L3 + i])  # fmt: skip
+        dhat[i] = _register_estimate(x, p, n_delay, eps[i], i)
 
 
 @kernel
 def affine_sampled_observer_output(t, x, u, p, y, info):
     """Sampled observer in control-affine form: y = (d̂, χ̂₂), registers of d̂ and ε."""
     m = u.size - 6
-    n_delay = int(p[_affine_base(p, m) + 1])
+    n_delay = int(p[_N])
     terms, eps, dhat = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3)
-    _affine_innovation(x, u, p, terms, eps)
+    _affine_innovation(x, u, p, _AS_MODEL + _AS_MODEL_M * m, terms, eps)
     _affine_sampled_dhat(x, p, n_delay, eps, dhat)
     for i in range(3):
         y[i] = dhat[i]
@@ -490,48 +604,26 @@ def affine_sampled_observer_output(t, x, u, p, y, info):
 def affine_sampled_observer_update(t, x, u, p, xn, info):
     """Sampled observer in control-affine form: forward Euler on χ̂₂, shift registers."""
     m = u.size - 6
-    base = _affine_base(p, m)
-    h, n_delay = p[base], int(p[base + 1])
+    mo = _AS_MODEL + _AS_MODEL_M * m
+    h, n_delay = p[_H], int(p[_N])
     terms, eps, dhat, r = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3), np.empty(3)
-    _affine_innovation(x, u, p, terms, eps)
+    _affine_innovation(x, u, p, mo, terms, eps)
     _affine_sampled_dhat(x, p, n_delay, eps, dhat)
-    _affine_rates(x, u, p, terms, dhat[0], dhat[1], dhat[2], r)
+    _affine_rates(x, u, p, mo, _AS_LIMIT, terms, dhat[0], dhat[1], dhat[2], r)
     for i in range(3):
         xn[i] = x[i] + h * r[i]
-    dreg, xreg = 3, 3 + 3 * n_delay
-    for k in range(3 * (n_delay - 1) - 1, -1, -1):
-        xn[dreg + 3 + k] = x[dreg + k]
-        xn[xreg + 3 + k] = x[xreg + k]
-    for i in range(3):
-        xn[dreg + i] = dhat[i]
-        xn[xreg + i] = eps[i]
+    _shift_registers(x, xn, n_delay, dhat[0], dhat[1], dhat[2], eps[0], eps[1], eps[2])
     return OK
-
-
-@inline_kernel
-def _affine_continuous_dhat(x, p, base, eps, dhat):
-    n = int(p[base])
-    D = p[base + 1]
-    c0 = base + 2 + n * n + n
-    pd, px = 3, 3 + 3 * n
-    for i in range(3):
-        cpd, cpx = 0.0, 0.0
-        for j in range(n):
-            cpd += p[c0 + j] * x[pd + 3 * j + i]
-            cpx += p[c0 + j] * x[px + 3 * j + i]
-        l1 = p[_P_L1 + i]
-        partial = learning_law_value(cpd, eps[i], cpx + D * eps[i], l1, p[_P_L2 + i],
-                                     p[_P_L3 + i])  # fmt: skip
-        dhat[i] = partial / (1.0 - l1 * D)
 
 
 @kernel
 def affine_continuous_observer_output(t, x, u, p, y, info):
     """Continuous observer in control-affine form: y = (d̂, χ̂₂), Padé delays of d̂ and ε."""
     m = u.size - 6
+    mo = _AC_MODEL + _AC_MODEL_S * _pade_size(p) + _AC_MODEL_M * m
     terms, eps, dhat = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3)
-    _affine_innovation(x, u, p, terms, eps)
-    _affine_continuous_dhat(x, p, _affine_base(p, m), eps, dhat)
+    _affine_innovation(x, u, p, mo, terms, eps)
+    _pade_estimate(x, p, eps, dhat)
     for i in range(3):
         y[i] = dhat[i]
         y[3 + i] = x[i]
@@ -542,65 +634,53 @@ def affine_continuous_observer_output(t, x, u, p, y, info):
 def affine_continuous_observer_derivative(t, x, u, p, dx, info):
     """Continuous observer in control-affine form: χ̂̇₂ and ṗ = A p + B (d̂, ε)."""
     m = u.size - 6
-    base = _affine_base(p, m)
-    n = int(p[base])
-    a0 = base + 2
-    b0 = a0 + n * n
+    s = _pade_size(p)
+    mo = _AC_MODEL + _AC_MODEL_S * s + _AC_MODEL_M * m
     terms, eps, dhat = np.empty(AFFINE_SIZE), np.empty(3), np.empty(3)
-    _affine_innovation(x, u, p, terms, eps)
-    _affine_continuous_dhat(x, p, base, eps, dhat)
-    _affine_rates(x, u, p, terms, dhat[0], dhat[1], dhat[2], dx)
-    pd, px = 3, 3 + 3 * n
-    for j in range(n):
-        for i in range(3):
-            ad, ax = 0.0, 0.0
-            for k in range(n):
-                ad += p[a0 + j * n + k] * x[pd + 3 * k + i]
-                ax += p[a0 + j * n + k] * x[px + 3 * k + i]
-            dx[pd + 3 * j + i] = ad + p[b0 + j] * dhat[i]
-            dx[px + 3 * j + i] = ax + p[b0 + j] * eps[i]
+    _affine_innovation(x, u, p, mo, terms, eps)
+    _pade_estimate(x, p, eps, dhat)
+    _affine_rates(x, u, p, mo, _AC_LIMIT + _AC_LIMIT_S * s, terms, dhat[0], dhat[1], dhat[2],
+                  dx)  # fmt: skip
+    _pade_rates(x, p, dhat, eps, dx)
     return OK
 
 
-def _check_q(value, key):
-    return as_vector(value, 3, key, positive=True)
+def _initial_state(nstates: int) -> SignalState:
+    # Every learning observer starts at χ̂₂(0) = χ₂(0) with a zero delay history.
+    return SignalState((("chi2", 3),), nstates=nstates)
 
 
-def _check_finite(value, key):
-    return as_vector(value, 3, key)
-
-
-def _observer_setup(gains, plant, name, model="paper", rigid_body=None, saturated_input=False):
-    """(gains, m, entries, params, inputs, outputs, affine) of an observer block."""
-    from .controllers import THRUST_LIMIT_KEY, check_thrust_limit
-
+def _observer_setup(gains, plant, name, timebase, constants, model="paper", rigid_body=None,
+                    saturated_input=False):  # fmt: skip
+    """(gains, m, layout, params, inputs, outputs, affine) of an observer block."""
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}; got {model!r}")
     gains = LearningObserverGains() if gains is None else gains
     plant = PlantModel() if plant is None else plant
     m = plant.n_thrusters
     affine = model != "paper" or bool(saturated_input)
-    entries = [
-        Param(f"{name}.q", (3,), check=_check_q),
-        Param(f"{name}.l1", (3,), check=_check_l1),
-        Param(f"{name}.l2", (3,), check=_check_finite),
-        Param(f"{name}.l3", (3,), check=_check_finite),
-    ]
+    sizes = {"m": m}
+    if timebase == "continuous":
+        sizes["s"] = constants["pade"].size
+    template = _observer_template(timebase, model if affine else None, bool(saturated_input))
+    _check_offsets(template, timebase, affine)
+    checks, defaults = {}, {}
     if not affine:
-        entries += model_params(m, plant, pseudo_inverse=False)
+        defaults.update(model_defaults(plant))
     else:
-        entries += affine_model_params(m, model, plant=plant, rigid_body=rigid_body,
-                                       pseudo_inverse=False)  # fmt: skip
+        defaults.update(affine_model_defaults(model, plant=plant, rigid_body=rigid_body))
         unlimited = np.full(m, np.inf)
-        entries.append(
-            Param(THRUST_LIMIT_KEY, (m,), default=unlimited,
-                  check=lambda v, k: check_thrust_limit(v, k, m))
-            if saturated_input else Param("thrust_limit", (m,), constant=unlimited)
-        )  # fmt: skip
+        if saturated_input:
+            defaults[THRUST_LIMIT_KEY] = unlimited
+            checks[THRUST_LIMIT_KEY] = partial(check_thrust_limit, m=m)
+        else:
+            constants = {**constants, "thrust_limit": unlimited}
+    layout = template.build(name, sizes=sizes, constants=constants, checks=checks,
+                            defaults=defaults)  # fmt: skip
     params = gains.params(name)
     inputs = signal_names("chi1", 3) + signal_names("chi2", 3) + signal_names("u", m)
     outputs = signal_names("dhat", 3) + signal_names("chi2hat", 3)
-    return gains, m, entries, params, inputs, outputs, affine
+    return gains, m, layout, params, inputs, outputs, affine
 
 
 def sampled_learning_observer(
@@ -645,19 +725,21 @@ def sampled_learning_observer(
         ``dhat[0..2]``, ``chi2hat[0..2]``; states ``chi2hat`` (3), then the d̂ and χ̃₂
         histories, newest first, 3N each.
     """
-    gains, m, entries, params, inputs, outputs, affine = _observer_setup(
-        gains, plant, name, model, rigid_body, saturated_input
-    )
     if h is None:
         raise ValueError("a sampled observer needs the sample time h > 0 [s]")
     h = as_positive_scalar(h, "h")
+    gains = LearningObserverGains() if gains is None else gains
     N = step_count(gains.delay, h, "the learning interval T_i")
-    entries += [Param("h", (), constant=h), Param("delay_steps", (), constant=float(N))]
+    gains, m, layout, params, inputs, outputs, affine = _observer_setup(
+        gains, plant, name, "sampled", {"h": h, "delay_steps": float(N)}, model, rigid_body,
+        saturated_input,
+    )  # fmt: skip
     kern = Kernel(
-        name, 3 + 6 * N, 6 + m, 6, ParamLayout(entries),
+        name, 3 + 6 * N, 6 + m, 6, layout,
         affine_sampled_observer_output if affine else sampled_observer_output,
         update=affine_sampled_observer_update if affine else sampled_observer_update,
         feedthrough=np.repeat([[False] * 3 + [True] * 3 + [False] * m, [False] * (6 + m)], 3, 0),
+        initial_state=_initial_state(3 + 6 * N),
     )  # fmt: skip
     states = (
         signal_names("chi2hat", 3)
@@ -708,24 +790,21 @@ def continuous_learning_observer(
         The signals of :func:`sampled_learning_observer`; states ``chi2hat`` (3), then the
         Padé states of the d̂ and χ̃₂ delays, 3n each.
     """
-    gains, m, entries, params, inputs, outputs, affine = _observer_setup(
-        gains, plant, name, model, rigid_body, saturated_input
-    )
+    gains = LearningObserverGains() if gains is None else gains
     A, B, C, D = pade_realization(gains.delay, pade_order)
     n = A.shape[0]
-    entries += [
-        Param("pade_order", (), constant=float(n)),
-        Param("pade_D", (), constant=D),
-        Param("pade_A", (n, n), constant=A),
-        Param("pade_B", (n,), constant=B),
-        Param("pade_C", (n,), constant=C),
-    ]
+    pade = np.concatenate([A.ravel(), B, C])  # one entry: A (n × n), B (n), C (n)
+    gains, m, layout, params, inputs, outputs, affine = _observer_setup(
+        gains, plant, name, "continuous",
+        {"pade_order": float(n), "pade_D": D, "pade": pade}, model, rigid_body, saturated_input,
+    )  # fmt: skip
     kern = Kernel(
-        name, 3 + 6 * n, 6 + m, 6, ParamLayout(entries),
+        name, 3 + 6 * n, 6 + m, 6, layout,
         affine_continuous_observer_output if affine else continuous_observer_output,
         derivative=affine_continuous_observer_derivative if affine
         else continuous_observer_derivative,
         feedthrough=np.repeat([[False] * 3 + [True] * 3 + [False] * m, [False] * (6 + m)], 3, 0),
+        initial_state=_initial_state(3 + 6 * n),
     )  # fmt: skip
     states = (
         signal_names("chi2hat", 3)

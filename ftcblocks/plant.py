@@ -54,6 +54,9 @@ __all__ = [
     "check_sigma",
     "check_thruster_matrix",
     "PLANT_PARAMS",
+    "MODEL_ENTRIES",
+    "MODEL_PSEUDO_INVERSE",
+    "model_defaults",
     "PLANT_INTEGRATION",
     "integration_constants",
     "PLANT_INITIAL_STATE",
@@ -588,6 +591,33 @@ def _pseudo_inverse_of_model(values):
     return thruster_pseudo_inverse(values["model.J"])
 
 
+#: The nominal-model entries of a block's layout template (the paper's f and J): keys are
+#: absolute (``model.*``, each falling back to the truth plant's ``plant.*``), J is sized by
+#: the thruster count m; :func:`model_defaults` gives their values for a block used alone.
+MODEL_ENTRIES = (
+    Param("model.k", (3,), fallback="plant.k"),
+    Param("model.omega0", (), fallback="plant.omega0", check=check_omega0),
+    Param("model.sigma", (), fallback="plant.sigma", check=check_sigma),
+    Param("model.J", (3, "m"), fallback="plant.J", check=check_thruster_matrix),
+)
+#: The entry J⁺ (m × 3) derived from the nominal J at packing time (after J).
+MODEL_PSEUDO_INVERSE = Param("model.J_pinv", ("m", 3), derive=_pseudo_inverse_of_model)
+
+
+def model_defaults(plant: PlantModel | None = None) -> dict:
+    """The values of :data:`MODEL_ENTRIES` used when neither ``model.*`` nor ``plant.*`` is
+    given, by template key (``defaults=`` of :meth:`~ftcblocks.kernels.LayoutTemplate.build`).
+
+    Parameters
+    ----------
+    plant : PlantModel, optional
+        The model (the paper's if omitted).
+    """
+    plant = PlantModel() if plant is None else plant
+    return {"model.k": plant.k, "model.omega0": plant.omega0, "model.sigma": plant.sigma,
+            "model.J": plant.J}  # fmt: skip
+
+
 def model_params(m: int, plant: PlantModel | None = None, *, pseudo_inverse: bool = True
                  ) -> list[Param]:  # fmt: skip
     """The nominal-model entries of a block's parameter layout.
@@ -595,7 +625,7 @@ def model_params(m: int, plant: PlantModel | None = None, *, pseudo_inverse: boo
     ``model.k`` (3), ``model.omega0``, ``model.sigma``, ``model.J`` (3 × m), each falling
     back to the true plant's ``plant.*`` key and, when neither is given (a block used
     alone), to ``plant``'s values; then (if ``pseudo_inverse``) J⁺ (m × 3) derived from the
-    nominal J at packing time.
+    nominal J at packing time (:data:`MODEL_ENTRIES`, :data:`MODEL_PSEUDO_INVERSE`).
 
     Parameters
     ----------
@@ -606,14 +636,7 @@ def model_params(m: int, plant: PlantModel | None = None, *, pseudo_inverse: boo
     pseudo_inverse : bool, optional
         Append the derived entry ``model.J_pinv``.
     """
-    plant = PlantModel() if plant is None else plant
-    entries = [
-        Param("model.k", (3,), fallback="plant.k", default=plant.k),
-        Param("model.omega0", (), fallback="plant.omega0", check=_check_omega0,
-              default=plant.omega0),
-        Param("model.sigma", (), fallback="plant.sigma", check=_check_sigma, default=plant.sigma),
-        Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=plant.J),
-    ]  # fmt: skip
-    if pseudo_inverse:
-        entries.append(Param("model.J_pinv", (m, 3), derive=_pseudo_inverse_of_model))
-    return entries
+    entries = MODEL_ENTRIES + ((MODEL_PSEUDO_INVERSE,) if pseudo_inverse else ())
+    layout = LayoutTemplate(entries).build("model", sizes={"m": m},
+                                           defaults=model_defaults(plant))  # fmt: skip
+    return list(layout.params)
