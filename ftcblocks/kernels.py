@@ -44,6 +44,9 @@ from dataclasses import dataclass, field
 import control as ct
 import numba
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from .errors import BoundViolationError, SimulationDivergedError, SimulationError
 
@@ -61,6 +64,7 @@ __all__ = [
     "SignalState",
     "ConstantState",
     "rk4_update",
+    "RK4_STACK_STATES",
     "Kernel",
     "KernelBlock",
     "kernel_system",
@@ -680,6 +684,35 @@ class ConstantState:
         return np.array(self.values, dtype=float)
 
 
+#: States up to which :func:`rk4_update` keeps its stages on the stack (none allocated per
+#: step); a larger block's stages are allocated at each call.
+RK4_STACK_STATES = 16
+
+
+@intrinsic
+def _stack_scratch(typingctx, size):
+    # A float64 array of a literal size on the stack of the function it is inlined into
+    # (allocated once at its entry, freed at its return): a step's scratch without a heap
+    # allocation.  The array owns no memory (no meminfo): it must not outlive the call.
+    if not isinstance(size, types.IntegerLiteral):
+        return None
+    n = size.literal_value
+    arrty = types.Array(types.float64, 1, "C")
+
+    def codegen(context, builder, sig, args):
+        item = context.get_data_type(types.float64)
+        count = context.get_constant(types.intp, n)
+        data = cgutils.alloca_once(builder, item, size=count)
+        ary = context.make_array(arrty)(context, builder)
+        itemsize = context.get_constant(types.intp, context.get_abi_sizeof(item))
+        context.populate_array(ary, data=data, shape=cgutils.pack_array(builder, [count]),
+                               strides=cgutils.pack_array(builder, [itemsize]),
+                               itemsize=itemsize, meminfo=None)  # fmt: skip
+        return ary._getvalue()
+
+    return arrty(size), codegen
+
+
 @inline_kernel
 def rk4_update(derivative, t, x, u, p, xn, info, h, substeps):
     """``xn`` = ``x`` advanced over ``h`` by classical RK4 on ``derivative`` (inputs held).
@@ -687,7 +720,8 @@ def rk4_update(derivative, t, x, u, p, xn, info, h, substeps):
     The sampled update of a block whose physics is a derivative kernel: the block's update
     kernel is one line, ``return rk4_update(my_derivative, t, x, u, p, xn, info, h, n)``,
     with ``h`` and the sub-step count read from its layout.  A non-OK status of any stage
-    stops the step and is returned.
+    stops the step and is returned.  For up to :data:`RK4_STACK_STATES` states the stages
+    live on the stack: a step allocates nothing.
 
     Parameters
     ----------
@@ -707,7 +741,10 @@ def rk4_update(derivative, t, x, u, p, xn, info, h, substeps):
         Number of RK4 sub-steps of h / substeps.
     """
     n = x.size
-    work = np.empty(5 * n)
+    if n <= 16:  # RK4_STACK_STATES (a literal: the stack array's size is fixed at compile time)
+        work = _stack_scratch(80)
+    else:
+        work = np.empty(5 * n)
     k1, k2, k3, k4, tmp = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], \
         work[4 * n:5 * n]  # fmt: skip
     for i in range(n):

@@ -363,10 +363,10 @@ def loop_initial_state(loop: Loop, chi1_0: ArrayLike, chi2_0: ArrayLike) -> np.n
     """Initial state of an attitude loop: plant at (χ₁(0), χ₂(0)), observer χ̂₂(0) = χ₂(0).
 
     :meth:`~ftcblocks.loop.Loop.initial_state` with the conditions ``chi1`` and ``chi2``
-    (recorded in ``loop.info.conditions``); a block under the role ``'observer'`` whose
-    kernel declares no initial state starts as a learning observer does
-    (:func:`~ftcblocks.observers.observer_initial_state`).  Other blocks follow their own
-    rule, else start at zero.
+    (recorded in ``loop.info.conditions``): every block follows its own rule (the library's
+    observers declare χ̂₂(0) = χ₂(0) in their kernels), else starts at zero; only a block
+    without a kernel under the role ``'observer'`` (a user's Python block) is started as a
+    learning observer is (:func:`~ftcblocks.observers.observer_initial_state`).
 
     Parameters
     ----------

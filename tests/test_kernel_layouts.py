@@ -7,7 +7,17 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks import actuators, faults, performance, plant, rigid_body, sensors, sources
+from ftcblocks import (
+    actuators,
+    controllers,
+    faults,
+    observers,
+    performance,
+    plant,
+    rigid_body,
+    sensors,
+    sources,
+)
 from ftcblocks.kernels import (
     BUILD,
     OK,
@@ -179,3 +189,97 @@ def test_kernel_system_dt_none_is_timebase_free():
                           states=lag.state_labels, params=lag.params, dt=None)  # fmt: skip
         with pytest.raises(ValueError, match="only a stateless block"):
             static_timebase(lag)
+
+
+def test_linear_offset_with_several_sizes():
+    tpl = LayoutTemplate([Param("a", (2,)), Param("s", ("s",)), Param("m", ("m",)),
+                          Param("z", ())])  # fmt: skip
+    assert tpl.linear_offset("z", "s", "m") == (2, 1, 1)
+    assert tpl.linear_offset("m", "s") == (2, 1)
+    with pytest.raises(ValueError, match="sized by \\['m'\\]"):
+        tpl.linear_offset("z", "s")
+    layout = tpl.build("b", sizes={"s": 5, "m": 3})
+    assert layout.offset("b.z") == 2 + 5 + 3
+
+
+@pytest.mark.parametrize("timebase", ["sampled", "continuous"])
+@pytest.mark.parametrize("model, saturated", [("paper", False), ("paper", True),
+                                              ("rigid-body", False), ("rigid-body", True)])
+def test_observer_kernels_read_the_block_layout(timebase, model, saturated):
+    # The constants the observer's kernels read are where its built layout packs each entry.
+    o = observers
+    block = o.learning_observer(model=model, saturated_input=saturated, timebase=timebase)
+    layout, m = block.kernel.layout, block.ninputs - 6
+    assert [layout.offset(f"observer.{k}") for k in ("q", "l1", "l2", "l3")] == [
+        o._Q, o._L1, o._L2, o._L3]
+    affine = model != "paper" or saturated
+    if timebase == "sampled":
+        assert (layout.offset("h"), layout.offset("delay_steps")) == (o._H, o._N)
+        start = (o._AS_MODEL + o._AS_MODEL_M * m) if affine else o._S_MODEL
+        limit = o._AS_LIMIT
+    else:
+        assert [layout.offset(k) for k in ("pade_order", "pade_D", "pade")] == [
+            o._PADE_N, o._PADE_D, o._PADE]
+        n = int(layout.unpack(layout.pack(block.params))["pade_order"])
+        s = n * n + 2 * n
+        assert layout.offsets["pade"].stop - layout.offsets["pade"].start == s
+        start = (o._AC_MODEL + o._AC_MODEL_S * s + o._AC_MODEL_M * m) if affine else (
+            o._C_MODEL + o._C_MODEL_S * s)
+        limit = o._AC_LIMIT + o._AC_LIMIT_S * s
+    if affine:
+        assert layout.offset("model_kind") == start
+        key = controllers.THRUST_LIMIT_KEY if saturated else "thrust_limit"
+        assert layout.offset(key) == limit
+    else:
+        assert [layout.offset(f"model.{k}") for k in ("k", "omega0", "sigma", "J")] == [
+            start + o._M_K, start + o._M_W, start + o._M_SIGMA, start + o._M_J]
+
+
+@pytest.mark.parametrize("ppb", [True, False])
+@pytest.mark.parametrize("model, saturation", [("paper", "none"), ("paper", "auxiliary"),
+                                               ("rigid-body", "none"),
+                                               ("rigid-body", "auxiliary")])
+def test_controller_kernels_read_the_block_layout(ppb, model, saturation):
+    c = controllers
+    build = c.ppb_controller if ppb else c.backstepping_controller
+    block = build(model=model, saturation=saturation)
+    layout, m = block.kernel.layout, block.noutputs
+    assert [layout.offset(f"controller.{k}") for k in ("lambda1", "lambda2", "nu", "epsilon")] \
+        + [layout.offset("robust")] == [c._L1, c._L2, c._NU, c._EPS, c._ROBUST]
+    if ppb:
+        assert [layout.offset(f"performance.{k}") for k in
+                ("phi0", "phi_inf", "delta", "lower", "upper")] == [
+            c._PHI0, c._PHI_INF, c._DELTA, c._LOWER, c._UPPER]  # fmt: skip
+    if model == "paper" and saturation == "none":
+        start = c._MODEL_PPB if ppb else c._MODEL_BS
+        a, b = c._PINV_PPB if ppb else c._PINV_BS
+        assert [layout.offset(f"model.{k}") for k in ("k", "omega0", "sigma")] == [
+            start + c._M_K, start + c._M_W, start + c._M_SIGMA]
+        assert layout.offset("model.J_pinv") == a + b * m
+    else:
+        aux = c._AUX_PPB if ppb else c._AUX_BS
+        keyed = saturation == "auxiliary"
+        assert layout.offset("compensate") == aux
+        assert layout.offset("controller.k_xi" if keyed else "k_xi") == aux + c._AUX_KXI
+        assert layout.offset("controller.xi0" if keyed else "xi0") == aux + c._AUX_XI0
+        assert [layout.offset(k) for k in ("h", "n_thrusters")] == [aux + c._AUX_H,
+                                                                    aux + c._AUX_M]
+        limit = c.THRUST_LIMIT_KEY if keyed else "thrust_limit"
+        assert layout.offset(limit) == aux + c._AUX_LIMIT
+        assert layout.offset("model_kind") == aux + c._AUX_MODEL + c._AUX_MODEL_M * m
+
+
+@pytest.mark.parametrize("timebase", ["sampled", "continuous"])
+def test_the_observer_declares_its_initial_state(timebase):
+    block = observers.learning_observer(timebase=timebase)
+    x0 = block.kernel.initial_state({"chi1": np.zeros(3), "chi2": [0.1, -0.2, 0.3]})
+    assert_allclose(x0, observers.observer_initial_state(block, [0.1, -0.2, 0.3]), rtol=0)
+
+
+def test_saturated_layouts_pickle_with_the_standard_library():
+    # (the per-thruster limit's check was a lambda: not picklable)
+    for block in (observers.learning_observer(saturated_input=True),
+                  controllers.ppb_controller(saturation="auxiliary")):  # fmt: skip
+        layout = block.kernel.layout
+        again = pickle.loads(pickle.dumps(layout))
+        assert_allclose(again.pack(block.params), layout.pack(block.params))
