@@ -182,11 +182,28 @@ class Loop(ct.InterconnectedSystem):
     info: LoopInfo
 
     @classmethod
-    def _wrap(cls, sys: ct.InterconnectedSystem, info: LoopInfo) -> Loop:
-        # python-control builds the diagram (interconnect resolves the signal names); the
-        # Loop takes its state over rather than repeating that resolution.
+    def _build(cls, info: LoopInfo, *, inputs: Sequence[str], outputs: Sequence[str],
+               name: str | None, dt) -> Loop:  # fmt: skip
+        # The diagram from the loop's own resolved wiring (info.wiring): python-control's
+        # constructor lays out the blocks, states and labels; the connection, input and
+        # output matrices are the wiring's, not a second resolution of the signal names.
+        wiring = info.wiring
         loop = cls.__new__(cls)
-        loop.__dict__.update(sys.__dict__)
+        ct.InterconnectedSystem.__init__(
+            loop, list(info.blocks.values()), inputs=list(inputs), outputs=list(outputs),
+            name=name, dt=dt,
+        )  # fmt: skip
+        loop.connection_type = "implicit"
+        loop.connect_map = wiring.connect_map()
+        loop.output_map = wiring.output_map()
+        index = {lab: k for k, lab in enumerate(inputs)}
+        loop.input_map = np.zeros((wiring.ninputs, len(index)))
+        for role, sys in info.blocks.items():
+            for i, lab in enumerate(sys.input_labels):
+                if lab in index:
+                    loop.input_map[wiring.inputs[role].start + i, index[lab]] = 1.0
+        loop.updfcn = _DiagramCallback(loop, "_rhs")
+        loop.outfcn = _DiagramCallback(loop, "_out")
         loop.info = info
         return loop
 
@@ -606,10 +623,6 @@ def closed_loop(
     # the selected ones, as when they are inserted one at a time with Loop.insert.
     logged = tuple(dict.fromkeys((*logged, *(ins.role for ins in resolved if ins.role in wired))))
     labels_out = _select_outputs(wired, outputs, logged)
-    sys = ct.interconnect(
-        list(wired.values()), inputs=loop_inputs, outputs=labels_out, name=name, dt=dt,
-        check_unused=False,
-    )  # fmt: skip
     info = LoopInfo(
         blocks=wired,
         timebase="continuous" if dt == 0 else "sampled",
@@ -630,7 +643,7 @@ def closed_loop(
         wiring=resolve_wiring(wired, labels_out),
         exogenous=exo,
     )
-    return Loop._wrap(sys, info)
+    return Loop._build(info, inputs=loop_inputs, outputs=labels_out, name=name, dt=dt)
 
 
 def _select_outputs(wired: dict, outputs, logged) -> list[str]:
