@@ -1,9 +1,11 @@
 """The python-control internals ftcblocks reads, checked for shape and meaning.
 
-:mod:`ftcblocks.flatten` (and so the compiled engine and the interpreter) reads an interconnected
-system's ``syslist``, ``syslist_index``, ``connect_map``, ``input_map``, ``output_map``,
-``state_offset``, ``input_offset``, ``output_offset`` and each nonlinear block's
-``updfcn`` / ``outfcn``.  They are not python-control's public API, so pyproject pins
+A :class:`~ftcblocks.loop.Loop` is built with python-control's constructor from its own
+resolved wiring (checked here to be the diagram ``control.interconnect`` makes); for a bare
+interconnect, :mod:`ftcblocks.wiring` (and so the compiled engine and the interpreter) reads
+an interconnected system's ``syslist``, ``syslist_index``, ``connect_map``, ``input_map``,
+``output_map``, ``state_offset``, ``input_offset``, ``output_offset`` and each nonlinear
+block's ``updfcn`` / ``outfcn``.  They are not python-control's public API, so pyproject pins
 ``control`` to the tested minor version, and these tests fail loudly if a new version
 changes what they hold.  The meaning is checked against the public API (``dynamics``,
 ``output``) on a diagram with gains, a summing junction and a state-space block.
@@ -134,3 +136,26 @@ def test_nonlinear_blocks_expose_their_callbacks(diagram):
     plain = ct.nlsys(lambda t, x, u, params: -x, None, inputs=1, states=2, name="plain")
     assert plain.outfcn is None
     assert_allclose(plain.output(0, [1.0, 2.0], [0.0]), [1.0, 2.0], rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"exogenous": ("reference", "disturbance")}])
+def test_a_loop_built_from_its_wiring_is_the_interconnect_of_its_blocks(kwargs):
+    # A Loop is built from its own resolved wiring, not by control.interconnect: it must be
+    # the same diagram python-control would make of its blocks (matrices, labels, layout).
+    from ftcblocks.paper import paper_loop
+
+    loop = paper_loop("paper", **kwargs)
+    ref = ct.interconnect(
+        list(loop.info.blocks.values()), inputs=list(loop.input_labels),
+        outputs=list(loop.output_labels), name=loop.name, dt=loop.dt, check_unused=False,
+    )  # fmt: skip
+    for attr in ("connect_map", "input_map", "output_map"):
+        assert_allclose(getattr(loop, attr), getattr(ref, attr), rtol=0, atol=0)
+    for attr in ("input_labels", "output_labels", "state_labels", "syslist_index",
+                 "state_offset", "input_offset", "output_offset", "dt"):  # fmt: skip
+        assert getattr(loop, attr) == getattr(ref, attr), attr
+    assert set(loop.__dict__) - {"info"} == set(ref.__dict__)
+    x = np.linspace(-0.1, 0.1, loop.nstates)
+    v = np.full(loop.ninputs, 0.01)
+    assert_allclose(loop.dynamics(0.0, x, v), ref.dynamics(0.0, x, v), rtol=0, atol=0)
+    assert_allclose(loop.output(0.0, x, v), ref.output(0.0, x, v), rtol=0, atol=0)
