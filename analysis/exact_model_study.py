@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ftcblocks import simulate, trajectory_frame
-from ftcblocks.faults import ActuatorFault
+from ftcblocks.blocks.faults import ActuatorFault
 from ftcblocks.paper import paper_loop
 from ftcblocks.scenarios import get_scenario
 

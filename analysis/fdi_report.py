@@ -15,9 +15,9 @@ import sys
 
 import numpy as np
 
+from ftcblocks.blocks.diagnosis import garwood_upper
 from ftcblocks.campaigns.fdi import fdi_summary
 from ftcblocks.campaigns.runner import read_runs
-from ftcblocks.diagnosis import garwood_upper
 from ftcblocks.fault_cases import FAULT_KINDS, thruster_set
 
 

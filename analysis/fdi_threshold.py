@@ -5,7 +5,7 @@
 Fault-free runs of the diagnosis campaign's loop (:func:`ftcblocks.fault_cases.fdi_study_loop`,
 the paper's disturbance, rate-gyro noise with seeds 10**6 + i, disjoint from the campaign's
 0..10**6 - 1) run with the threshold at infinity; each run's largest CUSUM statistic after
-the arming time feeds :func:`ftcblocks.diagnosis.calibrate_threshold` (exponential tail).
+the arming time feeds :func:`ftcblocks.blocks.diagnosis.calibrate_threshold` (exponential tail).
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ftcblocks.blocks.diagnosis import DiagnosisSettings, calibrate_threshold
 from ftcblocks.campaigns.runner import simulate_runs
-from ftcblocks.diagnosis import DiagnosisSettings, calibrate_threshold
 from ftcblocks.fault_cases import fdi_study_loop
 
 

@@ -23,8 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from ftcblocks.blocks.plant import attitude_plant, plant_derivative  # noqa: E402
 from ftcblocks.kernels import OK, rk4_update  # noqa: E402
-from ftcblocks.plant import attitude_plant, plant_derivative  # noqa: E402
 
 
 @numba.njit(inline="always")

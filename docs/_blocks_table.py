@@ -6,37 +6,37 @@ from pathlib import Path
 
 
 def _blocks():
-    from ftcblocks.controllers import backstepping_controller, ppb_controller
-    from ftcblocks.faults import actuator_fault
-    from ftcblocks.monitor import tracking_monitor
-    from ftcblocks.observers import learning_observer
-    from ftcblocks.plant import attitude_plant
-    from ftcblocks.sources import disturbance_source, reference_source
-    from ftcblocks.actuators import actuator_lag, rate_limiter, saturation, transport_delay
-    from ftcblocks.rigid_body import rigid_body_plant
-    from ftcblocks.sensors import measurement_delay, quantizer, sensor_noise
+    from ftcblocks.blocks.controllers import backstepping_controller, ppb_controller
+    from ftcblocks.blocks.faults import actuator_fault
+    from ftcblocks.blocks.monitor import tracking_monitor
+    from ftcblocks.blocks.observers import learning_observer
+    from ftcblocks.blocks.plant import attitude_plant
+    from ftcblocks.blocks.sources import disturbance_source, reference_source
+    from ftcblocks.blocks.actuators import actuator_lag, rate_limiter, saturation, transport_delay
+    from ftcblocks.blocks.rigid_body import rigid_body_plant
+    from ftcblocks.blocks.sensors import measurement_delay, quantizer, sensor_noise
 
     return [
-        ("attitude_plant", "ftcblocks.plant.attitude_plant", attitude_plant()),
-        ("actuator_fault", "ftcblocks.faults.actuator_fault", actuator_fault()),
-        ("learning_observer (sampled)", "ftcblocks.observers.learning_observer",
+        ("attitude_plant", "ftcblocks.blocks.plant.attitude_plant", attitude_plant()),
+        ("actuator_fault", "ftcblocks.blocks.faults.actuator_fault", actuator_fault()),
+        ("learning_observer (sampled)", "ftcblocks.blocks.observers.learning_observer",
          learning_observer(timebase="sampled", h=1e-3)),
-        ("learning_observer (continuous)", "ftcblocks.observers.learning_observer",
+        ("learning_observer (continuous)", "ftcblocks.blocks.observers.learning_observer",
          learning_observer(timebase="continuous")),
-        ("ppb_controller", "ftcblocks.controllers.ppb_controller", ppb_controller()),
-        ("backstepping_controller", "ftcblocks.controllers.backstepping_controller",
+        ("ppb_controller", "ftcblocks.blocks.controllers.ppb_controller", ppb_controller()),
+        ("backstepping_controller", "ftcblocks.blocks.controllers.backstepping_controller",
          backstepping_controller()),
-        ("reference_source", "ftcblocks.sources.reference_source", reference_source()),
-        ("disturbance_source", "ftcblocks.sources.disturbance_source", disturbance_source()),
-        ("tracking_monitor", "ftcblocks.monitor.tracking_monitor", tracking_monitor()),
-        ("rigid_body_plant", "ftcblocks.rigid_body.rigid_body_plant", rigid_body_plant()),
-        ("actuator_lag", "ftcblocks.actuators.actuator_lag", actuator_lag(0.02)),
-        ("rate_limiter", "ftcblocks.actuators.rate_limiter", rate_limiter(10.0)),
-        ("saturation", "ftcblocks.actuators.saturation", saturation(-5.0, 5.0)),
-        ("transport_delay", "ftcblocks.actuators.transport_delay", transport_delay(steps=2)),
-        ("sensor_noise", "ftcblocks.sensors.sensor_noise", sensor_noise(sigma=1e-3)),
-        ("quantizer", "ftcblocks.sensors.quantizer", quantizer(1e-3)),
-        ("measurement_delay", "ftcblocks.sensors.measurement_delay", measurement_delay(steps=2)),
+        ("reference_source", "ftcblocks.blocks.sources.reference_source", reference_source()),
+        ("disturbance_source", "ftcblocks.blocks.sources.disturbance_source", disturbance_source()),
+        ("tracking_monitor", "ftcblocks.blocks.monitor.tracking_monitor", tracking_monitor()),
+        ("rigid_body_plant", "ftcblocks.blocks.rigid_body.rigid_body_plant", rigid_body_plant()),
+        ("actuator_lag", "ftcblocks.blocks.actuators.actuator_lag", actuator_lag(0.02)),
+        ("rate_limiter", "ftcblocks.blocks.actuators.rate_limiter", rate_limiter(10.0)),
+        ("saturation", "ftcblocks.blocks.actuators.saturation", saturation(-5.0, 5.0)),
+        ("transport_delay", "ftcblocks.blocks.actuators.transport_delay", transport_delay(steps=2)),
+        ("sensor_noise", "ftcblocks.blocks.sensors.sensor_noise", sensor_noise(sigma=1e-3)),
+        ("quantizer", "ftcblocks.blocks.sensors.quantizer", quantizer(1e-3)),
+        ("measurement_delay", "ftcblocks.blocks.sensors.measurement_delay", measurement_delay(steps=2)),
     ]
 
 

@@ -1,9 +1,11 @@
 """Old module paths, kept for one release: importing one warns and forwards to the new home.
 
 ``ftcblocks.fastsim``, ``ftcblocks.compiled`` (and its ``engine``, ``codegen``, ``cache``)
-and ``ftcblocks.simulate`` moved into :mod:`ftcblocks.engines`.  No file stays at the old
-path (so that work on the moved files follows the move); a finder on ``sys.meta_path``
-answers the old names instead, with a module that reads its names from the new modules.
+and ``ftcblocks.simulate`` moved into :mod:`ftcblocks.engines`; the block modules
+(``ftcblocks.plant``, ``ftcblocks.observers``, ...) into :mod:`ftcblocks.blocks`.  No file
+stays at the old path (so that work on the moved files follows the move); a finder on
+``sys.meta_path`` answers the old names instead, with a module that reads its names from the
+new modules.
 """
 
 from __future__ import annotations
@@ -31,6 +33,12 @@ MOVED: dict[str, tuple[tuple[str, ...], dict[str, str]]] = {
     "ftcblocks.compiled.cache": (("ftcblocks.engines.cache",), {}),
     "ftcblocks.simulate": (("ftcblocks.engines.api",), {}),
 }
+# The blocks moved into ftcblocks.blocks.
+MOVED.update({
+    f"ftcblocks.{name}": ((f"ftcblocks.blocks.{name}",), {})
+    for name in ("plant", "rigid_body", "affine_model", "faults", "actuators", "sensors",
+                 "sources", "observers", "controllers", "performance", "monitor", "diagnosis")
+})  # fmt: skip
 
 
 class _MovedModule(types.ModuleType):

@@ -12,15 +12,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import timebase_dt
-from .observers import (
+from .blocks.observers import (
     DEFAULT_PADE_ORDER,
     LearningObserverGains,
     learning_observer,
     observer_initial_state,
 )
-from .plant import PlantModel, attitude_plant
+from .blocks.plant import PlantModel, attitude_plant
+from .blocks.sources import DisturbanceSignal, disturbance_source
 from .signals import signal_names
-from .sources import DisturbanceSignal, disturbance_source
 
 __all__ = ["observer_bench", "observer_bench_initial_state"]
 

@@ -2,7 +2,7 @@
 
 A campaign disperses scalars; a fault library campaign needs "a loss on thrusters 1 and 3
 at severity s from time t₀".  :func:`fault_case` is the library's actuator fault
-(:mod:`ftcblocks.faults`, the same compiled equations) whose per-thruster schedule is made,
+(:mod:`ftcblocks.blocks.faults`, the same compiled equations) whose per-thruster schedule is made,
 at every step, from five numbers a campaign can grid or draw:
 
 - ``fault.case_kind``: 0 none, 1 loss, 2 bias, 3 stuck, 4 drift, 5 intermittent
@@ -11,7 +11,7 @@ at every step, from five numbers a campaign can grid or draw:
 - ``fault.case_severity``: loss and intermittent: the effectiveness λ after the fault;
   bias: the bias; drift: its rate [thrust units/s]; stuck: unused (the thrust freezes);
 - ``fault.case_onset`` [s]; for intermittent faults ``fault.case_window`` [s],
-  ``fault.case_duty`` and ``fault.case_seed`` (see :class:`~ftcblocks.faults.ActuatorFault`).
+  ``fault.case_duty`` and ``fault.case_seed`` (see :class:`~ftcblocks.blocks.faults.ActuatorFault`).
 
 :func:`fdi_study_loop` is the loop such campaigns run: the paper's loop with the diagnosis
 (passive, or reconfiguring), this fault block and seeded rate-gyro noise on χ₂.
@@ -24,10 +24,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import timebase_dt
-from .diagnosis import DiagnosisSettings
-from .faults import _fault_outputs, fault_update
+from .blocks.diagnosis import DiagnosisSettings
+from .blocks.faults import _fault_outputs, fault_update
+from .blocks.plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
 from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
-from .plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
 from .signals import signal_names
 
 __all__ = ["FAULT_KINDS", "fault_case", "case_schedule", "thruster_set", "fdi_study_loop"]
@@ -202,7 +202,7 @@ def fault_case(
     Returns
     -------
     KernelBlock
-        The signals of :func:`~ftcblocks.faults.actuator_fault` (inputs ``u``, ``d``;
+        The signals of :func:`~ftcblocks.blocks.faults.actuator_fault` (inputs ``u``, ``d``;
         outputs ``ua``, ``d_l``), with its 2m lock-in-place states.
     """
     if kind not in FAULT_KINDS:
@@ -264,9 +264,9 @@ def fdi_study_loop(
     diagnosis : DiagnosisSettings, optional
         Tuning of the diagnosis.
     """
+    from .blocks.sensors import sensor_noise
     from .paper import paper_loop
     from .scenarios import get_scenario
-    from .sensors import sensor_noise
 
     sc = get_scenario(scenario)
     loop = paper_loop(

@@ -28,8 +28,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .blocks.performance import PerformanceFunction
 from .kernels import ParamLayout, kernel_of, kernel_system
-from .performance import PerformanceFunction
 from .scenarios import Scenario
 from .wiring import Wiring, resolve_wiring
 

@@ -23,7 +23,7 @@ than one output step is not seen (the error is continuous, so that needs rates o
 than π per step).
 
 Controllability (:func:`controllability`): with Λ_eff(t) the effectiveness the thrusters
-deliver (:func:`~ftcblocks.faults.delivered_effectiveness`: onset and build-up schedules,
+deliver (:func:`~ftcblocks.blocks.faults.delivered_effectiveness`: onset and build-up schedules,
 intermittent windows, outage λ = 0, stuck thrusters 0 from their onset), the thrust reaches
 the angular acceleration through J·Λ_eff(t).  Its smallest singular value over the horizon,
 
@@ -48,8 +48,8 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .blocks.faults import delivered_effectiveness
 from .errors import BoundViolationError, SimulationError
-from .faults import delivered_effectiveness
 
 __all__ = [
     "OUTCOMES",

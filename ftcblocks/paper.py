@@ -23,25 +23,25 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .actuators import actuator_lag, transport_delay
-from .affine_model import MODELS
-from .controllers import (
+from .blocks.actuators import actuator_lag, transport_delay
+from .blocks.affine_model import MODELS
+from .blocks.controllers import (
     SATURATION_MODES,
     ControllerGains,
     backstepping_controller,
     ppb_controller,
 )
-from .diagnosis import DiagnosisSettings, fault_diagnosis, reconfiguring_allocator
-from .faults import actuator_fault
+from .blocks.diagnosis import DiagnosisSettings, fault_diagnosis, reconfiguring_allocator
+from .blocks.faults import actuator_fault
+from .blocks.monitor import tracking_monitor
+from .blocks.observers import DEFAULT_PADE_ORDER, learning_observer, observer_initial_state
+from .blocks.plant import attitude_plant
+from .blocks.rigid_body import RigidBodyModel, rigid_body_plant
+from .blocks.sensors import sensor_noise
+from .blocks.sources import disturbance_source, reference_source
 from .kernels import kernel_of
 from .loop import Insertion, Loop, closed_loop
-from .monitor import tracking_monitor
-from .observers import DEFAULT_PADE_ORDER, learning_observer, observer_initial_state
-from .plant import attitude_plant
-from .rigid_body import RigidBodyModel, rigid_body_plant
 from .scenarios import Scenario, get_scenario
-from .sensors import sensor_noise
-from .sources import disturbance_source, reference_source
 from .validation import TIMEBASES
 
 __all__ = [
@@ -101,12 +101,12 @@ def _variant(value, valid: tuple, role: str):
 def scenario_insertions(sc: Scenario, *, timebase: str, h: float | None) -> list[Insertion]:
     """The blocks a scenario's actuator and sensor fields put into the loop.
 
-    - ``actuator_lag`` τ > 0: :func:`~ftcblocks.actuators.actuator_lag` on ``u`` for the
+    - ``actuator_lag`` τ > 0: :func:`~ftcblocks.blocks.actuators.actuator_lag` on ``u`` for the
       fault block only (role ``lag``: the thrusters follow the command with a first-order
       lag; the observer keeps the commanded thrust, which it knows);
-    - ``measurement_delay`` > 0: :func:`~ftcblocks.actuators.transport_delay` on ``chi1``
+    - ``measurement_delay`` > 0: :func:`~ftcblocks.blocks.actuators.transport_delay` on ``chi1``
       and ``chi2`` for the controller and observer (roles ``delay_chi1``, ``delay_chi2``);
-    - ``angle_noise`` / ``rate_noise`` > 0: :func:`~ftcblocks.sensors.sensor_noise` on the
+    - ``angle_noise`` / ``rate_noise`` > 0: :func:`~ftcblocks.blocks.sensors.sensor_noise` on the
       (delayed) attitude and rates they read (roles ``noise_chi1``, ``noise_chi2``; seeds
       ``noise_seed`` and ``noise_seed + 1``; sampled timebase only).
 
@@ -186,21 +186,21 @@ def paper_loop(
         :func:`~ftcblocks.scenarios.scenario_variants`, or a Scenario.
     plant : {'paper', 'rigid-body'} or block, optional
         The truth plant: the paper's model f (``'paper'``) or the exact rigid body
-        (:func:`~ftcblocks.rigid_body.rigid_body_plant`, the scenario's
+        (:func:`~ftcblocks.blocks.rigid_body.rigid_body_plant`, the scenario's
         :attr:`~ftcblocks.scenarios.Scenario.truth_inertia`, ω₀ and J).  Default: the
         scenario's ``truth``.
     model : {'paper', 'rigid-body'}
         The nominal model the observer and the controller assume (:data:`MODELS`): the
         paper's f with J u_a as the Euler-angle acceleration (default, the paper's scheme),
         or the exact rigid body in control-affine form χ̈₁ = F + G (J u_a + d)
-        (:mod:`ftcblocks.affine_model`; keys ``model.inertia``, ``model.omega0``,
+        (:mod:`ftcblocks.blocks.affine_model`; keys ``model.inertia``, ``model.omega0``,
         ``model.J``, falling back to the truth plant's ``plant.*``).  Either model runs on
         either truth plant.
     saturation : {'none', 'auxiliary'}
         The paper's law, or the saturation-aware law (auxiliary compensator of Chen, Ge &
         Ren 2011, observer fed with sat(u)) at the per-thruster limit ``fault.thrust_limit``.
     fault : block, optional
-        Fault block (default: the scenario's :func:`~ftcblocks.faults.actuator_fault`).
+        Fault block (default: the scenario's :func:`~ftcblocks.blocks.faults.actuator_fault`).
     observer : {'ilo', 'tlo'} or block
         Improved or traditional learning observer.
     controller : {'ppb', 'backstepping'} or block
@@ -225,10 +225,10 @@ def paper_loop(
         Blocks inserted on named signals (see :meth:`Loop.insert`), after the scenario's own
         (:func:`scenario_insertions`: thruster lag, measurement delay, sensor noise).
     fdi : bool, optional
-        Add the fault diagnosis (:func:`~ftcblocks.diagnosis.fault_diagnosis`, role
+        Add the fault diagnosis (:func:`~ftcblocks.blocks.diagnosis.fault_diagnosis`, role
         ``'diagnosis'``) reading d̂ and u; sampled timebase only.
     reconfigure : bool, optional
-        Add the allocator (:func:`~ftcblocks.diagnosis.reconfiguring_allocator`, role
+        Add the allocator (:func:`~ftcblocks.blocks.diagnosis.reconfiguring_allocator`, role
         ``'allocator'``): on the diagnosis's alarm the fault (the thrusters) reads its
         reallocated ``u_alloc``; the observer keeps the controller's ``u`` (it then
         estimates only what the reallocation leaves uncompensated).  Needs ``fdi=True``.
@@ -366,7 +366,7 @@ def loop_initial_state(loop: Loop, chi1_0: ArrayLike, chi2_0: ArrayLike) -> np.n
     (recorded in ``loop.info.conditions``): every block follows its own rule (the library's
     observers declare χ̂₂(0) = χ₂(0) in their kernels), else starts at zero; only a block
     without a kernel under the role ``'observer'`` (a user's Python block) is started as a
-    learning observer is (:func:`~ftcblocks.observers.observer_initial_state`).
+    learning observer is (:func:`~ftcblocks.blocks.observers.observer_initial_state`).
 
     Parameters
     ----------

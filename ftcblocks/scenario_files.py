@@ -37,7 +37,7 @@ rejected by name, with the keys that are allowed there.  Example (all keys optio
 
     [disturbance]                   # kind = "paper" | "zero" | "constant" | "harmonic"
     kind = "harmonic"               # offset + cos·cos(ωt + phase) + sin·sin(ωt + phase)
-    offset = [0.0, 0.0, 1.0]        # harmonic: the fields of ftcblocks.sources.Harmonic,
+    offset = [0.0, 0.0, 1.0]        # harmonic: the fields of ftcblocks.blocks.sources.Harmonic,
     sin = [1.5, 0.0, 0.0]           # each a scalar or 3 values (0 if left out)
     frequency = [1.0, 0.5, 0.0]
 
@@ -51,14 +51,14 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from .controllers import ControllerGains
-from .faults import ActuatorFault
-from .observers import LearningObserverGains
+from .blocks.controllers import ControllerGains
+from .blocks.faults import ActuatorFault
+from .blocks.observers import LearningObserverGains
+from .blocks.performance import PerformanceFunction
+from .blocks.plant import PlantModel
+from .blocks.sources import DisturbanceSignal, Harmonic, ReferenceSignal
 from .overrides import did_you_mean
-from .performance import PerformanceFunction
-from .plant import PlantModel
 from .scenarios import Scenario, get_scenario, scenario_variants
-from .sources import DisturbanceSignal, Harmonic, ReferenceSignal
 
 __all__ = ["load_scenario", "scenario_from_dict", "resolve_scenario", "TOP_LEVEL_KEYS"]
 

@@ -12,12 +12,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import as_positive_scalar, as_vector
-from .controllers import ControllerGains
-from .faults import ActuatorFault
-from .observers import LearningObserverGains
-from .performance import PerformanceFunction
-from .plant import LEO_OMEGA0, PlantModel
-from .sources import DisturbanceSignal, ReferenceSignal
+from .blocks.controllers import ControllerGains
+from .blocks.faults import ActuatorFault
+from .blocks.observers import LearningObserverGains
+from .blocks.performance import PerformanceFunction
+from .blocks.plant import LEO_OMEGA0, PlantModel
+from .blocks.sources import DisturbanceSignal, ReferenceSignal
 
 __all__ = [
     "Scenario",
@@ -127,7 +127,7 @@ class Scenario:
         if self.truth not in TRUTH_PLANTS:
             raise ValueError(f"truth must be one of {TRUTH_PLANTS}; got {self.truth!r}")
         if self.inertia is not None:
-            from .rigid_body import validate_inertia
+            from .blocks.rigid_body import validate_inertia
 
             object.__setattr__(self, "inertia", validate_inertia(self.inertia, name="inertia"))
         for key in ("actuator_lag", "measurement_delay"):

@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from ftcblocks.actuators import (
+from ftcblocks.blocks.actuators import (
     actuator_lag,
     delay_steps,
     rate_limiter,

@@ -1,12 +1,12 @@
-"""Tests of ftcblocks.affine_model: F and G against the truth plant's acceleration."""
+"""Tests of ftcblocks.blocks.affine_model: F and G against the truth plant's acceleration."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.affine_model import affine_model
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, attitude_f
-from ftcblocks.rigid_body import rigid_body_accel
+from ftcblocks.blocks.affine_model import affine_model
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, attitude_f
+from ftcblocks.blocks.rigid_body import rigid_body_accel
 
 # A tensor with products of inertia (principal moments satisfy the triangle inequality).
 FULL_INERTIA = np.array([[210.0, 12.0, -8.0], [12.0, 390.0, 15.0], [-8.0, 15.0, 195.0]])

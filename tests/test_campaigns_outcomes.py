@@ -13,6 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 from numpy.testing import assert_allclose
 
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX
 from ftcblocks.campaigns import (
     Campaign,
     Dispersions,
@@ -31,7 +32,6 @@ from ftcblocks.campaigns.figures import failure_map_figure
 from ftcblocks.campaigns.report import markdown_report, summarize, write_report
 from ftcblocks.campaigns.stats import failure_map, outcome_counts, wilson_interval
 from ftcblocks.outcomes import OUTCOMES
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX
 
 T_FINAL = 0.3
 

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from ftcblocks.blocks.plant import attitude_plant, thruster_pseudo_inverse
 from ftcblocks.engines import cache, compiled
 from ftcblocks.engines.api import simulate
 from ftcblocks.engines.cache import load_source, source_key
@@ -34,7 +35,6 @@ from ftcblocks.kernels import (
     kernel,
     kernel_system,
 )
-from ftcblocks.plant import attitude_plant, thruster_pseudo_inverse
 from ftcblocks.signals import signal_names
 
 H = 1e-3

@@ -1,15 +1,15 @@
-"""Tests of ftcblocks.controllers: the kernels against independent references, α̇₁ by
+"""Tests of ftcblocks.blocks.controllers: the kernels against independent references, α̇₁ by
 finite differences, the bound check, J⁺ per run, validation."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.controllers import ControllerGains, backstepping_controller, ppb_controller
+from ftcblocks.blocks.controllers import ControllerGains, backstepping_controller, ppb_controller
+from ftcblocks.blocks.performance import PerformanceFunction
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
+from ftcblocks.blocks.sources import ReferenceSignal
 from ftcblocks.errors import BoundViolationError
-from ftcblocks.performance import PerformanceFunction
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
-from ftcblocks.sources import ReferenceSignal
 
 REF = ReferenceSignal.paper()
 MODEL = PlantModel()
@@ -234,7 +234,7 @@ def test_exact_law_gives_the_designed_acceleration_on_the_truth_plant(builder, o
     """With d = d̂ the rigid body's χ̈₁ (truth kernel) under the exact-model thrust is the
     acceleration the paper's law designs, −ηz₁ + α̇₁ − Λ₂z₂ − νρ = J u_paper + f + d̂ (the
     paper's law cancels its own f), to rounding.  Full inertia tensor given as model.*."""
-    from ftcblocks.rigid_body import rigid_body_accel
+    from ftcblocks.blocks.rigid_body import rigid_body_accel
 
     params = {"model.inertia": FULL_INERTIA, "model.omega0": omega0}
     exact = builder(model="rigid-body")
@@ -283,7 +283,7 @@ def test_compensator_stays_at_zero_without_saturation_and_follows_the_excess():
 def test_compensator_rate_is_the_auxiliary_system():
     """Continuous block, ‖ξ‖ ≥ ξ₀: ξ̇ = −K_ξ ξ − (|z₂ᵀΔτ| + ½|Δτ|²) ξ/‖ξ‖² + Δτ, with the law's
     own z₂ = χ₂ − α₁ (no-PPB law: α₁ = −Λ₁e + ẏ_d) and Δτ = G J (sat(u) − u), G = E⁻¹."""
-    from ftcblocks.affine_model import affine_model
+    from ftcblocks.blocks.affine_model import affine_model
 
     block = backstepping_controller(model="rigid-body", saturation="auxiliary",
                                     timebase="continuous")  # fmt: skip

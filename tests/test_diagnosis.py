@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.diagnosis import (
+from ftcblocks.blocks.diagnosis import (
     DiagnosisSettings,
     allocate_thrust,
     calibrate_threshold,
@@ -19,8 +19,8 @@ from ftcblocks.diagnosis import (
     reconfiguring_allocator,
     siegmund_arl,
 )
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX
 from ftcblocks.kernels import kernel_of
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX
 
 J = np.asarray(DEFAULT_THRUSTER_MATRIX, float)
 JP = np.linalg.pinv(J)

@@ -44,8 +44,8 @@ def test_the_check_sees_a_missing_name():
 def test_undocumented_data_is_not_counted(tmp_path):
     # autodoc skips module data without a #: comment even when :members: lists it.
     page = tmp_path / "p.rst"
-    page.write_text(".. automodule:: ftcblocks.controllers\n   :members: ROBUST_TERMS\n")
-    assert "ftcblocks.controllers.ROBUST_TERMS" not in COVERAGE.documented_in_rst([page])
+    page.write_text(".. automodule:: ftcblocks.blocks.controllers\n   :members: ROBUST_TERMS\n")
+    assert "ftcblocks.blocks.controllers.ROBUST_TERMS" not in COVERAGE.documented_in_rst([page])
     page.write_text(".. automodule:: ftcblocks.paper\n   :members: PAPER_OUTPUTS\n")
     assert "ftcblocks.paper.PAPER_OUTPUTS" in COVERAGE.documented_in_rst([page])  # has #:
 
@@ -182,7 +182,7 @@ def _typeset_drift_error(blocks: dict[int, str]) -> float:
 
     import numpy as np
 
-    from ftcblocks.plant import attitude_f
+    from ftcblocks.blocks.plant import attitude_f
 
     exprs = []
     for i in (1, 2, 3):
@@ -226,7 +226,7 @@ def test_the_typeset_drift_check_sees_a_typo(axis, old, new):
 def test_the_typeset_thruster_matrix_is_the_default():
     import numpy as np
 
-    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX
+    from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX
 
     body = _math_block("thruster-matrix")
     matrix = re.search(r"\\begin\{bmatrix\}(.*?)\\end\{bmatrix\}", body, re.S).group(1)

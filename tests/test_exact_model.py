@@ -12,13 +12,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks import simulate, trajectory_frame
-from ftcblocks.affine_model import affine_model
+from ftcblocks.blocks.affine_model import affine_model
+from ftcblocks.blocks.faults import ActuatorFault
+from ftcblocks.blocks.rigid_body import rigid_body_accel
+from ftcblocks.blocks.sources import DisturbanceSignal, ReferenceSignal
 from ftcblocks.errors import BoundViolationError
-from ftcblocks.faults import ActuatorFault
 from ftcblocks.paper import paper_loop
-from ftcblocks.rigid_body import rigid_body_accel
 from ftcblocks.scenarios import get_scenario
-from ftcblocks.sources import DisturbanceSignal, ReferenceSignal
 
 SAMPLED_TOL = 1e-9
 

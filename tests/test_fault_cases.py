@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from ftcblocks.blocks.faults import ActuatorFault, actuator_fault
 from ftcblocks.campaigns.dispersions import Integers
 from ftcblocks.campaigns.fdi import fdi_run_metrics
 from ftcblocks.fault_cases import FAULT_KINDS, fault_case, thruster_set
-from ftcblocks.faults import ActuatorFault, actuator_fault
 from ftcblocks.kernels import kernel_of
 from ftcblocks.paper import paper_loop
 

@@ -1,12 +1,12 @@
-"""Tests of ftcblocks.faults: the lumped-disturbance identity, the schedules, the fault kinds."""
+"""Tests of ftcblocks.blocks.faults: the lumped-disturbance identity, schedules, fault kinds."""
 
 import control as ct
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.faults import ActuatorFault, actuator_fault, fault_fraction_value, window_draw
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f, attitude_plant
+from ftcblocks.blocks.faults import ActuatorFault, actuator_fault, fault_fraction_value, window_draw
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f, attitude_plant
 
 RNG = np.random.default_rng(1)
 

@@ -9,9 +9,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks import simulate
+from ftcblocks.blocks.rigid_body import validate_inertia
 from ftcblocks.cli import main
 from ftcblocks.paper import paper_loop
-from ftcblocks.rigid_body import validate_inertia
 from ftcblocks.scenario_files import scenario_from_dict
 from ftcblocks.scenarios import FLIGHT_INERTIA, flight_scenario, get_scenario, paper_scenario
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks import (
+from ftcblocks.blocks import (
     actuators,
     controllers,
     faults,
@@ -18,6 +18,8 @@ from ftcblocks import (
     sensors,
     sources,
 )
+from ftcblocks.blocks.plant import PlantModel, attitude_plant, plant_rates, rk4_step
+from ftcblocks.blocks.rigid_body import RigidBodyModel, rigid_body_plant
 from ftcblocks.kernels import (
     BUILD,
     OK,
@@ -28,8 +30,6 @@ from ftcblocks.kernels import (
     SignalState,
     kernel_system,
 )
-from ftcblocks.plant import PlantModel, attitude_plant, plant_rates, rk4_step
-from ftcblocks.rigid_body import RigidBodyModel, rigid_body_plant
 from ftcblocks.validation import EntryCheck, static_timebase
 
 
@@ -171,7 +171,7 @@ def test_one_check_for_the_dataclass_and_the_layout():
 
 
 def _static_kernel():
-    from ftcblocks.actuators import _saturation_output
+    from ftcblocks.blocks.actuators import _saturation_output
 
     layout = actuators.SATURATION_PARAMS.build("s", sizes={"n": 2})
     return Kernel("s", 0, 2, 2, layout, _saturation_output)

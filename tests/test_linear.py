@@ -8,6 +8,7 @@ import pytest
 from _margins_check import python_control_margins_agree
 from numpy.testing import assert_allclose
 
+from ftcblocks.blocks.plant import attitude_f, attitude_plant
 from ftcblocks.linear import (
     TrimError,
     classical_margins,
@@ -24,7 +25,6 @@ from ftcblocks.linear import (
 from ftcblocks.linear.openings import signal_value
 from ftcblocks.linear.trim import find_equilibrium
 from ftcblocks.paper import paper_loop
-from ftcblocks.plant import attitude_f, attitude_plant
 from ftcblocks.studies.paper_linear import steady_loop
 
 S = ct.tf("s")

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.actuators import transport_delay
+from ftcblocks.blocks.actuators import transport_delay
+from ftcblocks.blocks.observers import LearningObserverGains, learning_observer
+from ftcblocks.blocks.performance import PerformanceFunction
 from ftcblocks.engines.api import simulate, trajectory_frame
 from ftcblocks.errors import BoundViolationError
 from ftcblocks.loop import (
@@ -15,11 +17,9 @@ from ftcblocks.loop import (
     closed_loop,
     loop_roles,
 )
-from ftcblocks.observers import LearningObserverGains, learning_observer
 from ftcblocks.paper import PAPER_OUTPUTS as LOOP_OUTPUTS
 from ftcblocks.paper import PAPER_ROLES as ROLES
 from ftcblocks.paper import paper_loop
-from ftcblocks.performance import PerformanceFunction
 from ftcblocks.scenarios import paper_scenario
 
 
@@ -239,7 +239,7 @@ def test_paper_loop_takes_insertions_and_the_loop_copies():
 
 
 def _paper_blocks(plant_name="plant"):
-    from ftcblocks.plant import attitude_plant
+    from ftcblocks.blocks.plant import attitude_plant
 
     blocks = dict(paper_loop().info.given)
     blocks["plant"] = attitude_plant(name=plant_name)
@@ -303,7 +303,7 @@ def test_the_loop_wiring_is_the_one_python_control_resolves():
 
 
 def test_an_added_block_has_its_own_initial_state_and_logged_outputs():
-    from ftcblocks.actuators import actuator_lag
+    from ftcblocks.blocks.actuators import actuator_lag
 
     lag = actuator_lag(0.1, 3, signal="chi1", name="filt")
     loop = paper_loop().add("filt", lag, x0=[0.1, 0.2, 0.3])

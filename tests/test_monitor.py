@@ -1,20 +1,20 @@
-"""Tests of ftcblocks.monitor, and of the parameter namespace the blocks share in a loop."""
+"""Tests of ftcblocks.blocks.monitor, and of the parameter namespace the blocks share in a loop."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.controllers import ppb_controller
+from ftcblocks.blocks.controllers import ppb_controller
+from ftcblocks.blocks.faults import actuator_fault
+from ftcblocks.blocks.monitor import tracking_monitor
+from ftcblocks.blocks.observers import learning_observer
+from ftcblocks.blocks.performance import PerformanceFunction
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, attitude_plant
+from ftcblocks.blocks.sources import disturbance_source, reference_source
 from ftcblocks.engines.api import simulate, simulate_batch
 from ftcblocks.engines.compiled import simulate_compiled
-from ftcblocks.faults import actuator_fault
 from ftcblocks.loop import closed_loop
-from ftcblocks.monitor import tracking_monitor
-from ftcblocks.observers import learning_observer
 from ftcblocks.paper import loop_initial_state, paper_loop
-from ftcblocks.performance import PerformanceFunction
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, attitude_plant
-from ftcblocks.sources import disturbance_source, reference_source
 
 
 @pytest.mark.parametrize("t", [0.0, 1.3, 7.0])

@@ -1,7 +1,7 @@
 """Tests of ftcblocks.observer_analysis.transfer: DC gain, bias and frequency responses.
 
 Tolerances are stated at each assertion. Independent truths: hand-computed fractions,
-simulations (exact-delay simulator and the observer block of ftcblocks.observers).
+simulations (exact-delay simulator and the observer block of ftcblocks.blocks.observers).
 """
 
 from __future__ import annotations
@@ -65,10 +65,10 @@ def test_estimation_table_values_and_ordering():
 @pytest.mark.parametrize("timebase", ["sampled", "continuous"])
 @pytest.mark.parametrize("which", ["ILO", "TLO"])
 def test_dc_gain_against_observer_block(which, timebase):
-    obs_mod = pytest.importorskip("ftcblocks.observers")
+    obs_mod = pytest.importorskip("ftcblocks.blocks.observers")
     import control as ct
 
-    from ftcblocks.plant import PlantModel
+    from ftcblocks.blocks.plant import PlantModel
 
     gains = obs_mod.LearningObserverGains()
     if which == "TLO":
@@ -103,7 +103,7 @@ def test_bad_input_raises_value_error(call, match):
 
 
 def test_one_owner_of_the_gains_and_the_dc_gain():
-    from ftcblocks.observers import LearningObserverGains
+    from ftcblocks.blocks.observers import LearningObserverGains
     from ftcblocks.studies.paper_metrics import theory_bias
 
     for gains, table in (

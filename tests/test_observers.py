@@ -1,4 +1,4 @@
-"""Tests of ftcblocks.observers: steady bias, exact delays, Padé convergence, validation."""
+"""Tests of ftcblocks.blocks.observers: steady bias, exact delays, Padé convergence, validation."""
 
 import control as ct
 import numpy as np
@@ -6,9 +6,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks.benches import observer_bench, observer_bench_initial_state
+from ftcblocks.blocks.observers import LearningObserverGains, learning_observer, pade_realization
+from ftcblocks.blocks.sources import DisturbanceSignal
 from ftcblocks.engines.api import time_grid
-from ftcblocks.observers import LearningObserverGains, learning_observer, pade_realization
-from ftcblocks.sources import DisturbanceSignal
 
 
 def run_bench(gains, disturbance, *, timebase, h=1e-3, pade_order=5, t_final=3.0):
@@ -116,7 +116,7 @@ def test_unstable_learning_gain_rejected(l1):
 
 
 def test_one_builder_per_timebase():
-    from ftcblocks.observers import continuous_learning_observer, sampled_learning_observer
+    from ftcblocks.blocks.observers import continuous_learning_observer, sampled_learning_observer
 
     s, c = sampled_learning_observer(h=1e-3), continuous_learning_observer(pade_order=3)
     assert s.dt == 1e-3 and s.nstates == 3 + 6 * 20
@@ -128,7 +128,7 @@ def test_one_builder_per_timebase():
 
 def numpy_observer_rhs(x, u, gains, n, A, B, C, D):
     """The continuous observer of *The model* with Padé delays, in numpy (independent reference)."""
-    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
+    from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
 
     model = PlantModel()
     chi1, chi2, ucmd = u[:3], u[3:6], u[6:]
@@ -158,7 +158,7 @@ def test_continuous_kernel_against_numpy_reference(order):
 
 def test_sampled_update_against_numpy_reference():
     """One sampled update: forward Euler on χ̂₂, registers shifted by one, newest first."""
-    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
+    from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
 
     gains = LearningObserverGains.paper_ilo()
     block = learning_observer(gains, h=1e-3)
@@ -179,7 +179,7 @@ def test_sampled_update_against_numpy_reference():
 
 def test_nominal_model_keys():
     """The observer reads model.J, falling back to plant.J, falling back to its own plant."""
-    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX
+    from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX
 
     block = learning_observer()
     rng = np.random.default_rng(2)
@@ -197,7 +197,7 @@ def test_nominal_model_keys():
 
 
 def test_numpy_helpers_call_the_same_law():
-    from ftcblocks.observers import learning_law
+    from ftcblocks.blocks.observers import learning_law
 
     rng = np.random.default_rng(0)
     a, b, c = rng.normal(size=(3, 3, 5))
@@ -235,8 +235,8 @@ def test_affine_observer_with_the_papers_model_is_the_papers_bit_for_bit(timebas
 def test_rigid_body_observer_state_equation_and_learning_law():
     """Continuous, rigid-body model: χ̂̇₂ = F + G (J sat(u) + d̂) + Q χ̃₂ and
     d̂ = [l₁ C p_d + l₂ ε + l₃ (C p_x + D ε)]/(1 − l₁ D), ε = G⁻¹ χ̃₂ (numpy reference)."""
-    from ftcblocks.affine_model import affine_model
-    from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX as J
+    from ftcblocks.blocks.affine_model import affine_model
+    from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX as J
 
     gains = LearningObserverGains.paper_ilo()
     inertia = np.array([[210.0, 12.0, -8.0], [12.0, 390.0, 15.0], [-8.0, 15.0, 195.0]])
@@ -266,7 +266,7 @@ def test_rigid_body_observer_state_equation_and_learning_law():
 
 def test_sampled_rigid_body_observer_registers_hold_the_body_frame_error():
     """Sampled, rigid-body model: the newest χ̃₂-register entry is ε = G⁻¹ χ̃₂."""
-    from ftcblocks.affine_model import affine_model
+    from ftcblocks.blocks.affine_model import affine_model
 
     obs = learning_observer(model="rigid-body")
     rng = np.random.default_rng(9)

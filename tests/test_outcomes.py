@@ -9,8 +9,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from ftcblocks import simulate_batch
+from ftcblocks.blocks.faults import ActuatorFault, delivered_effectiveness
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_plant
 from ftcblocks.errors import BoundViolationError, SimulationDivergedError
-from ftcblocks.faults import ActuatorFault, delivered_effectiveness
 from ftcblocks.outcomes import (
     CONTROLLABILITY_RTOL,
     OUTCOMES,
@@ -21,7 +22,6 @@ from ftcblocks.outcomes import (
     sigma_min_over,
 )
 from ftcblocks.paper import paper_loop
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_plant
 
 N = 50
 T = np.linspace(0.0, 1.0, N)

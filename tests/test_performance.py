@@ -1,4 +1,4 @@
-"""Tests of ftcblocks.performance: the transformation and its derivatives."""
+"""Tests of ftcblocks.blocks.performance: the transformation and its derivatives."""
 
 import math
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from ftcblocks.performance import (
+from ftcblocks.blocks.performance import (
     PerformanceFunction,
     decay_factors,
     eta,

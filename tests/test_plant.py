@@ -1,12 +1,11 @@
-"""Tests of ftcblocks.plant against independent truths (the model page's values, scipy, algebra)."""
+"""Tests of ftcblocks.blocks.plant against independent truths (the model page, scipy, algebra)."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from ftcblocks.errors import SimulationDivergedError
-from ftcblocks.plant import (
+from ftcblocks.blocks.plant import (
     DEFAULT_THRUSTER_MATRIX,
     LEO_OMEGA0,
     PAPER_OMEGA0,
@@ -16,6 +15,7 @@ from ftcblocks.plant import (
     thruster_pseudo_inverse,
     validate_thruster_matrix,
 )
+from ftcblocks.errors import SimulationDivergedError
 
 X_REF = np.array([0.5, 0.15, 1.2, 0.5, 1.0, 0.7])
 

@@ -6,15 +6,15 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from ftcblocks.errors import SimulationDivergedError
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
-from ftcblocks.rigid_body import (
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_f
+from ftcblocks.blocks.rigid_body import (
     RigidBodyModel,
     body_rate,
     dcm_321,
     rigid_body_plant,
     validate_inertia,
 )
+from ftcblocks.errors import SimulationDivergedError
 
 # A tensor with products of inertia (positive definite, triangle inequalities hold).
 FULL_INERTIA = np.array([[210.0, 12.0, -8.0], [12.0, 390.0, 15.0], [-8.0, 15.0, 205.0]])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.sensors import counter_normal, measurement_delay, quantizer, sensor_noise
+from ftcblocks.blocks.sensors import counter_normal, measurement_delay, quantizer, sensor_noise
 
 H = 1e-3
 

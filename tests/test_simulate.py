@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from ftcblocks.blocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_plant
 from ftcblocks.engines.api import simulate, time_grid, trajectory_frame
 from ftcblocks.errors import SimulationDivergedError
 from ftcblocks.paper import paper_loop
-from ftcblocks.plant import DEFAULT_THRUSTER_MATRIX, PlantModel, attitude_plant
 
 
 def test_time_grid():

@@ -1,17 +1,17 @@
-"""Tests of ftcblocks.sources."""
+"""Tests of ftcblocks.blocks.sources."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from ftcblocks.kernels import kernel_of
-from ftcblocks.sources import (
+from ftcblocks.blocks.sources import (
     DisturbanceSignal,
     Harmonic,
     ReferenceSignal,
     disturbance_source,
     reference_source,
 )
+from ftcblocks.kernels import kernel_of
 
 
 @pytest.mark.parametrize("t", [0.0, 0.7, 3.1, 12.0])

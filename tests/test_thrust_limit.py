@@ -7,8 +7,8 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from ftcblocks import simulate, simulate_batch
+from ftcblocks.blocks.faults import ActuatorFault, actuator_fault
 from ftcblocks.engines.api import ENGINES
-from ftcblocks.faults import ActuatorFault, actuator_fault
 from ftcblocks.paper import paper_loop
 from ftcblocks.scenarios import paper_scenario
 

@@ -28,9 +28,9 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..diagnosis import garwood_upper
+from ..blocks.diagnosis import garwood_upper
+from ..blocks.faults import window_draw
 from ..fault_cases import FAULT_KINDS, case_schedule, thruster_set
-from ..faults import window_draw
 
 __all__ = ["FDI_SIGNALS", "FDI_COLUMNS", "fdi_signals", "fdi_run_metrics", "fdi_summary"]
 

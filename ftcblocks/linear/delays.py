@@ -6,8 +6,8 @@ Padé approximants.  Here the delay is kept exact in the frequency domain:
 1. :func:`open_delay_observer` is the learning observer with its two delay channels
    *opened*: the delayed signals w = [d̂(t−Tᵢ), χ̃₂(t−Tᵢ)] are inputs, the signals to be
    delayed z = [d̂(t), χ̃₂(t)] are outputs (built from
-   :func:`ftcblocks.observers.learning_law` and :func:`~ftcblocks.observers.observer_rate`,
-   so no equation is rewritten);
+   :func:`ftcblocks.blocks.observers.learning_law` and
+   :func:`~ftcblocks.blocks.observers.observer_rate`, so no equation is rewritten);
 2. the loop, opened at the analysis signal as well, is linearized into P with inputs
    (w, s_inj) and outputs (z, s);
 3. at each frequency the delay channels are closed, w = Δ(jω) z with
@@ -34,9 +34,9 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
+from ..blocks.observers import LearningObserverGains, learning_law, observer_rate
+from ..blocks.plant import model_params
 from ..loop import loop_roles
-from ..observers import LearningObserverGains, learning_law, observer_rate
-from ..plant import model_params
 from ..signals import signal_names
 from .openings import rebuild_open, signal_value
 from .trim import OperatingPoint, require_smooth
@@ -66,8 +66,8 @@ def open_delay_observer(
     params : dict
         The observer block's parameters, e.g. ``learning_observer(...).params`` (merged with
         the loop's, for the plant's ``plant.*`` keys): the keys of
-        :meth:`~ftcblocks.observers.LearningObserverGains.params` and of the nominal model
-        (:func:`~ftcblocks.plant.model_params`: ``model.*``, falling back to ``plant.*``).
+        :meth:`~ftcblocks.blocks.observers.LearningObserverGains.params` and of the nominal model
+        (:func:`~ftcblocks.blocks.plant.model_params`: ``model.*``, falling back to ``plant.*``).
     m : int, optional
         Number of thrusters.
     name : str, optional

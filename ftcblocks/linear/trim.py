@@ -22,7 +22,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..plant import thruster_pseudo_inverse
+from ..blocks.plant import thruster_pseudo_inverse
 from ..signals import signal_names
 
 __all__ = [
@@ -273,7 +273,7 @@ def trim_plant(
     Parameters
     ----------
     plant : NonlinearIOSystem
-        An :func:`~ftcblocks.plant.attitude_plant` (continuous).
+        An :func:`~ftcblocks.blocks.plant.attitude_plant` (continuous).
     attitude : array_like, shape (3,)
         χ₁ to hold [rad] (χ₂ = 0).
     disturbance : array_like, shape (3,), optional

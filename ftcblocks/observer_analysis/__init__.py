@@ -118,7 +118,7 @@ necessary conditions are :math:`l_2^2 < \lambda_{\min}(Q)`, :math:`l_1^2 < 1`,
 Layout
 ------
 One module per job: :mod:`~ftcblocks.observer_analysis.gains` (the paper's gains as dicts,
-from :class:`~ftcblocks.observers.LearningObserverGains`; ``delay`` is T below),
+from :class:`~ftcblocks.blocks.observers.LearningObserverGains`; ``delay`` is T below),
 :mod:`~ftcblocks.observer_analysis.spectrum` (characteristic function, roots, spectral
 abscissa), :mod:`~ftcblocks.observer_analysis.sampled` (sampled observer),
 :mod:`~ftcblocks.observer_analysis.transfer` (estimation transfers),

@@ -1,13 +1,13 @@
 """The paper's observer gains as dicts, and the argument check of a gain set.
 
-The gains are owned by :class:`ftcblocks.observers.LearningObserverGains`; the analysis
+The gains are owned by :class:`ftcblocks.blocks.observers.LearningObserverGains`; the analysis
 functions take them per axis as scalars ``(q, l1, l2, l3, delay)``.
 """
 
 from __future__ import annotations
 
 from .._validation import as_positive_scalar, as_real_scalar
-from ..observers import LearningObserverGains
+from ..blocks.observers import LearningObserverGains
 
 __all__ = ["PAPER_ILO", "PAPER_TLO", "GAIN_NAMES", "gain_dict"]
 
@@ -16,7 +16,7 @@ GAIN_NAMES = ("q", "l1", "l2", "l3", "delay")
 
 
 def gain_dict(gains: LearningObserverGains, axis: int = 0) -> dict[str, float]:
-    """One axis of a :class:`~ftcblocks.observers.LearningObserverGains` as ``{name: float}``.
+    """One axis of :class:`~ftcblocks.blocks.observers.LearningObserverGains` as ``{name: float}``.
 
     Parameters
     ----------

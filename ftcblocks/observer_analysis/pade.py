@@ -22,7 +22,7 @@ def pade_error_system(q: float, l1: float, l2: float, l3: float, T: float, n: in
 
     States: :math:`e = \tilde\chi_2`, the Padé states :math:`x_1` of
     :math:`\hat d(t - T)` and :math:`x_2` of :math:`e(t - T)`.  With the Padé realization
-    :math:`(A_p, B_p, C_p, D_p)` of :func:`ftcblocks.observers.pade_realization` (the
+    :math:`(A_p, B_p, C_p, D_p)` of :func:`ftcblocks.blocks.observers.pade_realization` (the
     balanced form of :func:`control.pade`), the learning law is solved for
     :math:`\hat d` in closed form (no algebraic loop):
     :math:`\hat d = (l_1 C_p x_1 + l_3 C_p x_2 + (l_2 + l_3 D_p)e)/(1 - l_1 D_p)`.
@@ -44,8 +44,8 @@ def pade_error_system(q: float, l1: float, l2: float, l3: float, T: float, n: in
     """
     import control as ct
 
-    # Imported here: ftcblocks.observers imports python-control, this package does so lazily.
-    from ..observers import pade_realization
+    # Imported here: ftcblocks.blocks.observers imports python-control, this package does so lazily.
+    from ..blocks.observers import pade_realization
 
     q, l1, l2, l3, T = check_gains(q, l1, l2, l3, T)
     n = as_integer(n, "n (Pade order)")

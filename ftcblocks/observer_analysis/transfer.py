@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from ..observers import learning_steady_gain
+from ..blocks.observers import learning_steady_gain
 from .gains import GAIN_NAMES, PAPER_ILO, PAPER_TLO, check_gains
 from .spectrum import characteristic_function
 

@@ -25,7 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..actuators import transport_delay
+from ..blocks.actuators import transport_delay
 from ..engines.api import simulate, trajectory_frame
 from ..linear.margins import delay_margins, frequency_grid, sampled_frequency_grid
 from ..linear.openings import loop_transfers, signal_value

@@ -16,13 +16,13 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
+from ..blocks.sources import DisturbanceSignal, ReferenceSignal
 from ..linear.delays import exact_delay_response
 from ..linear.margins import delay_margins, frequency_grid, margin_table, sampled_frequency_grid
 from ..linear.openings import loop_transfers
 from ..linear.trim import trim_loop
 from ..paper import paper_loop
 from ..scenarios import Scenario, get_scenario
-from ..sources import DisturbanceSignal, ReferenceSignal
 
 __all__ = ["steady_scenario", "steady_loop", "compare_delay_models", "paper_delay_margins"]
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..blocks.observers import learning_steady_gain
 from ..metrics import (
     DEFINITIONS,
     TRACKING_TOLERANCE,
@@ -21,7 +22,6 @@ from ..metrics import (
     rmse,
     signal_block,
 )
-from ..observers import learning_steady_gain
 
 __all__ = [
     "OBSERVER_TOLERANCES",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..observers import LearningObserverGains
+from ..blocks.observers import LearningObserverGains
 from .paper_metrics import (
     OBSERVER_TOLERANCES,
     observer_summary,

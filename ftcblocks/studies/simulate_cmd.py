@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..affine_model import MODELS
+from ..blocks.affine_model import MODELS
+from ..blocks.controllers import SATURATION_MODES
 from ..cli_options import positive_float
-from ..controllers import SATURATION_MODES
 from ..engines.api import DEPRECATED_ENGINES, ENGINES, simulate, trajectory_frame
 from ..errors import BoundViolationError
 from ..metrics import signal_block, tracking_metrics
@@ -205,7 +205,7 @@ def _outcome_entries(loop, frame, violation, params: dict, t_final: float) -> di
 
 
 def _fdi_metrics(frame) -> dict:
-    """The diagnosis at the end of the run (see ftcblocks.diagnosis)."""
+    """The diagnosis at the end of the run (see ftcblocks.blocks.diagnosis)."""
     on = frame.index[frame["alarm"] > 0.5]
     last = frame.iloc[-1]
 
@@ -264,7 +264,7 @@ def _main(args: argparse.Namespace) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``simulate`` on an argparse sub-parser collection."""
-    from ..controllers import ROBUST_TERMS
+    from ..blocks.controllers import ROBUST_TERMS
     from ..scenarios import scenario_variants
 
     p = subparsers.add_parser(

@@ -23,9 +23,9 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_vector, timebase_dt
-from .kernels import OK, Kernel, LayoutTemplate, Param, inline_kernel, kernel, kernel_system
-from .signals import signal_names
+from .._validation import as_vector, timebase_dt
+from ..kernels import OK, Kernel, LayoutTemplate, Param, inline_kernel, kernel, kernel_system
+from ..signals import signal_names
 
 __all__ = [
     "Harmonic",

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import control as ct
 
-from ._validation import timebase_dt
-from .kernels import OK, Kernel, ParamLayout, kernel, kernel_system
+from .._validation import timebase_dt
+from ..kernels import OK, Kernel, ParamLayout, kernel, kernel_system
+from ..signals import signal_names
 from .performance import (
     PERF_DELTA,
     PERF_LOWER,
@@ -24,7 +25,6 @@ from .performance import (
     performance_params,
     phi_terms_of,
 )
-from .signals import signal_names
 
 __all__ = ["tracking_monitor", "monitor_output"]
 

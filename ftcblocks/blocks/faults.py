@@ -49,10 +49,10 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_vector, timebase_dt
-from .kernels import OK, Kernel, LayoutTemplate, Param, inline_kernel, kernel, kernel_system
+from .._validation import as_vector, timebase_dt
+from ..kernels import OK, Kernel, LayoutTemplate, Param, inline_kernel, kernel, kernel_system
+from ..signals import signal_names
 from .plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
-from .signals import signal_names
 
 __all__ = [
     "ActuatorFault",

@@ -1,6 +1,6 @@
 """Backstepping fault-tolerant controllers (:doc:`/model`): with and without the prescribed bound.
 
-PPB law, with e₁ = y − y_d, β = e₁/φ, z₁ = γ = M⁻¹(β), η from :mod:`ftcblocks.performance`:
+PPB law, with e₁ = y − y_d, β = e₁/φ, z₁ = γ = M⁻¹(β), η from :mod:`ftcblocks.blocks.performance`:
 
     α₁ = −Λ₁ η⁻¹ z₁ + ẏ_d + φ⁻¹ φ̇ e₁,        z₂ = χ₂ − α₁,
     u  = J⁺ [ −η z₁ − f(χ) − d̂ + α̇₁ − Λ₂ z₂ − ν sgn(z₂) ],
@@ -25,7 +25,7 @@ J⁺ = Jᵀ(JJᵀ)⁻¹ is derived from the nominal J when the parameters are pa
 J gives each run its own J⁺.
 
 ``model='rigid-body'`` gives the same laws derived for the control-affine form
-χ̈₁ = F + G (J u_a + d) of :mod:`ftcblocks.affine_model`: u = J⁺ G⁻¹ [−η z₁ − F − G d̂ + α̇₁ −
+χ̈₁ = F + G (J u_a + d) of :mod:`ftcblocks.blocks.affine_model`: u = J⁺ G⁻¹ [−η z₁ − F − G d̂ + α̇₁ −
 Λ₂ z₂ − ν ρ(z₂)], d̂ the body-frame lumped disturbance; with F = f and G = I it is the paper's
 law bit for bit.  ``saturation='auxiliary'`` adds the auxiliary system of Chen, Ge & Ren
 (Automatica 47(3), 2011) driven by the saturation excess Δτ = G J (sat(u) − u) at the limit
@@ -47,16 +47,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_positive_scalar, as_vector, diagonal_gain, timebase_dt
-from .affine_model import (
-    AFFINE_SIZE,
-    MODELS,
-    affine_model_defaults,
-    affine_model_entries,
-    affine_terms,
-    model_j_offset,
-)
-from .kernels import (
+from .._validation import as_positive_scalar, as_vector, diagonal_gain, timebase_dt
+from ..kernels import (
     BOUND_LOST,
     BUILD,
     OK,
@@ -66,6 +58,15 @@ from .kernels import (
     inline_kernel,
     kernel,
     kernel_system,
+)
+from ..signals import signal_names
+from .affine_model import (
+    AFFINE_SIZE,
+    MODELS,
+    affine_model_defaults,
+    affine_model_entries,
+    affine_terms,
+    model_j_offset,
 )
 from .performance import (
     PerformanceFunction,
@@ -85,7 +86,6 @@ from .plant import (
     model_defaults,
 )
 from .rigid_body import RigidBodyModel
-from .signals import signal_names
 
 __all__ = [
     "ControllerGains",
@@ -345,7 +345,7 @@ def backstepping_output(t, x, u, p, y, info):
 
 # The control-affine law (exact-model and saturation-aware controllers).  Layout: the gains
 # (and the bound, PPB), then the auxiliary entries (compensator on/off, K_ξ (3), ξ₀, the
-# step h, m), the thrust limit (m), then the nominal model entry of ftcblocks.affine_model
+# step h, m), the thrust limit (m), then the nominal model entry of ftcblocks.blocks.affine_model
 # (with J and J⁺; its size depends on its kind, so it comes last).
 _AUX = (
     Param("compensate", (), constant=BUILD),
@@ -688,7 +688,7 @@ def ppb_controller(
     model : {'paper', 'rigid-body'}
         Nominal model of the law: the paper's f with J u_a as the Euler-angle acceleration
         (the paper's law), or the exact rigid body in control-affine form χ̈₁ = F + G (J u_a
-        + d) (:mod:`ftcblocks.affine_model`): u = J⁺ G⁻¹ [−η z₁ − F − G d̂ + α̇₁ − Λ₂ z₂ −
+        + d) (:mod:`ftcblocks.blocks.affine_model`): u = J⁺ G⁻¹ [−η z₁ − F − G d̂ + α̇₁ − Λ₂ z₂ −
         ν sgn z₂], d̂ the body-frame lumped disturbance.  Keys ``model.inertia`` (3 × 3),
         ``model.omega0``, ``model.J``, falling back to ``plant.*``.
     rigid_body : RigidBodyModel, optional

@@ -3,9 +3,9 @@
 The controller, the observers and the allocation of an *exact-model* loop read F and G from
 here, for either nominal model:
 
-- ``'paper'``: the paper's design model, F = f(χ) (:func:`~ftcblocks.plant.attitude_f_terms`)
+- ``'paper'``: the paper's design model, F = f(χ) (:func:`~ftcblocks.blocks.plant.attitude_f_terms`)
   and G = I;
-- ``'rigid-body'``: the exact rigid body of :mod:`ftcblocks.rigid_body` (full inertia tensor
+- ``'rigid-body'``: the exact rigid body of :mod:`ftcblocks.blocks.rigid_body` (full inertia tensor
   with products of inertia, 3-2-1 Euler angles relative to LVLH, gravity gradient, orbit
   rate).  With the body rate ω = E(χ₁) χ₂ + ω₀ c(χ₁) and Euler's equations
   I ω̇ = −ω × Iω + 3ω₀² n × In + I (J u_a + d) (J u_a is a body angular acceleration, the
@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .kernels import LayoutTemplate, Param, inline_kernel, kernel
+from ..kernels import LayoutTemplate, Param, inline_kernel, kernel
 from .plant import (
     MODEL_ENTRIES,
     MODEL_PSEUDO_INVERSE,
@@ -275,7 +275,7 @@ def affine_model_params(
     """The model entry of an exact-model block's parameter layout.
 
     A constant kind code, then the kind's parameters (``'paper'``: ``model.k``,
-    ``model.omega0``, ``model.sigma`` as :func:`~ftcblocks.plant.model_params`;
+    ``model.omega0``, ``model.sigma`` as :func:`~ftcblocks.blocks.plant.model_params`;
     ``'rigid-body'``: ``model.inertia`` (3 × 3), its inverse (derived), ``model.omega0``),
     then ``model.J`` and (if ``pseudo_inverse``) J⁺ derived from it.  Every key falls back
     to the truth plant's ``plant.*`` and, failing that, to the values given here.

@@ -18,10 +18,10 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..kernels import BUILD, OK, Kernel, LayoutTemplate, Param, kernel, kernel_system
+from ..signals import signal_names
+from ..validation import EntryCheck, as_integer, as_vector, timebase_dt
 from .actuators import transport_delay
-from .kernels import BUILD, OK, Kernel, LayoutTemplate, Param, kernel, kernel_system
-from .signals import signal_names
-from .validation import EntryCheck, as_integer, as_vector, timebase_dt
 
 __all__ = [
     "counter_uniform",
@@ -245,7 +245,7 @@ def measurement_delay(
     output: str | None = None,
     name: str = "measurement_delay",
 ) -> ct.NonlinearIOSystem:
-    """A delay on a measurement: :func:`~ftcblocks.actuators.transport_delay` on a sensor.
+    """A delay on a measurement: :func:`~ftcblocks.blocks.actuators.transport_delay` on a sensor.
 
     Parameters
     ----------

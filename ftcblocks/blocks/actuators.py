@@ -24,10 +24,9 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .kernels import BUILD, OK, Kernel, LayoutTemplate, Param, kernel, kernel_system
-from .observers import pade_realization
-from .signals import signal_names
-from .validation import (
+from ..kernels import BUILD, OK, Kernel, LayoutTemplate, Param, kernel, kernel_system
+from ..signals import signal_names
+from ..validation import (
     EntryCheck,
     as_integer,
     as_vector,
@@ -35,6 +34,7 @@ from .validation import (
     step_count,
     timebase_dt,
 )
+from .observers import pade_realization
 
 __all__ = [
     "actuator_lag",

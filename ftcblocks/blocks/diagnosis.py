@@ -49,12 +49,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats as sps
 
-from ._validation import as_positive_scalar, step_count
+from .._validation import as_positive_scalar, step_count
+from ..kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
+from ..signals import signal_names
 from .actuators import static_timebase
-from .kernels import OK, Kernel, Param, ParamLayout, inline_kernel, kernel, kernel_system
 from .observers import LearningObserverGains, learning_law_value
 from .plant import DEFAULT_THRUSTER_MATRIX, validate_thruster_matrix
-from .signals import signal_names
 
 __all__ = [
     "DiagnosisSettings",

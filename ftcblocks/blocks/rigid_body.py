@@ -2,7 +2,7 @@
 
 The paper's f (:doc:`/model`) is an approximate design model.  This block integrates the exact
 physics with the same signals (inputs ``ua``, ``d``; outputs ``chi1``, ``chi2``; the same
-state), so it swaps in for :func:`~ftcblocks.plant.attitude_plant` while the observer and
+state), so it swaps in for :func:`~ftcblocks.blocks.plant.attitude_plant` while the observer and
 controller keep the paper's model: the mismatch becomes part of the lumped disturbance d_l.
 
 Frames and conventions (decided here, documented in ``docs/variants.rst``):
@@ -43,7 +43,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .kernels import (
+from ..kernels import (
     DIVERGED,
     OK,
     Kernel,
@@ -53,6 +53,7 @@ from .kernels import (
     kernel_system,
     rk4_update,
 )
+from ..signals import signal_names
 from .plant import (
     DEFAULT_THRUSTER_MATRIX,
     PAPER_OMEGA0,
@@ -65,7 +66,6 @@ from .plant import (
     integration_constants,
     plant_integration,
 )
-from .signals import signal_names
 
 __all__ = [
     "RigidBodyModel",
@@ -419,7 +419,7 @@ def rigid_body_plant(
     timebase : {'continuous', 'sampled'}
         ``'continuous'``: ẋ = (χ₂, χ̈₁).  ``'sampled'``: a discrete block of step ``h``
         integrating the continuous plant over each step with its inputs held (ZOH) by RK4
-        with ``substeps`` sub-steps (as :func:`~ftcblocks.plant.attitude_plant`).
+        with ``substeps`` sub-steps (as :func:`~ftcblocks.blocks.plant.attitude_plant`).
     h : float, optional
         Sample time [s], required for ``'sampled'``.
     substeps : int, optional

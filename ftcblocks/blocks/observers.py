@@ -19,7 +19,7 @@ Two timebases:
   an algebraic loop):  d̂ = [l₁ C p_d + l₂ χ̃₂ + l₃ (C p_x + D χ̃₂)] / (1 − l₁ D).
 
 ``model='rigid-body'`` gives both observers for the control-affine form χ̈₁ = F + G (J u_a + d)
-of :mod:`ftcblocks.affine_model`: χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ with the learning law on
+of :mod:`ftcblocks.blocks.affine_model`: χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ with the learning law on
 ε = G⁻¹ χ̃₂ (so d̂ estimates the body-frame d_l with the paper's steady gain); with F = f and
 G = I they are the paper's observers bit for bit.  ``saturated_input=True`` uses J sat(u) at
 the limit ``fault.thrust_limit``.
@@ -44,17 +44,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import matrix_balance
 
-from ._validation import as_positive_scalar, as_vector, step_count
-from .affine_model import (
-    AFFINE_SIZE,
-    MODELS,
-    affine_model_defaults,
-    affine_model_entries,
-    affine_terms,
-    model_j_offset,
-)
-from .controllers import THRUST_LIMIT_KEY, check_thrust_limit
-from .kernels import (
+from .._validation import as_positive_scalar, as_vector, step_count
+from ..kernels import (
     BUILD,
     OK,
     Kernel,
@@ -65,9 +56,18 @@ from .kernels import (
     kernel,
     kernel_system,
 )
+from ..signals import signal_names
+from .affine_model import (
+    AFFINE_SIZE,
+    MODELS,
+    affine_model_defaults,
+    affine_model_entries,
+    affine_terms,
+    model_j_offset,
+)
+from .controllers import THRUST_LIMIT_KEY, check_thrust_limit
 from .plant import MODEL_ENTRIES, PlantModel, attitude_f_terms, model_defaults
 from .rigid_body import RigidBodyModel
-from .signals import signal_names
 
 __all__ = [
     "LearningObserverGains",
@@ -302,7 +302,7 @@ def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):
     q : ndarray, shape (3,)
         Diagonal of Q.
     model_k, omega0, sigma : ndarray or float
-        Nominal model parameters of f (see :func:`~ftcblocks.plant.attitude_f`).
+        Nominal model parameters of f (see :func:`~ftcblocks.blocks.plant.attitude_f`).
     J : ndarray, shape (3, m)
         Nominal thruster matrix.
     """
@@ -704,7 +704,7 @@ def sampled_learning_observer(
         ``model.*`` nor ``plant.*`` given; the paper's if omitted).
     model : {'paper', 'rigid-body'}
         Nominal model: the paper's χ̂̇₂ = f + J u + Q χ̃₂ + d̂, or the control-affine form
-        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.affine_model`) with the learning law
+        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.blocks.affine_model`) with the learning law
         on ε = G⁻¹ χ̃₂, so that d̂ estimates the body-frame lumped disturbance
         d_l = J (u_a − u) + d.
     rigid_body : RigidBodyModel, optional
@@ -770,7 +770,7 @@ def continuous_learning_observer(
         ``model.*`` nor ``plant.*`` given; the paper's if omitted).
     model : {'paper', 'rigid-body'}
         Nominal model: the paper's χ̂̇₂ = f + J u + Q χ̃₂ + d̂, or the control-affine form
-        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.affine_model`) with the learning law
+        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.blocks.affine_model`) with the learning law
         on ε = G⁻¹ χ̃₂, so that d̂ estimates the body-frame lumped disturbance
         d_l = J (u_a − u) + d.
     rigid_body : RigidBodyModel, optional
@@ -840,7 +840,7 @@ def learning_observer(
         ``model.*`` nor ``plant.*`` given; the paper's if omitted).
     model : {'paper', 'rigid-body'}
         Nominal model: the paper's χ̂̇₂ = f + J u + Q χ̃₂ + d̂, or the control-affine form
-        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.affine_model`) with the learning law
+        χ̂̇₂ = F + G (J u + d̂) + Q χ̃₂ (:mod:`ftcblocks.blocks.affine_model`) with the learning law
         on ε = G⁻¹ χ̃₂, so that d̂ estimates the body-frame lumped disturbance
         d_l = J (u_a − u) + d.
     rigid_body : RigidBodyModel, optional

@@ -20,8 +20,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_integer, as_positive_scalar, as_vector
-from .kernels import (
+from .._validation import as_integer, as_positive_scalar, as_vector
+from ..kernels import (
     BUILD,
     DIVERGED,
     OK,
@@ -34,7 +34,7 @@ from .kernels import (
     kernel_system,
     rk4_update,
 )
-from .signals import signal_names
+from ..signals import signal_names
 
 __all__ = [
     "DEFAULT_THRUSTER_MATRIX",

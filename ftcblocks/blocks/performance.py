@@ -29,8 +29,8 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import as_vector
-from .kernels import LayoutTemplate, Param, inline_kernel
+from .._validation import as_vector
+from ..kernels import LayoutTemplate, Param, inline_kernel
 
 __all__ = [
     "PERFORMANCE_PREFIX",
