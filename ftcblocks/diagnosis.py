@@ -354,8 +354,8 @@ def _layout(m, n_delay, applied):
     P = th + npar
     ref = P + npar * npar
     win = ref + npar
-    nb = 2 * m
-    stepf = win + nb * nb + nb + 1
+    nw = 2 * m + 3
+    stepf = win + nw * nw + nw + 1
     step0 = stepf + 3 * stride
     sc = step0 + 3 * stride
     return nfilt, stride, th, npar, P, ref, win, stepf, step0, sc
@@ -368,8 +368,8 @@ _G, _ALARM, _TALARM, _DECIDED, _RES, _T0, _ISO = 0, 1, 2, 3, 4, 5, 6
 def _nstates(m: int, n_delay: int, applied: bool) -> int:
     nfilt = 3 * m * (2 if applied else 1)
     stride = 1 + 2 * n_delay
-    npar, nb = m + 6, 2 * m
-    return (1 + nfilt * stride + npar + npar * npar + npar + nb * nb + nb + 1 + 6 * stride
+    npar, nw = m + 6, 2 * m + 3
+    return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1 + 6 * stride
             + 6 + 2 * m)  # fmt: skip
 
 
@@ -409,19 +409,23 @@ def _solve_small(A, b, n):
 @inline_kernel
 def _hypothesis_rss(x, win, m, cols, nc, beta):
     """Residual sum of squares of the window's change fitted by the thrusters cols[:nc]
-    (each with its δλ and Δu); beta gets (δλ_j, Δu_j) pairs.  inf if not identifiable."""
-    nb = 2 * m
-    k = 2 * nc
+    (each with its δλ and Δu) and the nuisance ramps (the error of the pre-change slope, one
+    per axis, in every hypothesis); beta gets (δλ_j, Δu_j) pairs first.  inf if not
+    identifiable."""
+    nw = 2 * m + 3
+    k = 2 * nc + 3
     A = np.empty((k, k))
     rhs = np.empty(k)
     idx = np.empty(k, np.int64)
     for a in range(nc):
         idx[2 * a] = cols[a]
         idx[2 * a + 1] = m + cols[a]
+    for i in range(3):
+        idx[2 * nc + i] = 2 * m + i
     for a in range(k):
-        rhs[a] = x[win + nb * nb + idx[a]]
+        rhs[a] = x[win + nw * nw + idx[a]]
         for c in range(k):
-            A[a, c] = x[win + idx[a] * nb + idx[c]]
+            A[a, c] = x[win + idx[a] * nw + idx[c]]
     for a in range(k):
         beta[a] = rhs[a]
     if not _solve_small(A, beta, k):
@@ -429,14 +433,14 @@ def _hypothesis_rss(x, win, m, cols, nc, beta):
     fit = 0.0
     for a in range(k):
         fit += beta[a] * rhs[a]
-    return x[win + nb * nb + nb] - fit
+    return x[win + nw * nw + nw] - fit
 
 
 @inline_kernel
 def _isolate(x, m, win, ratio, iso, bias):
     """The single or double fault that best explains the window's change: 0/1 flags, Δû."""
     cols = np.empty(2, np.int64)
-    beta = np.empty(4)
+    beta = np.empty(7)
     best1, j1, b1 = np.inf, -1, 0.0
     for j in range(m):
         cols[0] = j
@@ -544,7 +548,13 @@ def diagnosis_update(t, x, u, p, xn, info):
             P[a, m + i] += h * P[a, m + 3 + i]
     q_off = p[_R] / p[_TAU] ** 2
     q_slo = q_off / p[_TAU] ** 2
+    # Once the isolated set is decided, the other thrusters are healthy by that decision:
+    # their θ_λ stays pinned at 0 (zero variance), so that the closed loop's correlation of
+    # u with d no longer moves their λ̂ and the isolated ones' λ̂ alone explain the change.
+    pinned = x[sc + _DECIDED] != 0.0
     for a in range(npar):
+        if a < m and pinned and x[sc + _ISO + a] == 0.0:
+            continue
         P[a, a] += h * (p[_Q_LAM] if a < m else (q_off if a < m + 3 else q_slo))
     for a in range(npar):
         if P[a, a] > cap[a]:
@@ -554,8 +564,10 @@ def diagnosis_update(t, x, u, p, xn, info):
                 P[b, a] *= f
     # Change window (since the CUSUM's last zero): the data minus the pre-change model's
     # prediction, against each thruster's δλ and bias regressors (the bias through the
-    # observer copy's step response, restarted at the window's start).
-    nb = 2 * m
+    # observer copy's step response, restarted at the window's start) and one ramp per
+    # axis: the pre-change slope is a noisy estimate, and its error, extrapolated over the
+    # window, would otherwise be explained by a second thruster.
+    nw = 2 * m + 3
     sfac = np.empty(3)
     for i in range(3):
         sfac[i] = _filter_step(x, xn, stepf + i * stride, ring, n_delay, i, p, 1.0, h, filt)
@@ -563,7 +575,7 @@ def diagnosis_update(t, x, u, p, xn, info):
     alarm = x[sc + _ALARM] != 0.0
     decided = x[sc + _DECIDED] != 0.0
     if not decided:
-        psi = np.empty((3, nb))
+        psi = np.zeros((3, nw))
         res = np.empty(3)
         for i in range(3):
             pred = phi[i, m + i] * (x[ref + m + i] + x[ref + m + 3 + i] * (t - x[sc + _T0]))
@@ -571,18 +583,19 @@ def diagnosis_update(t, x, u, p, xn, info):
                 pred += phi[i, j] * x[ref + j]
                 psi[i, j] = phi[i, j]
                 psi[i, m + j] = J[i, j] * sfac[i]
+            psi[i, 2 * m + i] = phi[i, m + i] * (t - x[sc + _T0])
             res[i] = yv[i] - pred
-        for a in range(nb):
+        for a in range(nw):
             acc = 0.0
             for i in range(3):
                 acc += psi[i, a] * res[i]
-            xn[win + nb * nb + a] += acc
-            for c in range(nb):
+            xn[win + nw * nw + a] += acc
+            for c in range(nw):
                 acc = 0.0
                 for i in range(3):
                     acc += psi[i, a] * psi[i, c]
-                xn[win + a * nb + c] += acc
-        xn[win + nb * nb + nb] += res[0] ** 2 + res[1] ** 2 + res[2] ** 2
+                xn[win + a * nw + c] += acc
+        xn[win + nw * nw + nw] += res[0] ** 2 + res[1] ** 2 + res[2] ** 2
     # Update.
     PhT = P @ phi.T
     S = phi @ PhT
@@ -634,6 +647,12 @@ def diagnosis_update(t, x, u, p, xn, info):
         for j in range(m):
             xn[sc + _ISO + j] = iso[j]
             xn[sc + _ISO + m + j] = bias[j]
+            if iso[j] == 0.0:
+                xn[th + j] = 0.0
+                for b in range(npar):
+                    xn[P0 + j * npar + b] = 0.0
+                    xn[P0 + b * npar + j] = 0.0
+                xn[P0 + j * npar + j] = -cap[j]
         xn[sc + _DECIDED] = 1.0
     return OK
 

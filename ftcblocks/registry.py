@@ -145,3 +145,8 @@ register_builder(
     "ftcblocks.paper:paper_loop",
     aliases=("ftcblocks.paper:paper_loop", "ftcblocks.loop:paper_loop"),
 )
+register_builder(
+    "fdi_study_loop",
+    "ftcblocks.fault_cases:fdi_study_loop",
+    aliases=("ftcblocks.fault_cases:fdi_study_loop",),
+)
