@@ -6,7 +6,9 @@ Target cell: a single-thruster loss of 30 % or more (every loss of fdi.toml: λ 
 after t = 2 s (every onset: [2, 12] s).  Prints, per variant: median detection delay,
 isolation rate, the fraction and median of abs(λ̂ − λ) five seconds after onset, the false
 alarms of the fault-free runs (with Garwood's one-sided 95 % bound per hour), and passive
-against active P(held) and median peak thrust per cell (fault kind × number of thrusters).
+against active P(held), median peak thrust (whole run and after the onset) and the fraction
+of runs whose post-onset peak the active loop lowers, per cell (fault kind × number of
+thrusters).
 """
 
 from __future__ import annotations
@@ -49,11 +51,9 @@ def main(argv=None) -> int:
         print("single-loss isolation (true mask, isolated mask -> runs):", conf.to_dict()
               if conf is not None else {})  # fmt: skip
     summ = fdi_summary(table)
-    if "paired" in summ:
-        print(
-            "\n| kind | thrusters | runs | P(held) passive | P(held) active | peak passive | "
-            "peak active |\n|---|---|---|---|---|---|---|"
-        )
+    if summ.get("paired"):
+        keys = list(summ["paired"][0])
+        print("\n| " + " | ".join(keys) + " |\n|" + "---|" * len(keys))
         for r in summ["paired"]:
             vals = list(r.values())
             print("| " + " | ".join(f"{v:.3g}" if isinstance(v, float) else str(v)

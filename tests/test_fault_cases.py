@@ -103,6 +103,8 @@ def _synthetic(alarm_at, iso, lam_hat, t_end=20.0):
         out[t >= alarm_at, 1:5] = iso
     out[:, 5:9] = lam_hat
     out[:, 9:] = 1.5
+    out[t >= 6.0, 10] = -2.5  # a peak after the onset (4 s)
+    out[t < 1.0, 11] = 3.0  # and a larger one before it
     return t, labels, out
 
 
@@ -120,12 +122,14 @@ def test_fdi_scoring_definitions():
     assert row["fdi_isolated"] == 4 and row["fdi_isolation_correct"] == 1
     assert row["fdi_lambda_err"] == pytest.approx(0.02)
     assert row["fdi_free_hours"] == pytest.approx(2.5 / 3600)
-    assert row["fdi_peak_thrust"] == 1.5
+    assert row["fdi_peak_thrust"] == 3.0
+    assert row["fdi_peak_thrust_post"] == 2.5
     # An alarm before the onset is a false alarm; a fault-free run without one is clean.
     row = fdi_run_metrics(*_synthetic(3.0, [1, 0, 0, 0], 1.0), _case(1, 4), arm_time=1.5)
     assert row["fdi_false_alarm"] == 1 and row["fdi_missed"] == 1
     row = fdi_run_metrics(*_synthetic(None, 0, 1.0), _case(0, 1), arm_time=1.5)
     assert row["fdi_false_alarm"] == 0 and np.isnan(row["fdi_onset"])
+    assert np.isnan(row["fdi_peak_thrust_post"])
     assert row["fdi_free_hours"] == pytest.approx(18.5 / 3600)
 
 

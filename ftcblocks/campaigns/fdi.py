@@ -18,7 +18,9 @@ A run is scored when its loop has the diagnosis (outputs ``alarm``, ``isolated``
 - ``fdi_free_hours``: fault-free armed flight time of the run [h]: from the detector's arming
   to the onset (or the run's end);
 - ``fdi_peak_thrust``: max abs of the thrust sent to the thrusters (``u_alloc`` when the loop
-  reconfigures, else ``u``).
+  reconfigures, else ``u``);
+- ``fdi_peak_thrust_post``: the same from the onset on (NaN for a fault-free run): the thrust
+  the fault costs, where passive and reconfigured loops differ (both fly the same before).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ FDI_SIGNALS = ("alarm", "isolated", "lambda_hat", "bias_hat", "u_alloc")
 FDI_COLUMNS = (
     "fdi_kind", "fdi_set", "fdi_onset", "fdi_detected_at", "fdi_delay", "fdi_false_alarm",
     "fdi_missed", "fdi_isolated", "fdi_isolation_correct", "fdi_lambda_err",
-    "fdi_free_hours", "fdi_peak_thrust",
+    "fdi_free_hours", "fdi_peak_thrust", "fdi_peak_thrust_post",
 )  # fmt: skip
 
 _LAMBDA_AFTER = 5.0
@@ -138,6 +140,8 @@ def fdi_run_metrics(time, labels, outputs, params: dict, *, arm_time: float) -> 
     if u.shape[1] == 0:
         u = _block(labels, out, "u")
     row["fdi_peak_thrust"] = float(np.max(np.abs(u))) if u.size else np.nan
+    post = u[t >= onset] if math.isfinite(onset) else u[:0]
+    row["fdi_peak_thrust_post"] = float(np.max(np.abs(post))) if post.size else np.nan
     return row
 
 
@@ -157,6 +161,13 @@ def _quant(values, q=(0.05, 0.5, 0.95)) -> dict:
     }
 
 
+def _lower_fraction(x, y):
+    """Fraction of the paired runs (both finite) where x < y; None without any."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    return float(np.mean(x[ok] < y[ok])) if ok.any() else None
+
+
 def fdi_summary(table: pd.DataFrame, *, confidence: float = 0.95) -> dict:
     """The campaign's FDI tables, JSON-ready.
 
@@ -164,7 +175,9 @@ def fdi_summary(table: pd.DataFrame, *, confidence: float = 0.95) -> dict:
     delay quantiles, isolation rate, λ̂-error quantiles, P(held) and peak-thrust quantiles;
     per variant: false alarms per hour of fault-free flight with Garwood's one-sided upper
     bound, and the isolation confusion matrix (true set × isolated set, single and double
-    faults).  ``paired``: passive against active on the same runs, per cell.
+    faults).  ``paired``: passive against active on the same runs, per cell (P(held), the
+    median peak thrust over the run and after the onset, and the fraction of the runs whose
+    post-onset peak is lower in the second variant).
 
     Parameters
     ----------
@@ -174,6 +187,9 @@ def fdi_summary(table: pd.DataFrame, *, confidence: float = 0.95) -> dict:
         One-sided level of the false-alarm bound.
     """
     sim = table[table["status"] != "error"].copy()
+    for col in FDI_COLUMNS:  # a folder written before a column existed still summarises
+        if col not in sim:
+            sim[col] = np.nan
     sim["n_faulty"] = [len(thruster_set(s)) if np.isfinite(s) else 0 for s in sim["fdi_set"]]
     sim["kind"] = [FAULT_KINDS[int(k)] if np.isfinite(k) else "?" for k in sim["fdi_kind"]]
     out: dict = {"variants": {}, "definitions": __doc__}
@@ -198,6 +214,7 @@ def fdi_summary(table: pd.DataFrame, *, confidence: float = 0.95) -> dict:
                     "lambda_err": _quant(faulty["fdi_lambda_err"]),
                     "p_held": float(cell["bound_held"].mean()),
                     "peak_thrust": _quant(cell["fdi_peak_thrust"]),
+                    "peak_thrust_post": _quant(cell["fdi_peak_thrust_post"]),
                 }
             )
         faulty = sub[sub["fdi_onset"].notna() & (sub["n_faulty"] <= 2)]
@@ -232,6 +249,12 @@ def fdi_summary(table: pd.DataFrame, *, confidence: float = 0.95) -> dict:
                         a.loc[idx, "fdi_peak_thrust"].median()),
                     f"peak_thrust_median[{names[1]}]": float(
                         b.loc[idx, "fdi_peak_thrust"].median()),
+                    f"peak_thrust_post_median[{names[0]}]": float(
+                        a.loc[idx, "fdi_peak_thrust_post"].median()),
+                    f"peak_thrust_post_median[{names[1]}]": float(
+                        b.loc[idx, "fdi_peak_thrust_post"].median()),
+                    f"peak_thrust_post_lower[{names[1]}]": _lower_fraction(
+                        b.loc[idx, "fdi_peak_thrust_post"], a.loc[idx, "fdi_peak_thrust_post"]),
                 }
             )  # fmt: skip
         out["paired"] = paired
