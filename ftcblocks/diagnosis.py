@@ -433,7 +433,11 @@ def _hypothesis_rss(x, win, m, cols, nc, beta):
     fit = 0.0
     for a in range(k):
         fit += beta[a] * rhs[a]
-    return x[win + nw * nw + nw] - fit
+    # rr − fit cancels: below its rounding level (relative to rr) the fit is exact, and a
+    # double must not win on rounding noise.
+    rr = x[win + nw * nw + nw]
+    rss = rr - fit
+    return rss if rss > 1e-9 * rr else 0.0
 
 
 @inline_kernel

@@ -35,8 +35,10 @@ def _virtual(t):
                            np.sin(5 * t + 1) + 0.4 * np.cos(13 * t)])  # fmt: skip
 
 
-def _run_exact(lam, bias, *, onset=3.0, t_final=20.0, d=(0.3, -0.2, 0.1), mask=None):
-    """Feed the block the exact d_l = J(Λ−I)u + JΔu + d (noise-free, unfiltered)."""
+def _run_exact(lam, bias, *, onset=3.0, t_final=20.0, d=(0.3, -0.2, 0.1), mask=None,
+               d_rate=(0.0, 0.0, 0.0)):
+    """Feed the block the exact d_l = J(Λ−I)u + JΔu + d (noise-free, unfiltered); d grows at
+    ``d_rate`` from the onset on."""
     blk = fault_diagnosis(DiagnosisSettings(filter=False, r=1e-6, arm_time=0.5, threshold=50.0))
     k = kernel_of(blk)
     p = k.layout.pack(blk.params)
@@ -50,6 +52,8 @@ def _run_exact(lam, bias, *, onset=3.0, t_final=20.0, d=(0.3, -0.2, 0.1), mask=N
             u = u * mask
         on = t >= onset
         dl = J @ (((lam - 1) * u + bias) if on else 0 * u) + d
+        # (from the last sample before the onset: the change window's first sample)
+        dl = dl + np.asarray(d_rate, float) * max(t - onset + H, 0.0)
         inp = np.concatenate([dl, u])
         k.update(t, x, inp, p, xn, info)
         x, xn = xn, x
@@ -79,6 +83,20 @@ def test_double_fault_isolated():
     out = _run_exact(lam, bias)
     assert_allclose(out["isolated"], [1, 0, 0, 1])
     assert_allclose(out["lam"], lam, atol=1e-9)
+
+
+def test_disturbance_ramp_at_onset_not_taken_for_a_second_thruster():
+    # The disturbance starts to grow (0.5 rad/s² per s, off every column of J) at the
+    # onset of a single loss: the pre-change model's slope is then wrong over the whole
+    # isolation window.  The window's nuisance ramps absorb it: thruster 2 alone is
+    # isolated, and once decided the healthy thrusters' λ̂ are pinned at 1 with zero spread.
+    lam = np.array([1.0, 0.5, 1.0, 1.0])
+    out = _run_exact(lam, np.zeros(4), t_final=6.0, d_rate=(0.5, 0.3, -0.4))
+    assert out["alarm"] == 1.0
+    assert_allclose(out["isolated"], [0, 1, 0, 0])
+    assert_allclose(out["lam"][[0, 2, 3]], 1.0, atol=1e-12)
+    assert_allclose(out["std"][[0, 2, 3]], 0.0, atol=1e-12)
+    assert_allclose(out["lam"][1], 0.5, atol=1e-3)
 
 
 def test_no_fault_no_alarm_and_lambda_exact():
