@@ -110,7 +110,12 @@ class DiagnosisSettings:
     arm_time : float
         The detector starts at this time [s] (the loop's start-up transient is left out).
     isolation_delay : float
-        Time after the alarm at which the isolated set is decided [s].
+        Time after the alarm at which the isolated set is decided [s].  The default, 0.4 s,
+        is the time the paper's learning observer's step response (d_l → d̂, the gains of
+        :class:`~ftcblocks.observers.LearningObserverGains`) takes to settle within 2 % of
+        its final value: a step of a fault has then passed through d̂, and a longer window
+        only adds the disturbance's variation, which the window's offset and ramp leave out
+        (its curvature error grows as the window's length squared).
     double_ratio : float
         A double fault is chosen over the best single one only if its residual sum of squares
         is below ``double_ratio`` times the single's (in [0, 1]).
@@ -136,7 +141,7 @@ class DiagnosisSettings:
         drift: float = 2.0,
         threshold: float = 15.8,
         arm_time: float = 1.5,
-        isolation_delay: float = 1.0,
+        isolation_delay: float = 0.4,
         double_ratio: float = 0.5,
         filter: bool = True,
     ):
