@@ -21,13 +21,16 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
   g_k = max(0, g_{k−1} + z_k − ν), alarm at g_k > H (latched).  H is set from a target
   false-alarm rate on fault-free runs (:func:`calibrate_threshold`);
 - **isolates** the thruster(s) by hypothesis tests over the 4 single and 6 double faults:
-  the parameter change Δθ since the CUSUM's change-point estimate (its last zero) is
-  fitted under each hypothesis S by (δλ_S, Δu_S) in the metric of the estimate's
-  window; the best double replaces the best single only if its residual sum of squares is
-  below ``double_ratio`` times the single's (the second thruster must explain at least half
-  of what the first leaves);
-- reports the **bias** Δû of the isolated thrusters as the offset's change since the
-  change point, resolved on their columns of J.
+  over the window from the CUSUM's change-point estimate (its last zero) to
+  ``isolation_delay`` after the alarm, the data minus the pre-change model's prediction is
+  fitted under each hypothesis S by (δλ_S, Δu_S) and, in every hypothesis, one nuisance
+  ramp per axis (the error of the pre-change slope, extrapolated over the window); the
+  best double replaces the best single only if its residual sum of squares is below
+  ``double_ratio`` times the single's (the second thruster must explain at least half of
+  what the first leaves);
+- reports the **bias** Δû of the isolated thrusters from that fit;
+- once the set is decided, **pins** the other thrusters' θ_λ at 0 (healthy by that
+  decision; zero variance), so λ̂ of the isolated ones alone explain the change.
 
 Identifiability (see the docs page): a constant bias present from the start and a constant
 disturbance are the same signal (J has full row rank, so JΔu covers every d): a bias is
