@@ -22,9 +22,10 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
   false-alarm rate on fault-free runs (:func:`calibrate_threshold`);
 - **isolates** the thruster(s) by hypothesis tests over the 4 single and 6 double faults:
   over the window from the CUSUM's change-point estimate (its last zero) to
-  ``isolation_delay`` after the alarm, the data minus the pre-change model's prediction is
-  fitted under each hypothesis S by (δλ_S, Δu_S) and, in every hypothesis, one nuisance
-  ramp per axis (the error of the pre-change slope, extrapolated over the window); the
+  ``isolation_delay`` after the alarm, the data's change from its fitted value at the
+  window's start (the nominal model as baseline: healthy thrusters have λ = 1, whatever
+  the closed-loop bias of their θ̂_λ) is fitted under each hypothesis S by (δλ_S, Δu_S)
+  and, in every hypothesis, one nuisance ramp per axis (the disturbance's slope); the
   best double replaces the best single only if its residual sum of squares is below
   ``double_ratio`` times the single's (the second thruster must explain at least half of
   what the first leaves);
@@ -369,7 +370,8 @@ def _layout(m, n_delay, applied):
     return nfilt, stride, th, npar, P, ref, win, stepf, step0, sc
 
 
-# Scalar slots: g, alarm, t_alarm, decided, residual, window start; isolated (m), Δû (m).
+# Scalar slots: g, alarm, t_alarm, decided, residual, window start; isolated (m), Δû (m),
+# then the model's fitted value of y at the window's start (3).
 _G, _ALARM, _TALARM, _DECIDED, _RES, _T0, _ISO = 0, 1, 2, 3, 4, 5, 6
 
 
@@ -378,7 +380,7 @@ def _nstates(m: int, n_delay: int, applied: bool) -> int:
     stride = 1 + 2 * n_delay
     npar, nw = m + 6, 2 * m + 3
     return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1 + 6 * stride
-            + 6 + 2 * m)  # fmt: skip
+            + 6 + 2 * m + 3)  # fmt: skip
 
 
 @inline_kernel
@@ -574,11 +576,12 @@ def diagnosis_update(t, x, u, p, xn, info):
             for b in range(npar):
                 P[a, b] *= f
                 P[b, a] *= f
-    # Change window (since the CUSUM's last zero): the data minus the pre-change model's
-    # prediction, against each thruster's δλ and bias regressors (the bias through the
+    # Change window (since the CUSUM's last zero): the data minus its fitted value at the
+    # window's start, against each thruster's δλ and bias regressors (the bias through the
     # observer copy's step response, restarted at the window's start) and one ramp per
-    # axis: the pre-change slope is a noisy estimate, and its error, extrapolated over the
-    # window, would otherwise be explained by a second thruster.
+    # axis (the disturbance's slope).  The baseline is the nominal model, every λ = 1, not
+    # the estimate θ̂_λ: healthy thrusters are nominal, and θ̂_λ's closed-loop bias times
+    # u's variation over the window would otherwise be explained by a second thruster.
     nw = 2 * m + 3
     sfac = np.empty(3)
     for i in range(3):
@@ -590,9 +593,8 @@ def diagnosis_update(t, x, u, p, xn, info):
         psi = np.zeros((3, nw))
         res = np.empty(3)
         for i in range(3):
-            pred = phi[i, m + i] * (x[ref + m + i] + x[ref + m + 3 + i] * (t - x[sc + _T0]))
+            pred = x[sc + _ISO + 2 * m + i]
             for j in range(m):
-                pred += phi[i, j] * x[ref + j]
                 psi[i, j] = phi[i, j]
                 psi[i, m + j] = J[i, j] * sfac[i]
             psi[i, 2 * m + i] = phi[i, m + i] * (t - x[sc + _T0])
@@ -652,6 +654,11 @@ def diagnosis_update(t, x, u, p, xn, info):
         for a in range(win, step0):
             xn[a] = 0.0
         xn[sc + _T0] = t  # the window's start
+        for i in range(3):
+            fitted = phi[i, m + i] * theta[m + i]
+            for j in range(m):
+                fitted += phi[i, j] * theta[j]
+            xn[sc + _ISO + 2 * m + i] = fitted
     if alarm and not decided and t >= xn[sc + _TALARM] + p[_ISO_DELAY]:
         iso = np.empty(m)
         bias = np.empty(m)
