@@ -355,7 +355,8 @@ def _filter_value(x, base, ring, n_delay, i, p):
 @inline_kernel
 def _layout(m, n_delay, applied):
     """Offsets of the state: counter, regressor filters, θ, P − diag(caps), θ_ref, the
-    window's sums (A, b, rr), the step filters, then the scalars, isolated (m), Δû (m)."""
+    window's sums (A, b, rr), the window's step and thrust filters (restarted with it), the
+    step filters from t = 0, then the scalars, isolated (m), Δû (m), fitted y (3)."""
     nfilt = 3 * m * (2 if applied else 1)
     stride = 1 + 2 * n_delay
     th = 1 + nfilt * stride
@@ -365,7 +366,7 @@ def _layout(m, n_delay, applied):
     win = ref + npar
     nw = 2 * m + 3
     stepf = win + nw * nw + nw + 1
-    step0 = stepf + 3 * stride
+    step0 = stepf + (3 + 3 * m) * stride
     sc = step0 + 3 * stride
     return nfilt, stride, th, npar, P, ref, win, stepf, step0, sc
 
@@ -379,7 +380,8 @@ def _nstates(m: int, n_delay: int, applied: bool) -> int:
     nfilt = 3 * m * (2 if applied else 1)
     stride = 1 + 2 * n_delay
     npar, nw = m + 6, 2 * m + 3
-    return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1 + 6 * stride
+    return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1
+            + (6 + 3 * m) * stride
             + 6 + 2 * m + 3)  # fmt: skip
 
 
@@ -586,6 +588,16 @@ def diagnosis_update(t, x, u, p, xn, info):
     sfac = np.empty(3)
     for i in range(3):
         sfac[i] = _filter_step(x, xn, stepf + i * stride, ring, n_delay, i, p, 1.0, h, filt)
+    # The δλ regressors of the window: the observer copies restarted with it, fed the thrust
+    # from the window's start only (a loss from t₀ is δλ·G[u 1(t ≥ t₀)], not δλ·G[u]: the
+    # difference, G's memory of the thrust before t₀, would be fitted by the column of J
+    # nearest to −J_j).
+    ufac = np.empty((3, m))
+    for i in range(3):
+        for j in range(m):
+            ua = u[3 + m + j] if applied else u[3 + j]
+            ufac[i, j] = _filter_step(x, xn, stepf + (3 + i * m + j) * stride, ring, n_delay,
+                                      i, p, ua, h, filt)  # fmt: skip
     g = x[sc + _G]
     alarm = x[sc + _ALARM] != 0.0
     decided = x[sc + _DECIDED] != 0.0
@@ -595,7 +607,7 @@ def diagnosis_update(t, x, u, p, xn, info):
         for i in range(3):
             pred = x[sc + _ISO + 2 * m + i]
             for j in range(m):
-                psi[i, j] = phi[i, j]
+                psi[i, j] = J[i, j] * ufac[i, j]
                 psi[i, m + j] = J[i, j] * sfac[i]
             psi[i, 2 * m + i] = phi[i, m + i] * (t - x[sc + _T0])
             res[i] = yv[i] - pred
