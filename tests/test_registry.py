@@ -35,8 +35,16 @@ def test_paper_loop_is_registered_with_its_old_spellings():
 
 @pytest.mark.parametrize("name", ["ftcblocks.cli:main", "os:system", "paper_lop", "", None, 3])
 def test_anything_else_is_refused_with_the_registered_names(name):
-    with pytest.raises(ValueError, match=r"unknown loop builder .*registered builder: paper_loop"):
+    names = r"registered builder: fdi_study_loop, paper_loop \("
+    with pytest.raises(ValueError, match=r"unknown loop builder .*" + names):
         get_builder(name)
+
+
+def test_the_diagnosis_campaign_builder_is_registered():
+    # analysis/campaigns/fdi*.toml name it.
+    from ftcblocks.fault_cases import fdi_study_loop
+
+    assert get_builder("ftcblocks.fault_cases:fdi_study_loop") is fdi_study_loop
 
 
 def test_registering_is_one_line(clean_registry):
