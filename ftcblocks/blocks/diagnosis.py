@@ -21,13 +21,17 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
   g_k = max(0, g_{k−1} + z_k − ν), alarm at g_k > H (latched).  H is set from a target
   false-alarm rate on fault-free runs (:func:`calibrate_threshold`);
 - **isolates** the thruster(s) by hypothesis tests over the 4 single and 6 double faults:
-  the parameter change Δθ since the CUSUM's change-point estimate (its last zero) is
-  fitted under each hypothesis S by (δλ_S, Δu_S) in the metric of the estimate's
-  window; the best double replaces the best single only if its residual sum of squares is
-  below ``double_ratio`` times the single's (the second thruster must explain at least half
-  of what the first leaves);
-- reports the **bias** Δû of the isolated thrusters as the offset's change since the
-  change point, resolved on their columns of J.
+  over the window from the CUSUM's change-point estimate (its last zero) to
+  ``isolation_delay`` after the alarm, the data's change from its fitted value at the
+  window's start (the nominal model as baseline: healthy thrusters have λ = 1, whatever
+  the closed-loop bias of their θ̂_λ) is fitted under each hypothesis S by (δλ_S, Δu_S)
+  and, in every hypothesis, one nuisance ramp per axis (the disturbance's slope); the
+  best double replaces the best single only if its residual sum of squares is below
+  ``double_ratio`` times the single's (the second thruster must explain at least half of
+  what the first leaves);
+- reports the **bias** Δû of the isolated thrusters from that fit;
+- once the set is decided, **pins** the other thrusters' θ_λ at 0 (healthy by that
+  decision; zero variance), so λ̂ of the isolated ones alone explain the change.
 
 Identifiability (see the docs page): a constant bias present from the start and a constant
 disturbance are the same signal (J has full row rank, so JΔu covers every d): a bias is
@@ -110,7 +114,12 @@ class DiagnosisSettings:
     arm_time : float
         The detector starts at this time [s] (the loop's start-up transient is left out).
     isolation_delay : float
-        Time after the alarm at which the isolated set is decided [s].
+        Time after the alarm at which the isolated set is decided [s].  The default, 0.4 s,
+        is the time the paper's learning observer's step response (d_l → d̂, the gains of
+        :class:`~ftcblocks.blocks.observers.LearningObserverGains`) takes to settle within 2 % of
+        its final value: a step of a fault has then passed through d̂, and a longer window
+        only adds the disturbance's variation, which the window's offset and ramp leave out
+        (its curvature error grows as the window's length squared).
     double_ratio : float
         A double fault is chosen over the best single one only if its residual sum of squares
         is below ``double_ratio`` times the single's (in [0, 1]).
@@ -136,7 +145,7 @@ class DiagnosisSettings:
         drift: float = 2.0,
         threshold: float = 15.8,
         arm_time: float = 1.5,
-        isolation_delay: float = 1.0,
+        isolation_delay: float = 0.4,
         double_ratio: float = 0.5,
         filter: bool = True,
     ):
@@ -346,7 +355,8 @@ def _filter_value(x, base, ring, n_delay, i, p):
 @inline_kernel
 def _layout(m, n_delay, applied):
     """Offsets of the state: counter, regressor filters, θ, P − diag(caps), θ_ref, the
-    window's sums (A, b, rr), the step filters, then the scalars, isolated (m), Δû (m)."""
+    window's sums (A, b, rr), the window's step and thrust filters (restarted with it), the
+    step filters from t = 0, then the scalars, isolated (m), Δû (m), fitted y (3)."""
     nfilt = 3 * m * (2 if applied else 1)
     stride = 1 + 2 * n_delay
     th = 1 + nfilt * stride
@@ -354,23 +364,25 @@ def _layout(m, n_delay, applied):
     P = th + npar
     ref = P + npar * npar
     win = ref + npar
-    nb = 2 * m
-    stepf = win + nb * nb + nb + 1
-    step0 = stepf + 3 * stride
+    nw = 2 * m + 3
+    stepf = win + nw * nw + nw + 1
+    step0 = stepf + (3 + 3 * m) * stride
     sc = step0 + 3 * stride
     return nfilt, stride, th, npar, P, ref, win, stepf, step0, sc
 
 
-# Scalar slots: g, alarm, t_alarm, decided, residual, window start; isolated (m), Δû (m).
+# Scalar slots: g, alarm, t_alarm, decided, residual, window start; isolated (m), Δû (m),
+# then the model's fitted value of y at the window's start (3).
 _G, _ALARM, _TALARM, _DECIDED, _RES, _T0, _ISO = 0, 1, 2, 3, 4, 5, 6
 
 
 def _nstates(m: int, n_delay: int, applied: bool) -> int:
     nfilt = 3 * m * (2 if applied else 1)
     stride = 1 + 2 * n_delay
-    npar, nb = m + 6, 2 * m
-    return (1 + nfilt * stride + npar + npar * npar + npar + nb * nb + nb + 1 + 6 * stride
-            + 6 + 2 * m)  # fmt: skip
+    npar, nw = m + 6, 2 * m + 3
+    return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1
+            + (6 + 3 * m) * stride
+            + 6 + 2 * m + 3)  # fmt: skip
 
 
 @inline_kernel
@@ -409,19 +421,23 @@ def _solve_small(A, b, n):
 @inline_kernel
 def _hypothesis_rss(x, win, m, cols, nc, beta):
     """Residual sum of squares of the window's change fitted by the thrusters cols[:nc]
-    (each with its δλ and Δu); beta gets (δλ_j, Δu_j) pairs.  inf if not identifiable."""
-    nb = 2 * m
-    k = 2 * nc
+    (each with its δλ and Δu) and the nuisance ramps (the error of the pre-change slope, one
+    per axis, in every hypothesis); beta gets (δλ_j, Δu_j) pairs first.  inf if not
+    identifiable."""
+    nw = 2 * m + 3
+    k = 2 * nc + 3
     A = np.empty((k, k))
     rhs = np.empty(k)
     idx = np.empty(k, np.int64)
     for a in range(nc):
         idx[2 * a] = cols[a]
         idx[2 * a + 1] = m + cols[a]
+    for i in range(3):
+        idx[2 * nc + i] = 2 * m + i
     for a in range(k):
-        rhs[a] = x[win + nb * nb + idx[a]]
+        rhs[a] = x[win + nw * nw + idx[a]]
         for c in range(k):
-            A[a, c] = x[win + idx[a] * nb + idx[c]]
+            A[a, c] = x[win + idx[a] * nw + idx[c]]
     for a in range(k):
         beta[a] = rhs[a]
     if not _solve_small(A, beta, k):
@@ -429,14 +445,18 @@ def _hypothesis_rss(x, win, m, cols, nc, beta):
     fit = 0.0
     for a in range(k):
         fit += beta[a] * rhs[a]
-    return x[win + nb * nb + nb] - fit
+    # rr − fit cancels: below its rounding level (relative to rr) the fit is exact, and a
+    # double must not win on rounding noise.
+    rr = x[win + nw * nw + nw]
+    rss = rr - fit
+    return rss if rss > 1e-9 * rr else 0.0
 
 
 @inline_kernel
 def _isolate(x, m, win, ratio, iso, bias):
     """The single or double fault that best explains the window's change: 0/1 flags, Δû."""
     cols = np.empty(2, np.int64)
-    beta = np.empty(4)
+    beta = np.empty(7)
     best1, j1, b1 = np.inf, -1, 0.0
     for j in range(m):
         cols[0] = j
@@ -544,7 +564,13 @@ def diagnosis_update(t, x, u, p, xn, info):
             P[a, m + i] += h * P[a, m + 3 + i]
     q_off = p[_R] / p[_TAU] ** 2
     q_slo = q_off / p[_TAU] ** 2
+    # Once the isolated set is decided, the other thrusters are healthy by that decision:
+    # their θ_λ stays pinned at 0 (zero variance), so that the closed loop's correlation of
+    # u with d no longer moves their λ̂ and the isolated ones' λ̂ alone explain the change.
+    pinned = x[sc + _DECIDED] != 0.0
     for a in range(npar):
+        if a < m and pinned and x[sc + _ISO + a] == 0.0:
+            continue
         P[a, a] += h * (p[_Q_LAM] if a < m else (q_off if a < m + 3 else q_slo))
     for a in range(npar):
         if P[a, a] > cap[a]:
@@ -552,37 +578,50 @@ def diagnosis_update(t, x, u, p, xn, info):
             for b in range(npar):
                 P[a, b] *= f
                 P[b, a] *= f
-    # Change window (since the CUSUM's last zero): the data minus the pre-change model's
-    # prediction, against each thruster's δλ and bias regressors (the bias through the
-    # observer copy's step response, restarted at the window's start).
-    nb = 2 * m
+    # Change window (since the CUSUM's last zero): the data minus its fitted value at the
+    # window's start, against each thruster's δλ and bias regressors (the bias through the
+    # observer copy's step response, restarted at the window's start) and one ramp per
+    # axis (the disturbance's slope).  The baseline is the nominal model, every λ = 1, not
+    # the estimate θ̂_λ: healthy thrusters are nominal, and θ̂_λ's closed-loop bias times
+    # u's variation over the window would otherwise be explained by a second thruster.
+    nw = 2 * m + 3
     sfac = np.empty(3)
     for i in range(3):
         sfac[i] = _filter_step(x, xn, stepf + i * stride, ring, n_delay, i, p, 1.0, h, filt)
+    # The δλ regressors of the window: the observer copies restarted with it, fed the thrust
+    # from the window's start only (a loss from t₀ is δλ·G[u 1(t ≥ t₀)], not δλ·G[u]: the
+    # difference, G's memory of the thrust before t₀, would be fitted by the column of J
+    # nearest to −J_j).
+    ufac = np.empty((3, m))
+    for i in range(3):
+        for j in range(m):
+            ua = u[3 + m + j] if applied else u[3 + j]
+            ufac[i, j] = _filter_step(x, xn, stepf + (3 + i * m + j) * stride, ring, n_delay,
+                                      i, p, ua, h, filt)  # fmt: skip
     g = x[sc + _G]
     alarm = x[sc + _ALARM] != 0.0
     decided = x[sc + _DECIDED] != 0.0
     if not decided:
-        psi = np.empty((3, nb))
+        psi = np.zeros((3, nw))
         res = np.empty(3)
         for i in range(3):
-            pred = phi[i, m + i] * (x[ref + m + i] + x[ref + m + 3 + i] * (t - x[sc + _T0]))
+            pred = x[sc + _ISO + 2 * m + i]
             for j in range(m):
-                pred += phi[i, j] * x[ref + j]
-                psi[i, j] = phi[i, j]
+                psi[i, j] = J[i, j] * ufac[i, j]
                 psi[i, m + j] = J[i, j] * sfac[i]
+            psi[i, 2 * m + i] = phi[i, m + i] * (t - x[sc + _T0])
             res[i] = yv[i] - pred
-        for a in range(nb):
+        for a in range(nw):
             acc = 0.0
             for i in range(3):
                 acc += psi[i, a] * res[i]
-            xn[win + nb * nb + a] += acc
-            for c in range(nb):
+            xn[win + nw * nw + a] += acc
+            for c in range(nw):
                 acc = 0.0
                 for i in range(3):
                     acc += psi[i, a] * psi[i, c]
-                xn[win + a * nb + c] += acc
-        xn[win + nb * nb + nb] += res[0] ** 2 + res[1] ** 2 + res[2] ** 2
+                xn[win + a * nw + c] += acc
+        xn[win + nw * nw + nw] += res[0] ** 2 + res[1] ** 2 + res[2] ** 2
     # Update.
     PhT = P @ phi.T
     S = phi @ PhT
@@ -627,6 +666,11 @@ def diagnosis_update(t, x, u, p, xn, info):
         for a in range(win, step0):
             xn[a] = 0.0
         xn[sc + _T0] = t  # the window's start
+        for i in range(3):
+            fitted = phi[i, m + i] * theta[m + i]
+            for j in range(m):
+                fitted += phi[i, j] * theta[j]
+            xn[sc + _ISO + 2 * m + i] = fitted
     if alarm and not decided and t >= xn[sc + _TALARM] + p[_ISO_DELAY]:
         iso = np.empty(m)
         bias = np.empty(m)
@@ -634,6 +678,12 @@ def diagnosis_update(t, x, u, p, xn, info):
         for j in range(m):
             xn[sc + _ISO + j] = iso[j]
             xn[sc + _ISO + m + j] = bias[j]
+            if iso[j] == 0.0:
+                xn[th + j] = 0.0
+                for b in range(npar):
+                    xn[P0 + j * npar + b] = 0.0
+                    xn[P0 + b * npar + j] = 0.0
+                xn[P0 + j * npar + j] = -cap[j]
         xn[sc + _DECIDED] = 1.0
     return OK
 
