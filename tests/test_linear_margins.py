@@ -18,6 +18,7 @@ from ftcblocks.linear.margins import (
     loop_at_a_time,
     margin_table,
     multiloop_disk_margin,
+    sampled_frequency_grid,
     sensitivity_response,
 )
 
@@ -251,12 +252,32 @@ def mimo_loops(draw):
     return ct.ss(A, gain * B, C, 0), w0
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known bug: a per-channel disk margin whose peak sits at omega -> infinity is taken "
-    "on the grid only (seen once: 2.000283 against the H-infinity truth 2.0, 1.4e-4 relative); "
-    "the limit S(inf) is not yet part of the peak search",
-)
+@pytest.mark.parametrize("h", [None, 0.05])
+def test_disk_margin_peak_at_the_end_of_the_frequency_axis(h):
+    # L = 1/(s + 1): abs(S - 1/2) = omega / (2 sqrt(omega^2 + 4)) grows to 1/2 as omega -> inf,
+    # so alpha = 2 exactly, approached only beyond any finite grid (2.0396 on a grid to 10).
+    # Sampled: the supremum is at the Nyquist frequency, z = -1, where the grid stops short.
+    L = 1 / (S + 1)
+    if h is None:
+        w, w_end, truth = np.logspace(-2, 1, 200), np.inf, 2.0
+    else:
+        L = ct.c2d(L, h, "zoh")
+        w = sampled_frequency_grid(h, n=200, fraction=0.5)
+        w_end = np.pi / h
+        s_end = 1 / (1 + complex(L(-1.0)))
+        truth = 1 / abs(s_end - 0.5)
+    grid_only = 1 / np.max(np.abs(sensitivity_response(L, w)[0, 0] - 0.5))
+    assert grid_only > truth * (1 + 1e-3)  # the grid alone misses it (so this test can fail)
+    got = disk_margin(L, w)
+    assert_allclose(got["disk_margin"], truth, rtol=1e-12)
+    assert got["disk_frequency_rad_s"] == w_end
+    # The same end through margin_table (2x2, decoupled) for both channels and the multiloop.
+    L2 = ct.append(ct.ss(L), ct.ss(L))
+    tab = margin_table(L2, omega=w)
+    assert_allclose(tab["disk_margin"], truth, rtol=1e-9)
+    assert np.all(tab["disk_frequency_rad_s"] == w_end)
+
+
 @settings(PROFILE, max_examples=10)
 @given(case=mimo_loops())
 def test_mimo_margins_against_control(case):
@@ -274,8 +295,10 @@ def test_mimo_margins_against_control(case):
     ml = float(tab.loc[tab["channel"] == "multiloop", "disk_margin"].iloc[0])
     ref = ct.disk_margins(L, w)[0]
     assert ml <= ref * (1 + 1e-9)
-    # mu has no grid-free reference: a finer python-control grid around our peak agrees.
-    fine = np.linspace(0.99, 1.01, 201) * tab["disk_frequency_rad_s"].iloc[2]
+    # mu has no grid-free reference: a finer python-control grid around our peak agrees
+    # (a peak at omega -> inf: python-control at a frequency far above every mode).
+    w_ml = tab["disk_frequency_rad_s"].iloc[2]
+    fine = np.linspace(0.99, 1.01, 201) * w_ml if np.isfinite(w_ml) else np.array([1e9])
     assert_allclose(ml, ct.disk_margins(L, fine)[0], rtol=1e-4)
     assert ml <= tab["disk_margin"].iloc[:2].min() * (1 + 1e-9)
 

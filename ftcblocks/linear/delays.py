@@ -28,7 +28,7 @@ is also the exact-delay loop's.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import control as ct
@@ -39,6 +39,7 @@ from ..observers import LearningObserverGains, learning_law, observer_rate
 from ..plant import model_params
 from ..signals import signal_names
 from .openings import rebuild_open, signal_value
+from .response import evaluator
 from .trim import OperatingPoint, require_smooth
 
 __all__ = [
@@ -174,6 +175,8 @@ class DelayResponse:
     pade_order: int | None = None
     info: dict = field(default_factory=dict)
     omega: np.ndarray | None = None
+    #: ω ↦ P(jω), built at first use: one Hessenberg reduction of P for every evaluation.
+    _P_response: Callable | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def model(self) -> str:
@@ -204,8 +207,9 @@ class DelayResponse:
             Frequencies [rad/s].
         """
         w = np.atleast_1d(np.asarray(omega, float))
-        ntot = self.P.ninputs
-        Pw = np.asarray(self.P(1j * w), complex).reshape(ntot, ntot, w.size)
+        if self._P_response is None:
+            self._P_response = evaluator(self.P)
+        Pw = self._P_response(w)
         return -_lft(Pw, self.delay_response(w), len(DELAY_INPUTS))
 
     def _frd(self, data, name):
@@ -249,7 +253,7 @@ class DelayResponse:
         """
         if order is not None and (int(order) != order or order < 1):
             raise ValueError(f"Padé order must be an integer >= 1 or None; got {order!r}")
-        return DelayResponse(
+        other = DelayResponse(
             self.P,
             self.delay,
             self.signal,
@@ -259,6 +263,8 @@ class DelayResponse:
             self.info,
             self.omega,
         )
+        other._P_response = self._P_response  # the same P: its Hessenberg form is shared
+        return other
 
 
 def _state_slices(loop) -> dict[str, slice]:

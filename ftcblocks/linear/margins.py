@@ -4,6 +4,9 @@ multiloop disk margin, and snapshots along a trajectory.
 All margins are computed from the frequency response on a grid, then refined by a scalar
 root / peak search on the response itself (so they work unchanged for state-space models,
 for the exact-delay response of :mod:`~ftcblocks.linear.delays`, and for any callable).
+The disk margins' peak search also takes the end of the frequency axis exactly where the
+loop is a state-space model: ω → ∞ (S(∞) = D of S) when continuous, the Nyquist frequency
+π/h (z = −1) when sampled; a peak there is reported at that frequency (``inf`` or π/h).
 
 Loop-at-a-time: the loop seen at channel i with every other loop closed is
 
@@ -230,6 +233,35 @@ def _mimo_sensitivity(sys) -> tuple[Response, int]:
     )
 
 
+def _sensitivity_limit(sys) -> tuple[float, np.ndarray] | None:
+    """(ω, S) at the end of the frequency axis, taken exactly, or None.
+
+    The supremum of abs(S) over ω ≥ 0 may be approached only as ω → ∞ (a strictly proper
+    loop has S → I there), where no finite grid reaches it.  A state-space loop gives that
+    end exactly: ω = ∞ with S(∞) = D of S when continuous, the Nyquist frequency ω = π/h
+    (z = −1) when sampled.  A response known only point-wise (FRD, exact delay, callable)
+    has no such end: None.
+    """
+    Sss = getattr(sys, "__dict__", {}).get("S")
+    if not isinstance(Sss, ct.StateSpace):
+        if isinstance(sys, ct.LTI) and not isinstance(sys, ct.FrequencyResponseData):
+            L = ct.ss(sys)
+            if L.ninputs != L.noutputs:
+                return None
+            ID = np.eye(L.ninputs) + np.asarray(L.D, float)
+            if L.isdtime(strict=True):
+                h = float(L.dt)
+                return np.pi / h, _lti_sensitivity(L)(np.array([np.pi / h]))[:, :, 0]
+            if abs(np.linalg.det(ID)) < 1e-12:
+                return None  # S improper: abs(S) grows without bound, no finite end
+            return np.inf, np.linalg.inv(ID).astype(complex)
+        return None
+    if Sss.isdtime(strict=True):
+        h = float(Sss.dt)
+        return np.pi / h, evaluator(Sss)(np.array([np.pi / h]))[:, :, 0]
+    return np.inf, np.asarray(Sss.D, float).astype(complex)
+
+
 def _cached(fun: Response) -> Response:
     """``fun`` remembering its last grid (the margins of every channel share one S)."""
     memo: dict = {}
@@ -276,10 +308,15 @@ class SisoLoop:
     ----------
     sensitivity : callable
         ω ↦ S(jω), complex, the shape of ω.
+    limit : tuple of (float, complex), optional
+        (ω_end, S(ω_end)) at the end of the frequency axis, known exactly (ω → ∞ of a
+        continuous state-space loop, the Nyquist frequency of a sampled one): the disk
+        margin's peak search includes it.
     """
 
-    def __init__(self, sensitivity: Response):
+    def __init__(self, sensitivity: Response, limit: tuple[float, complex] | None = None):
         self._sensitivity = sensitivity
+        self.limit = None if limit is None else (float(limit[0]), complex(limit[1]))
 
     def sensitivity(self, omega: np.ndarray) -> np.ndarray:
         """S(jω), complex, shape of ``omega``.
@@ -531,8 +568,21 @@ def disk_margin(loop, omega: np.ndarray | None = None, *, skew: float = 0.0) -> 
         return np.abs(Sf(x) + shift)
 
     peak, wpk = _peak(lambda x: float(h(np.array([x]))[0]), w, h(w))
+    limit = _siso_limit(loop)
+    if limit is not None and np.isfinite(peak) and abs(limit[1] + shift) > peak:
+        peak, wpk = abs(limit[1] + shift), limit[0]
     alpha = _alpha(peak)
     return {"disk_margin": alpha, "disk_frequency_rad_s": wpk, **disk_gain_phase(alpha, skew)}
+
+
+def _siso_limit(loop) -> tuple[float, complex] | None:
+    """(ω_end, S(ω_end)) of a SISO loop where known exactly (:func:`_sensitivity_limit`)."""
+    if isinstance(loop, SisoLoop):
+        return loop.limit
+    if isinstance(loop, ct.LTI) and not isinstance(loop, ct.FrequencyResponseData):
+        limit = _sensitivity_limit(loop)
+        return None if limit is None else (limit[0], complex(limit[1][0, 0]))
+    return None
 
 
 def loop_at_a_time(sys, channel: int) -> SisoLoop:
@@ -548,7 +598,9 @@ def loop_at_a_time(sys, channel: int) -> SisoLoop:
     fun, n = _mimo_sensitivity(sys)
     if not 0 <= channel < n:
         raise ValueError(f"channel must be in 0..{n - 1}; got {channel}")
-    return SisoLoop(lambda w: fun(w)[channel, channel])
+    limit = _sensitivity_limit(sys)
+    end = None if limit is None else (limit[0], limit[1][channel, channel])
+    return SisoLoop(lambda w: fun(w)[channel, channel], end)
 
 
 def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float = 0.0) -> dict:
@@ -557,7 +609,7 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
     α = 1 / max_ω μ_Δ(S + (σ−1)/2·I), Δ diagonal complex; μ's upper bound from SLICOT
     AB13MD (the same computation as :func:`control.disk_margins`, refined at the peak).
     The grid's peak is AB13MD's over every grid point, found with a fraction of the calls
-    (see :func:`_grid_mu_peak`: every 8th point, then only where a D-scaled bound could
+    (see :func:`_grid_mu_peak`: every 32nd point, then only where a D-scaled bound could
     beat the best value found).
     A closed-loop pole on the grid (S infinite) gives α = 0 (AB13MD is not called there).
 
@@ -577,12 +629,12 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
     """
     fun, n = _mimo_sensitivity(sys)
     w = frequency_grid() if omega is None else np.asarray(omega, float)
-    return _multiloop(fun, n, w, skew)
+    return _multiloop(fun, n, w, skew, _sensitivity_limit(sys))
 
 
 #: μ is computed at every this many points of the grid first; elsewhere only where a cheap
 #: upper bound says the point could beat the largest μ found so far.
-_MU_STRIDE = 8
+_MU_STRIDE = 32
 #: Relative slack on that bound, for the tolerance of AB13MD's own optimisation.
 _MU_SLACK = 1e-6
 
@@ -595,16 +647,30 @@ def _mu_upper(M: np.ndarray, nblk: np.ndarray, itype: np.ndarray) -> tuple[float
     return float(bound), np.asarray(d, float)
 
 
+def _scaled_norm(M: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """σ̄(D M D⁻¹) per matrix of M (k, n, n), D = diag(d) (one d, or one per matrix)."""
+    d = np.maximum(d, 1e-300)
+    if d.ndim == 1:
+        scaled = d[None, :, None] * M / d[None, None, :]
+    else:
+        scaled = d[:, :, None] * M / d[:, None, :]
+    return np.linalg.svd(scaled, compute_uv=False)[:, 0]
+
+
 def _grid_mu_peak(M: np.ndarray, w: np.ndarray, nblk, itype) -> tuple[int, float, int]:
     """(index, value, AB13MD calls) of the largest μ upper bound over the grid.
 
-    The result is that of AB13MD at every point, computed at far fewer: μ at every
-    :data:`_MU_STRIDE`-th point first; then, for each grid point, σ̄(D M D⁻¹) with the
-    scaling D of the nearest such point (a valid upper bound of μ for any diagonal D > 0,
-    and close to μ where the optimal scaling varies slowly) is compared with the largest μ
-    found; μ is computed only where that bound exceeds it, largest bound first, until no
-    bound does.  A sharp resonance between the coarse points has a large bound there, so
-    it is found like any other peak.
+    The result is that of AB13MD at every point, computed at far fewer.  μ is computed at
+    every :data:`_MU_STRIDE`-th point first.  Every other point carries an upper bound of
+    the value AB13MD would give there: σ̄(D M D⁻¹), which bounds μ for any diagonal D > 0,
+    with the scaling D of the nearest point computed on either side (the smaller of the
+    two), close to μ where the optimal scaling varies slowly.  Then, repeatedly, AB13MD is
+    called at the point of largest bound, and the bounds of the points between its computed
+    neighbours are tightened with its scaling, until no bound exceeds the largest μ found
+    (up to :data:`_MU_SLACK`, AB13MD's own tolerance).  Every point left out has a bound
+    below that μ, so the grid's peak is the one AB13MD at every point would give; a sharp
+    resonance between the coarse points has a large bound there, so it is found like any
+    other peak.
 
     Parameters
     ----------
@@ -618,31 +684,44 @@ def _grid_mu_peak(M: np.ndarray, w: np.ndarray, nblk, itype) -> tuple[int, float
     k, n = M.shape[0], M.shape[1]
     coarse = np.unique(np.r_[np.arange(0, k, _MU_STRIDE), k - 1])
     mu = np.full(k, np.nan)
-    scale = np.ones((coarse.size, n))
-    for j, idx in enumerate(coarse):
-        mu[idx], scale[j] = _mu_upper(M[idx], nblk, itype)
+    scale = np.ones((k, n))
+    for idx in coarse:
+        mu[idx], scale[idx] = _mu_upper(M[idx], nblk, itype)
     calls = coarse.size
-    # Nearest coarse point in log ω.
-    lw = np.log(w)
-    mid = 0.5 * (lw[coarse[1:]] + lw[coarse[:-1]])
-    near = np.searchsorted(mid, lw)
-    d = np.maximum(scale[near], 1e-300)
-    scaled = d[:, :, None] * M / d[:, None, :]
-    bound = np.linalg.svd(scaled, compute_uv=False)[:, 0]
-    bound[coarse] = mu[coarse]
-    best = np.nanmax(mu)
-    for idx in np.argsort(-bound, kind="stable"):
+    # Each point's bound with the scalings of the coarse points on its two sides.
+    right = np.minimum(np.searchsorted(coarse, np.arange(k)), coarse.size - 1)
+    left = np.maximum(right - 1, 0)
+    bound = np.minimum(_scaled_norm(M, scale[coarse[left]]), _scaled_norm(M, scale[coarse[right]]))
+    bound[coarse] = -np.inf  # computed: mu holds the value
+    done = np.zeros(k, bool)
+    done[coarse] = True
+    best = float(np.nanmax(mu))
+    while True:
+        idx = int(np.argmax(bound))
         if bound[idx] * (1.0 + _MU_SLACK) <= best:
             break
-        if np.isnan(mu[idx]):
-            mu[idx] = _mu_upper(M[idx], nblk, itype)[0]
-            calls += 1
-            best = max(best, mu[idx])
+        mu[idx], scale[idx] = _mu_upper(M[idx], nblk, itype)
+        calls += 1
+        best = max(best, mu[idx])
+        bound[idx] = -np.inf
+        done[idx] = True
+        # The points between idx and its computed neighbours: their bound with its scaling.
+        lo = idx - 1
+        while lo >= 0 and not done[lo]:
+            lo -= 1
+        hi = idx + 1
+        while hi < k and not done[hi]:
+            hi += 1
+        seg = np.r_[lo + 1 : idx, idx + 1 : hi]
+        if seg.size:
+            bound[seg] = np.minimum(bound[seg], _scaled_norm(M[seg], scale[idx]))
     peak = int(np.nanargmax(mu))
     return peak, float(mu[peak]), calls
 
 
-def _multiloop(fun: Response, n: int, w: np.ndarray, skew: float) -> dict:
+def _multiloop(
+    fun: Response, n: int, w: np.ndarray, skew: float, limit: tuple | None = None
+) -> dict:
     shift = 0.5 * (skew - 1.0) * np.eye(n)
     nblk, itype = np.ones(n, dtype=int), 2 * np.ones(n, dtype=int)
 
@@ -661,6 +740,10 @@ def _multiloop(fun: Response, n: int, w: np.ndarray, skew: float) -> dict:
         values = np.full(w.size, -np.inf)
         values[k] = best
         peak, wpk = _peak(lambda x: float(mu_at(x)), w, values)
+        if limit is not None and np.all(np.isfinite(limit[1])):
+            end = _mu_upper(limit[1] + shift, nblk, itype)[0]
+            if end > peak:
+                peak, wpk = end, limit[0]
     alpha = _alpha(peak)
     return {"disk_margin": alpha, "disk_frequency_rad_s": wpk, **disk_gain_phase(alpha, skew)}
 
@@ -708,6 +791,7 @@ def margin_table(
         )
     fun, n = _mimo_sensitivity(sys)
     fun = _cached(fun)
+    limit = _sensitivity_limit(sys)
     info = dict(getattr(sys, "info", {}) or {})
     labels = list(getattr(sys, "channels", [f"ch[{i}]" for i in range(n)]))
     signal = getattr(sys, "signal", "")
@@ -731,13 +815,14 @@ def margin_table(
     for i in range(n) if channels is None else channels:
         if not 0 <= i < n:
             raise ValueError(f"channels must be in 0..{n - 1}; got {i}")
-        Li = SisoLoop(lambda x, i=i: fun(x)[i, i])
+        end = None if limit is None else (limit[0], limit[1][i, i])
+        Li = SisoLoop(lambda x, i=i: fun(x)[i, i], end)
         cm = classical_margins(Li, w)
         cm.pop("gain_crossovers")
         cm.pop("phase_margins_deg")
         rows.append({**common, "channel": labels[i], **cm, **disk_margin(Li, w, skew=skew)})
     if multiloop and n > 1:
-        rows.append({**common, "channel": "multiloop", **_multiloop(fun, n, w, skew)})
+        rows.append({**common, "channel": "multiloop", **_multiloop(fun, n, w, skew, limit)})
     frame = pd.DataFrame(rows)
     return frame.reindex(columns=list(MARGIN_COLUMNS))
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import control as ct
+import numba
 import numpy as np
 
 __all__ = ["ss_response", "evaluator", "Response"]
@@ -20,46 +21,59 @@ Response = Callable[[np.ndarray], np.ndarray]
 _BATCHED_STATES = 16
 
 
-#: From this many frequencies on, a large system's response is solved on all of them at once
-#: (:func:`_hessenberg_solve`); below, a dense solve per point.
-_VECTOR_POINTS = 16
-#: Frequencies per batch of that solve (bounds its memory: _CHUNK n² complex numbers).
-_CHUNK = 128
-
-
-def _hessenberg_solve(H: np.ndarray, G: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """X[k] = (x_k I − H)⁻¹ G for an upper Hessenberg H, all k at once, shape (k, n, m).
+@numba.njit(cache=True, nogil=True)
+def _hessenberg_response(H, G, C, x, out):  # pragma: no cover - compiled
+    """out[:, :, p] += C (x_p I − H)⁻¹ G for an upper Hessenberg H, each p in turn.
 
     Gaussian elimination with partial pivoting, which for a Hessenberg matrix only ever
-    chooses between rows i and i + 1 (as LAPACK's Hessenberg solvers do), vectorized over
-    the frequencies: O(k n²) work in n steps, against O(n²) per TB05AD call.  A zero pivot
-    (x_k an eigenvalue of H) gives ``inf`` for that k.
+    chooses between rows i and i + 1 (as LAPACK's Hessenberg solvers do): O(n²) per
+    frequency against O(n³) for a dense solve.  A zero pivot (x_p an eigenvalue of H) sets
+    ``out[:, :, p]`` to ``inf``.
     """
-    # Frequencies last: every step works on contiguous rows of all frequencies at once.
-    n, k = H.shape[0], x.size
-    M = np.repeat(-H.astype(complex)[:, :, None], k, axis=2)
-    M[np.arange(n), np.arange(n)] += x
-    R = np.repeat(G.astype(complex)[:, :, None], k, axis=2)
-    for i in range(n - 1):
-        swap = np.abs(M[i + 1, i]) > np.abs(M[i, i])
-        if np.any(swap):
-            for A in (M[:, i:], R):
-                top, low = A[i].copy(), A[i + 1]
-                A[i] = np.where(swap, low, top)
-                A[i + 1] = np.where(swap, top, low)
-        piv = M[i, i]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            f = np.where(piv != 0, M[i + 1, i] / piv, 0.0)
-        M[i + 1, i:] -= f * M[i, i:]
-        R[i + 1] -= f * R[i]
-    X = np.empty_like(R)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    n, m, ny = H.shape[0], G.shape[1], C.shape[0]
+    M = np.empty((n, n), np.complex128)
+    R = np.empty((n, m), np.complex128)
+    for p in range(x.size):
+        for i in range(n):
+            for j in range(n):
+                M[i, j] = -H[i, j]
+            M[i, i] += x[p]
+            for j in range(m):
+                R[i, j] = G[i, j]
+        for i in range(n - 1):
+            if abs(M[i + 1, i]) > abs(M[i, i]):
+                for j in range(i, n):
+                    M[i, j], M[i + 1, j] = M[i + 1, j], M[i, j]
+                for j in range(m):
+                    R[i, j], R[i + 1, j] = R[i + 1, j], R[i, j]
+            piv = M[i, i]
+            if piv != 0:
+                f = M[i + 1, i] / piv
+                for j in range(i, n):
+                    M[i + 1, j] -= f * M[i, j]
+                for j in range(m):
+                    R[i + 1, j] -= f * R[i, j]
+        singular = False
         for i in range(n - 1, -1, -1):
-            acc = R[i] - np.einsum("jk,jmk->mk", M[i, i + 1 :], X[i + 1 :])
-            X[i] = acc / M[i, i]
-    singular = np.any(np.diagonal(M) == 0, axis=1)
-    X[:, :, singular] = np.inf
-    return X.transpose(2, 0, 1)
+            if M[i, i] == 0:
+                singular = True
+                break
+            for c in range(m):
+                acc = R[i, c]
+                for j in range(i + 1, n):
+                    acc -= M[i, j] * R[j, c]
+                R[i, c] = acc / M[i, i]
+        if singular:
+            for a in range(ny):
+                for b in range(m):
+                    out[a, b, p] = np.inf
+            continue
+        for a in range(ny):
+            for b in range(m):
+                acc = out[a, b, p]
+                for j in range(n):
+                    acc += C[a, j] * R[j, b]
+                out[a, b, p] = acc
 
 
 def ss_response(sys: ct.StateSpace, omega: np.ndarray) -> np.ndarray:
@@ -121,21 +135,18 @@ def evaluator(sys: ct.StateSpace) -> Response:
         from slycot import tb05ad
 
         # One O(n³) Hessenberg reduction (TB05AD 'NG' at a point far from every eigenvalue),
-        # then O(n²) per frequency on a grid (a dense solve for a few points: TB05AD's 'NH'
-        # costs more than that on a hundred states).
+        # then O(n²) per frequency, on a grid and at the single points of the margins'
+        # refinements alike (TB05AD's 'NH' costs more than that on a hundred states).
         far = 1j * (1.0 + np.max(np.abs(A))) * 1e3
         at, bt, ct_ = tb05ad(nx, nu, ny, far, A, B, C, job="NG")[:3]
 
+        at, bt, ct_ = (np.ascontiguousarray(m, float) for m in (at, bt, ct_))
+
         def hessenberg(omega):
-            x = point(np.atleast_1d(np.asarray(omega, float)))
-            if x.size < _VECTOR_POINTS:
-                return batched(omega)
+            x = np.ascontiguousarray(point(np.atleast_1d(np.asarray(omega, float))), complex)
             out = np.empty((ny, nu, x.size), complex)
-            for start in range(0, x.size, _CHUNK):
-                part = slice(start, start + _CHUNK)
-                X = _hessenberg_solve(at, bt, x[part])
-                with np.errstate(invalid="ignore"):  # inf X at an eigenvalue
-                    out[:, :, part] = (ct_[None] @ X).transpose(1, 2, 0) + D[:, :, None]
+            out[:] = D[:, :, None]
+            _hessenberg_response(at, bt, ct_, x, out)
             out[~np.isfinite(out)] = np.inf
             return out
 
