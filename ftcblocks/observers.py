@@ -248,7 +248,8 @@ def _observer_rate_axis(f, chi, c2, hat, h0, dhat, ucmd, u0, m, p, i):
     return f + ju + p[_P_Q + i] * xt + dhat
 
 
-@numba.vectorize(["float64(float64, float64, float64, float64, float64, float64)"], cache=True)
+# Compiled on first use (float64 only: learning_law passes floats), never at import.
+@numba.vectorize(cache=True)
 def _learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
     return learning_law_value(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3)
 
@@ -270,8 +271,15 @@ def learning_law(dhat_delayed, xtilde, xtilde_delayed, l1, l2, l3):
     l1, l2, l3 : ndarray
         Gains, shape (3,) or (3, B).
     """
-    return _learning_law(dhat_delayed, xtilde, xtilde_delayed,
-                         _col(l1, xtilde), _col(l2, xtilde), _col(l3, xtilde))  # fmt: skip
+    args = (
+        dhat_delayed,
+        xtilde,
+        xtilde_delayed,
+        _col(l1, xtilde),
+        _col(l2, xtilde),
+        _col(l3, xtilde),
+    )
+    return _learning_law(*(np.asarray(a, dtype=float) for a in args))
 
 
 def observer_rate(chi1, chi2, chi2hat, u, dhat, q, model_k, omega0, sigma, J):

@@ -379,59 +379,64 @@ def eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h):
 
 # --- numpy forms: ufuncs over the scalars above --------------------------------------------
 
-_F3 = ["float64(float64, float64, float64)"]
-_F4 = ["float64(float64, float64, float64, float64)"]
+# Compiled on first use (one float64 loop each, the numpy forms below pass floats), never at
+# import: ``import ftcblocks.performance`` compiles nothing; cache=True keeps the machine code
+# for the next process.
 
 
-@numba.vectorize(_F4, cache=True)
+@numba.vectorize(cache=True)
 def _phi(t, phi0, phi_inf, delta):
     return phi_terms(t, phi0, phi_inf, delta)[0]
 
 
-@numba.vectorize(_F4, cache=True)
+@numba.vectorize(cache=True)
 def _phi_dot(t, phi0, phi_inf, delta):
     return phi_terms(t, phi0, phi_inf, delta)[1]
 
 
-@numba.vectorize(_F4, cache=True)
+@numba.vectorize(cache=True)
 def _phi_ddot(t, phi0, phi_inf, delta):
     return phi_terms(t, phi0, phi_inf, delta)[2]
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@numba.vectorize(cache=True)
 def _band_lo(phi, lower):
     return band_edges(phi, lower, 1.0)[0]
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@numba.vectorize(cache=True)
 def _band_hi(phi, upper):
     return band_edges(phi, 1.0, upper)[1]
 
 
-@numba.vectorize(_F3, cache=True)
+@numba.vectorize(cache=True)
 def _transform(gamma, lower, upper):
     return m_transform(gamma, lower, upper)
 
 
-@numba.vectorize(_F3, cache=True)
+@numba.vectorize(cache=True)
 def _inverse_transform(beta, lower, upper):
     return m_inverse(beta, lower, upper)
 
 
-@numba.vectorize(_F4, cache=True)
+@numba.vectorize(cache=True)
 def _eta(beta, phi, lower, upper):
     return eta_value(beta, phi, lower, upper)
 
 
-@numba.vectorize(_F4, cache=True)
+@numba.vectorize(cache=True)
 def _eta_inverse(e, phi, lower, upper):
     return eta_inverse_value(e, phi, lower, upper)
 
 
-@numba.vectorize(["float64(float64, float64, float64, float64, float64, float64, float64)"],
-                 cache=True)  # fmt: skip
+@numba.vectorize(cache=True)
 def _eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, h):
     return eta_inverse_rate_value(e, e_dot, phi, phi_dot, lower, upper, h)
+
+
+def _floats(*args):
+    """The arguments as float arrays: each ufunc above is compiled for float64 only."""
+    return tuple(np.asarray(a, dtype=float) for a in args)
 
 
 def _col(param, like):
@@ -452,7 +457,7 @@ def performance_function(t, phi0, phi_inf, delta):
     phi0, phi_inf, delta : ndarray
         Parameters (broadcast against ``t``).
     """
-    args = (t, phi0, phi_inf, delta)
+    args = _floats(t, phi0, phi_inf, delta)
     return _phi(*args), _phi_dot(*args), _phi_ddot(*args)
 
 
@@ -466,7 +471,7 @@ def transform(gamma, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    return _transform(gamma, _col(lower, gamma), _col(upper, gamma))
+    return _transform(*_floats(gamma, _col(lower, gamma), _col(upper, gamma)))
 
 
 def inverse_transform(beta, lower, upper):
@@ -479,7 +484,7 @@ def inverse_transform(beta, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    return _inverse_transform(beta, _col(lower, beta), _col(upper, beta))
+    return _inverse_transform(*_floats(beta, _col(lower, beta), _col(upper, beta)))
 
 
 def eta(beta, phi, lower, upper):
@@ -494,7 +499,7 @@ def eta(beta, phi, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    return _eta(beta, phi, _col(lower, beta), _col(upper, beta))
+    return _eta(*_floats(beta, phi, _col(lower, beta), _col(upper, beta)))
 
 
 def eta_inverse(e, phi, lower, upper):
@@ -509,7 +514,7 @@ def eta_inverse(e, phi, lower, upper):
     lower, upper : ndarray
         Scale factors ϕ̲, ϕ̄.
     """
-    return _eta_inverse(e, phi, _col(lower, e), _col(upper, e))
+    return _eta_inverse(*_floats(e, phi, _col(lower, e), _col(upper, e)))
 
 
 def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, *, h=None):
@@ -530,4 +535,4 @@ def eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, *, h=None):
     lower, upper = _col(lower, e), _col(upper, e)
     if h is None:
         h = eta_inverse(e, phi, lower, upper)
-    return _eta_inverse_rate(e, e_dot, phi, phi_dot, lower, upper, h)
+    return _eta_inverse_rate(*_floats(e, e_dot, phi, phi_dot, lower, upper, h))

@@ -1,5 +1,6 @@
 """Tests of the top-level namespace (ftcblocks/__init__.py)."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -56,6 +57,52 @@ def test_import_is_lazy():
         " 'pandas', 'numba') if m in sys.modules))"
     )
     assert out == "[]"
+
+
+#: Run in a fresh process: every numba function and ufunc the imports defined, and what was
+#: compiled for it (or, for an eagerly typed ufunc, that it exists at all).
+_COMPILED_AT_IMPORT = """
+import sys
+import numpy as np
+import ftcblocks, ftcblocks.performance, ftcblocks.observers
+from numba.core.dispatcher import Dispatcher
+from numba.np.ufunc.dufunc import DUFunc
+
+found, compiled = 0, []
+for name, module in list(sys.modules.items()):
+    if not name.startswith("ftcblocks"):
+        continue
+    for attr, obj in vars(module).items():
+        if isinstance(obj, Dispatcher):
+            found += 1
+            if obj.signatures:
+                compiled.append(f"{name}.{attr}: {obj.signatures}")
+        elif isinstance(obj, DUFunc):
+            found += 1
+            if obj.types:
+                compiled.append(f"{name}.{attr}: {obj.types}")
+        elif isinstance(obj, np.ufunc) and getattr(np, obj.__name__, None) is not obj:
+            found += 1  # numba.vectorize with signatures: built (compiled) at definition
+            compiled.append(f"{name}.{attr}: {obj.types}")
+print(found, compiled)
+"""
+
+
+def test_import_compiles_nothing(tmp_path):
+    # With an empty numba cache (a fresh machine), so that nothing is merely loaded either.
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    proc = subprocess.run(
+        [sys.executable, "-c", _COMPILED_AT_IMPORT],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+        env=env,
+    )
+    assert proc.returncode == 0, proc.stderr
+    found, _, compiled = proc.stdout.strip().partition(" ")
+    assert int(found) > 10  # the kernels and ufuncs of those modules were seen
+    assert compiled == "[]"
 
 
 @pytest.mark.parametrize(
