@@ -99,3 +99,8 @@ def int_at_least(minimum: int):
 positive_int = int_at_least(1)
 #: A whole number >= 0 (a seed).
 nonnegative_int = int_at_least(0)
+
+#: Named executors of the campaign runner (anything else is taken as a Dask scheduler
+#: address); defined here, where the commands' ``--help`` reads them without importing the
+#: runner, and re-exported as :data:`ftcblocks.campaigns.runner.SCHEDULERS`.
+SCHEDULERS = ("inproc", "processes", "dask")

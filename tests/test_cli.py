@@ -307,6 +307,30 @@ def test_version_and_help_import_nothing_heavy(flag):
     assert "simulate" in proc.stdout or flag == "--version"
 
 
+#: Sub-commands whose ``--help`` imports nothing heavy (their modules import the work lazily).
+LIGHT_HELP = ("margins", "campaign", "tune", "sensitivity")
+
+
+@pytest.mark.parametrize("command", LIGHT_HELP)
+def test_sub_command_help_imports_nothing_heavy(command):
+    code = (
+        "import sys, runpy\n"
+        f"sys.argv = ['ftcblocks', {command!r}, '--help']\n"
+        "try:\n"
+        "    runpy.run_module('ftcblocks', run_name='__main__')\n"
+        "except SystemExit as exc:\n"
+        "    assert exc.code == 0, exc.code\n"
+        f"heavy = [m for m in {HEAVY[:5]!r} if m in sys.modules]\n"
+        "print('HEAVY', heavy, file=sys.stderr)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "HEAVY []" in proc.stderr, proc.stderr
+    assert f"ftcblocks {command}" in proc.stdout  # the sub-command's own usage
+
+
 def test_help_lists_every_sub_command(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])

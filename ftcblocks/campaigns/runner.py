@@ -32,6 +32,9 @@ import control as ct
 import numpy as np
 import pandas as pd
 
+# SCHEDULERS: the named executors (anything else is a Dask scheduler address), defined
+# where the commands' --help reads them without importing this module.
+from ..cli_options import SCHEDULERS
 from ..engines.api import ENGINE_CAPABILITIES, simulate_batch
 from ..engines.core import BatchResult
 from ..outcomes import controllability
@@ -62,9 +65,6 @@ __all__ = [
 ENGINE_BATCHES_MATRICES = {
     name: can["matrices"] for name, can in ENGINE_CAPABILITIES.items() if can["batch"]
 }
-
-#: Named executors (anything else is taken as a Dask scheduler address).
-SCHEDULERS = ("inproc", "processes", "dask")
 
 
 def simulate_runs(

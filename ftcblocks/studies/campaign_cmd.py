@@ -6,10 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from ..campaigns import load_campaign, run_campaign
-from ..campaigns.report import write_report
-from ..campaigns.runner import SCHEDULERS
-from ..cli_options import nonnegative_int, positive_int
+from ..cli_options import SCHEDULERS, nonnegative_int, positive_int
 
 __all__ = ["run", "add_parser"]
 
@@ -51,6 +48,9 @@ def run(
     dict
         ``table`` (the run table), ``files`` (the report's files), ``wall_time`` [s].
     """
+    from ..campaigns import load_campaign, run_campaign
+    from ..campaigns.report import write_report
+
     campaign = load_campaign(config)
     if runs is not None:
         campaign = campaign.with_(runs=runs)

@@ -15,24 +15,15 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import matplotlib
+from ..cli_options import finite_float, nonnegative_float
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
+if TYPE_CHECKING:
+    import pandas as pd
 
-from ..cli_options import finite_float, nonnegative_float  # noqa: E402
-from ..linear.delays import exact_delay_response  # noqa: E402
-from ..linear.margins import (  # noqa: E402
-    frequency_grid,
-    margin_table,
-    sampled_frequency_grid,
-)
-from ..linear.openings import loop_transfers  # noqa: E402
-from ..linear.plots import plot_margins, plot_singular_values  # noqa: E402
-from ..linear.trim import trim_loop  # noqa: E402
-from .paper_linear import steady_loop  # noqa: E402
+# The linear tools, pandas and matplotlib are imported by :func:`run`, so that
+# ``ftcblocks margins --help`` imports nothing heavy.
 
 __all__ = ["run", "add_parser", "VARIANTS"]
 
@@ -117,6 +108,19 @@ def run(
 
 def _run(out_dir, *, scenario, signal, to, skew, epsilon, pade_orders, n_freq, h) -> dict:
     start = time.perf_counter()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    from ..linear.delays import exact_delay_response
+    from ..linear.margins import frequency_grid, margin_table, sampled_frequency_grid
+    from ..linear.openings import loop_transfers
+    from ..linear.plots import plot_margins, plot_singular_values
+    from ..linear.trim import trim_loop
+    from .paper_linear import steady_loop
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     omega = frequency_grid(n=n_freq)

@@ -37,7 +37,7 @@ def _main(args: argparse.Namespace) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``sensitivity`` on an argparse sub-parser collection."""
-    from ..campaigns.runner import SCHEDULERS
+    from ..cli_options import SCHEDULERS
 
     p = subparsers.add_parser(
         "sensitivity",

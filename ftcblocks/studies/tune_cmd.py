@@ -90,7 +90,7 @@ def _main(args: argparse.Namespace) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``tune`` on an argparse sub-parser collection."""
-    from ..campaigns.runner import SCHEDULERS
+    from ..cli_options import SCHEDULERS
 
     p = subparsers.add_parser(
         "tune",
