@@ -175,7 +175,8 @@ class DelayResponse:
     pade_order: int | None = None
     info: dict = field(default_factory=dict)
     omega: np.ndarray | None = None
-    #: ω ↦ P(jω), built at first use: one Hessenberg reduction of P for every evaluation.
+    #: ω ↦ P(jω), built at first use (one Hessenberg reduction of P for every evaluation)
+    #: and remembering its last grid; shared by :meth:`with_pade` copies (the same P).
     _P_response: Callable | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -208,7 +209,7 @@ class DelayResponse:
         """
         w = np.atleast_1d(np.asarray(omega, float))
         if self._P_response is None:
-            self._P_response = evaluator(self.P)
+            self._P_response = _last_grid(evaluator(self.P))
         Pw = self._P_response(w)
         return -_lft(Pw, self.delay_response(w), len(DELAY_INPUTS))
 
@@ -265,6 +266,24 @@ class DelayResponse:
         )
         other._P_response = self._P_response  # the same P: its Hessenberg form is shared
         return other
+
+
+def _last_grid(fun: Callable) -> Callable:
+    """``fun`` remembering its value on the last grid it was given (not on single points).
+
+    The margins, the figures and every Padé order of one P evaluate it on the same grid.
+    """
+    memo: dict = {}
+
+    def cached(w: np.ndarray) -> np.ndarray:
+        if w.size < 2:
+            return fun(w)
+        key = w.tobytes()
+        if memo.get("key") != key:
+            memo.update(key=key, value=fun(w))
+        return memo["value"]
+
+    return cached
 
 
 def _state_slices(loop) -> dict[str, slice]:

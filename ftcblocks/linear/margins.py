@@ -609,7 +609,7 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
     α = 1 / max_ω μ_Δ(S + (σ−1)/2·I), Δ diagonal complex; μ's upper bound from SLICOT
     AB13MD (the same computation as :func:`control.disk_margins`, refined at the peak).
     The grid's peak is AB13MD's over every grid point, found with a fraction of the calls
-    (see :func:`_grid_mu_peak`: every 32nd point, then only where a D-scaled bound could
+    (see :func:`_grid_mu_peak`: every 64th point, then only where a D-scaled bound could
     beat the best value found).
     A closed-loop pole on the grid (S infinite) gives α = 0 (AB13MD is not called there).
 
@@ -634,7 +634,7 @@ def multiloop_disk_margin(sys, omega: np.ndarray | None = None, *, skew: float =
 
 #: μ is computed at every this many points of the grid first; elsewhere only where a cheap
 #: upper bound says the point could beat the largest μ found so far.
-_MU_STRIDE = 32
+_MU_STRIDE = 64
 #: Relative slack on that bound, for the tolerance of AB13MD's own optimisation.
 _MU_SLACK = 1e-6
 

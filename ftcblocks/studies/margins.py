@@ -124,7 +124,7 @@ def _run(out_dir, *, scenario, signal, to, skew, epsilon, pade_orders, n_freq, h
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     omega = frequency_grid(n=n_freq)
-    frames, files, ilo_ppb_exact = [], [], None
+    frames, files, ilo_ppb_exact, ilo_ppb_table = [], [], None, None
     for obs, ctrl in VARIANTS:
         loop = steady_loop(scenario, observer=obs, controller=ctrl, epsilon=epsilon)
         op = trim_loop(loop)
@@ -150,13 +150,13 @@ def _run(out_dir, *, scenario, signal, to, skew, epsilon, pade_orders, n_freq, h
         plt.close(ax.figure)
         files.append(path)
         if (obs, ctrl) == ("ilo", "ppb"):
-            ilo_ppb_exact = exact
+            ilo_ppb_exact, ilo_ppb_table = exact, tables[1]
     margins = pd.concat(frames, ignore_index=True)
     margins.to_csv(out / "margins.csv", index=False)
     files.append(out / "margins.csv")
 
     pade = [margin_table(ilo_ppb_exact.with_pade(n), omega=omega, skew=skew) for n in pade_orders]
-    pade.append(margin_table(ilo_ppb_exact, omega=omega, skew=skew))
+    pade.append(ilo_ppb_table.drop(columns=["observer", "controller"]))  # computed above
     pade = pd.concat(pade, ignore_index=True)
     pade.insert(0, "controller", "ppb")
     pade.insert(0, "observer", "ilo")
