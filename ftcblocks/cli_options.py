@@ -20,6 +20,7 @@ __all__ = [
     "positive_int",
     "nonnegative_int",
     "int_at_least",
+    "SCHEDULERS",
 ]
 
 

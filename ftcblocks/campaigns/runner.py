@@ -32,9 +32,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-# SCHEDULERS: the named executors (anything else is a Dask scheduler address), defined
-# where the commands' --help reads them without importing this module.
-from ..cli_options import SCHEDULERS
+from .. import cli_options
 from ..engines.api import ENGINE_CAPABILITIES, simulate_batch
 from ..engines.core import BatchResult
 from ..outcomes import controllability
@@ -65,6 +63,10 @@ __all__ = [
 ENGINE_BATCHES_MATRICES = {
     name: can["matrices"] for name, can in ENGINE_CAPABILITIES.items() if can["batch"]
 }
+
+#: Named executors (anything else is taken as a Dask scheduler address); defined once, in
+#: :data:`ftcblocks.cli_options.SCHEDULERS`, where the commands' ``--help`` reads them.
+SCHEDULERS = cli_options.SCHEDULERS
 
 
 def simulate_runs(
