@@ -16,8 +16,9 @@ __all__ = ["ss_response", "evaluator", "Response"]
 #: ω ↦ a complex response.
 Response = Callable[[np.ndarray], np.ndarray]
 
-#: Above this many states the response comes from SLICOT's Hessenberg method (TB05AD, through
-#: python-control); below, one batched solve is faster.
+#: Above this many states the response comes from a Hessenberg form (one SLICOT TB05AD
+#: reduction, then :func:`_hessenberg_response`, O(n²) per frequency); below, one batched
+#: dense solve is faster.
 _BATCHED_STATES = 16
 
 
