@@ -15,7 +15,9 @@ fresh, empty ones, a warm run the ones its warm-up filled.  (numba writes its ca
 the sources unless ``NUMBA_CACHE_DIR`` is set, so setting it is what makes a run cold.)
 
 Targets (medians of the ratios taken repeat by repeat): warm simulate <= 2x ``import
-control``; cold simulate <= 2x warm simulate; cold reproduce <= 1.5x warm reproduce.
+control``; cold simulate <= 2x warm simulate; cold reproduce <= 1.5x warm reproduce.  Each
+is printed for wall time and for CPU time (user + sys of the process and its children), the
+figure that the other jobs of a shared machine do not inflate.
 
 Usage::
 
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shlex
 import statistics
 import subprocess
@@ -57,14 +60,21 @@ def _caches(folder: Path) -> dict[str, str]:
     }
 
 
-def _run(argv: list[str], caches: dict[str, str]) -> float:
+def _cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _run(argv: list[str], caches: dict[str, str]) -> tuple[float, float]:
+    """(wall, CPU) seconds of one process; CPU (user + sys) is what a shared machine's load
+    does not inflate."""
     env = {**os.environ, **caches, "MPLBACKEND": "Agg"}
-    start = time.perf_counter()
+    cpu, start = _cpu(), time.perf_counter()
     proc = subprocess.run(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     elapsed = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"{shlex.join(argv)} failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    return elapsed
+    return elapsed, _cpu() - cpu
 
 
 def _line(name: str, values: list[float]) -> str:
@@ -111,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         print("warm-up (not counted): filling the warm caches ...", flush=True)
         for argv_ in commands.values():
             _run(argv_, warm)
-        times: dict[str, list[float]] = {}
+        times: dict[str, list[tuple[float, float]]] = {}
         for k in range(args.repeats):
             row = {"import control": _run(commands["import control"], warm)}
             for name in ("simulate", "reproduce"):
@@ -121,19 +131,19 @@ def main(argv: list[str] | None = None) -> int:
                 row[f"{name} cold"] = _run(commands[name], _caches(root / f"cold-{name}-{k}"))
             for key, value in row.items():
                 times.setdefault(key, []).append(value)
-            print(f"repeat {k + 1}: " + ", ".join(f"{n} {v:.1f} s" for n, v in row.items()),
-                  flush=True)  # fmt: skip
-    print()
-    for name, values in times.items():
-        print(_line(name, values))
-    print()
-    for label, num, den, target in TARGETS:
-        if num not in times or den not in times:
-            continue
-        ratios = [a / b for a, b in zip(times[num], times[den], strict=True)]
-        median = statistics.median(ratios)
-        verdict = "met" if median <= target else "MISSED"
-        print(f"{label:<32} median {median:5.2f}  (target <= {target:g}: {verdict})")
+            cells = [f"{n} {w:.1f} s ({c:.1f} s CPU)" for n, (w, c) in row.items()]
+            print(f"repeat {k + 1}: " + ", ".join(cells), flush=True)
+    for j, kind in enumerate(("wall", "CPU (user + sys)")):
+        print(f"\n{kind}:")
+        for name, values in times.items():
+            print(_line(name, [v[j] for v in values]))
+        for label, num, den, target in TARGETS:
+            if num not in times or den not in times:
+                continue
+            ratios = [a[j] / b[j] for a, b in zip(times[num], times[den], strict=True)]
+            median = statistics.median(ratios)
+            verdict = "met" if median <= target else "MISSED"
+            print(f"{label:<32} median {median:5.2f}  (target <= {target:g}: {verdict})")
     return 0
 
 
