@@ -13,6 +13,8 @@ The caches are emptied here, not assumed: every process gets its own ``NUMBA_CAC
 ``FTCBLOCKS_CACHE_DIR`` and ``XDG_CACHE_HOME`` under a temporary folder; a cold run gets
 fresh, empty ones, a warm run the ones its warm-up filled.  (numba writes its cache next to
 the sources unless ``NUMBA_CACHE_DIR`` is set, so setting it is what makes a run cold.)
+matplotlib's font cache is kept (``MPLCONFIGDIR``, one folder for every run): it is
+matplotlib's, built once per machine.
 
 Targets (medians of the ratios taken repeat by repeat): warm simulate <= 2x ``import
 control``; cold simulate <= 2x warm simulate; cold reproduce <= 1.5x warm reproduce.  Each
@@ -117,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
             commands["reproduce"] = [py, "-m", "ftcblocks", "reproduce",
                                      "--out", str(out / "reproduce"),
                                      *shlex.split(args.reproduce_args)]  # fmt: skip
+        # matplotlib's font cache (built on a first import, under XDG_CACHE_HOME otherwise)
+        # is not ftcblocks' to empty: one folder for every run, filled by the warm-up.
+        os.environ["MPLCONFIGDIR"] = str(root / "matplotlib")
         warm = _caches(root / "warm")
         print("warm-up (not counted): filling the warm caches ...", flush=True)
         for argv_ in commands.values():
