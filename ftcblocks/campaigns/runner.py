@@ -32,6 +32,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
+from .. import cli_options
 from ..engines.api import ENGINE_CAPABILITIES, simulate_batch
 from ..engines.core import BatchResult
 from ..outcomes import controllability
@@ -63,8 +64,9 @@ ENGINE_BATCHES_MATRICES = {
     name: can["matrices"] for name, can in ENGINE_CAPABILITIES.items() if can["batch"]
 }
 
-#: Named executors (anything else is taken as a Dask scheduler address).
-SCHEDULERS = ("inproc", "processes", "dask")
+#: Named executors (anything else is taken as a Dask scheduler address); defined once, in
+#: :data:`ftcblocks.cli_options.SCHEDULERS`, where the commands' ``--help`` reads them.
+SCHEDULERS = cli_options.SCHEDULERS
 
 
 def simulate_runs(

@@ -15,24 +15,15 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import matplotlib
+from ..cli_options import finite_float, nonnegative_float
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
+if TYPE_CHECKING:
+    import pandas as pd
 
-from ..cli_options import finite_float, nonnegative_float  # noqa: E402
-from ..linear.delays import exact_delay_response  # noqa: E402
-from ..linear.margins import (  # noqa: E402
-    frequency_grid,
-    margin_table,
-    sampled_frequency_grid,
-)
-from ..linear.openings import loop_transfers  # noqa: E402
-from ..linear.plots import plot_margins, plot_singular_values  # noqa: E402
-from ..linear.trim import trim_loop  # noqa: E402
-from .paper_linear import steady_loop  # noqa: E402
+# The linear tools, pandas and matplotlib are imported by :func:`run`, so that
+# ``ftcblocks margins --help`` imports nothing heavy.
 
 __all__ = ["run", "add_parser", "VARIANTS"]
 
@@ -117,10 +108,23 @@ def run(
 
 def _run(out_dir, *, scenario, signal, to, skew, epsilon, pade_orders, n_freq, h) -> dict:
     start = time.perf_counter()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    from ..linear.delays import exact_delay_response
+    from ..linear.margins import frequency_grid, margin_table, sampled_frequency_grid
+    from ..linear.openings import loop_transfers
+    from ..linear.plots import plot_margins, plot_singular_values
+    from ..linear.trim import trim_loop
+    from .paper_linear import steady_loop
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     omega = frequency_grid(n=n_freq)
-    frames, files, ilo_ppb_exact = [], [], None
+    frames, files, ilo_ppb_exact, ilo_ppb_table = [], [], None, None
     for obs, ctrl in VARIANTS:
         loop = steady_loop(scenario, observer=obs, controller=ctrl, epsilon=epsilon)
         op = trim_loop(loop)
@@ -146,13 +150,13 @@ def _run(out_dir, *, scenario, signal, to, skew, epsilon, pade_orders, n_freq, h
         plt.close(ax.figure)
         files.append(path)
         if (obs, ctrl) == ("ilo", "ppb"):
-            ilo_ppb_exact = exact
+            ilo_ppb_exact, ilo_ppb_table = exact, tables[1]
     margins = pd.concat(frames, ignore_index=True)
     margins.to_csv(out / "margins.csv", index=False)
     files.append(out / "margins.csv")
 
     pade = [margin_table(ilo_ppb_exact.with_pade(n), omega=omega, skew=skew) for n in pade_orders]
-    pade.append(margin_table(ilo_ppb_exact, omega=omega, skew=skew))
+    pade.append(ilo_ppb_table.drop(columns=["observer", "controller"]))  # computed above
     pade = pd.concat(pade, ignore_index=True)
     pade.insert(0, "controller", "ppb")
     pade.insert(0, "observer", "ilo")
