@@ -87,3 +87,18 @@ def test_simulate_batch_refuses_an_unknown_key_with_its_close_match(engine, kwar
 
     with pytest.raises(ValueError, match=rf"^{source}: " + _TYPO_MESSAGE):
         simulate_batch(paper_loop(), 0.01, engine=engine, **kwargs)
+
+
+def test_write_float_csv_writes_what_pandas_writes(tmp_path):
+    import pandas as pd
+
+    from ftcblocks.studies.simulate_cmd import write_float_csv
+
+    rng = np.random.default_rng(0)
+    values = rng.standard_normal((200, 6)) * 10.0 ** rng.integers(-12, 12, (200, 6))
+    values[3, 1], values[4, 2], values[5, 3] = np.nan, np.inf, -np.inf
+    values[6, :] = [1.0, 0.0, -0.0, 1e300, 5e-324, 0.1]
+    frame = pd.DataFrame(values, columns=["time", "e[0]", "e[1]", "u[0]", "u[1]", "u[2]"])
+    write_float_csv(frame, tmp_path / "fast.csv")
+    frame.to_csv(tmp_path / "pandas.csv", index=False)
+    assert (tmp_path / "fast.csv").read_bytes() == (tmp_path / "pandas.csv").read_bytes()

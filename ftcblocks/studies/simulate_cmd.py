@@ -24,7 +24,7 @@ from ..paper import PLANTS, paper_loop
 from ..scenario_files import resolve_scenario
 from ..scenarios import Scenario
 
-__all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS"]
+__all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS", "write_float_csv"]
 
 #: Signal bases written to trajectory.csv, in order: the loop's outputs up to the true
 #: lumped disturbance (the observer's rates and the sources are left out).
@@ -43,6 +43,30 @@ _CHECKED_BY = {
     "disturbance": ("disturbance.harmonic",),
 }
 
+
+
+def write_float_csv(frame, path) -> None:
+    """Write a frame of float columns as ``frame.to_csv(path, index=False)`` would.
+
+    The same bytes as pandas (shortest round-trip repr of each float, an empty field for NaN,
+    ``inf``/``-inf``), in about half its time: pandas' writer takes seconds for a 20 s run
+    recorded every millisecond, most of a warm ``ftcblocks simulate``.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Float columns only (no index is written).
+    path : path-like
+        The file to write.
+    """
+    rows = np.asarray(frame.to_numpy(dtype=float)).tolist()
+    lines = [",".join(str(c) for c in frame.columns)]
+    for row in rows:
+        line = ",".join(map(repr, row))
+        if "nan" in line:  # pandas writes NaN as an empty field
+            line = ",".join("" if x != x else repr(x) for x in row)
+        lines.append(line)
+    Path(path).write_text("\n".join(lines) + "\n")
 
 def _check_overrides(sc: Scenario, params: dict, *, model: str = "paper") -> None:
     """Raise the parameter class's ValueError for an override it would refuse."""
@@ -155,7 +179,7 @@ def run(
     cols = ["time"] + [
         c for base in TRAJECTORY_COLUMNS for c in frame.columns if c.startswith(base + "[")
     ]
-    frame[cols].to_csv(out / "trajectory.csv", index=False)
+    write_float_csv(frame[cols], out / "trajectory.csv")
     metrics = tracking_metrics(frame)
     violation = resp.violation
     if isinstance(violation, BoundViolationError):
