@@ -56,13 +56,13 @@ def test_exogenous_loop_takes_the_signals_as_inputs():
 
 
 @pytest.mark.parametrize("timebase", ["sampled", "continuous"])
-@pytest.mark.parametrize("engine", ["control", "fast", "compiled"])
+@pytest.mark.parametrize("engine", ["control", "compiled"])
 def test_paper_signals_as_inputs_reproduce_the_closed_loop(timebase, engine):
     closed = paper_loop(timebase=timebase)
     loop = paper_loop(timebase=timebase, exogenous=EXO)
     U = paper_inputs(time_grid(T_FINAL, STEP))
     resp = simulate(loop, T_FINAL, engine=engine, inputs=U)
-    ref = simulate(closed, T_FINAL, engine="fast" if timebase == "continuous" else engine)
+    ref = simulate(closed, T_FINAL, engine="compiled" if timebase == "continuous" else engine)
     got, want = _common(resp, ref)
     if timebase == "sampled":
         # The sampled loop reads its sources at the samples: the same numbers exactly.

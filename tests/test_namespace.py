@@ -64,7 +64,7 @@ def test_import_is_lazy():
 _COMPILED_AT_IMPORT = """
 import sys
 import numpy as np
-import ftcblocks, ftcblocks.performance, ftcblocks.observers
+import ftcblocks, ftcblocks.blocks.performance, ftcblocks.blocks.observers
 from numba.core.dispatcher import Dispatcher
 from numba.np.ufunc.dufunc import DUFunc
 
