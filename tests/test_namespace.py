@@ -133,28 +133,38 @@ def test_simulate_is_a_plain_function(imports):
     assert out == "ok"
 
 
-@pytest.mark.parametrize(
-    ("old", "names"),
-    [
-        ("ftcblocks.simulate", ("simulate", "trajectory_frame", "simulate_batch", "time_grid")),
-        ("ftcblocks.fastsim", ("simulate_fast", "simulate_batch", "BatchResult", "get_flat")),
-        ("ftcblocks.compiled", ("compile_diagram", "compilable", "CompiledFallbackWarning")),
-        ("ftcblocks.compiled.cache", ("cache_dir", "load_source", "source_key")),
-        ("ftcblocks.compiled.codegen", ("plan_diagram", "generate_source")),
-        ("ftcblocks.compiled.engine", ("simulate_compiled", "simulate_batch")),
-    ],
-)
-def test_old_module_paths_warn_and_forward(old, names):
-    out = _run(
-        "import warnings\n"
-        "with warnings.catch_warnings(record=True) as caught:\n"
-        "    warnings.simplefilter('always')\n"
-        f"    from {old} import {', '.join(names)}\n"
-        "print(sum(issubclass(w.category, DeprecationWarning) and"
-        f" str(w.message).startswith('{old} is deprecated') for w in caught))\n"
-        f"print(all(callable(n) for n in ({', '.join(names)},)))"
-    )
-    assert out.split() == ["1", "True"]
+OLD_PATHS = [
+    ("ftcblocks.simulate", ("simulate", "trajectory_frame", "simulate_batch", "time_grid")),
+    ("ftcblocks.fastsim", ("simulate_fast", "simulate_batch", "BatchResult", "get_flat")),
+    ("ftcblocks.compiled", ("compile_diagram", "compilable", "CompiledFallbackWarning")),
+    ("ftcblocks.compiled.cache", ("cache_dir", "load_source", "source_key")),
+    ("ftcblocks.compiled.codegen", ("plan_diagram", "generate_source")),
+    ("ftcblocks.compiled.engine", ("simulate_compiled", "simulate_batch")),
+]
+
+
+@pytest.fixture(scope="module")
+def old_path_imports() -> dict:
+    """Each old path imported in turn in one fresh interpreter (a package before its
+    modules, as a user's code would reach them): its DeprecationWarnings and whether the
+    names it forwards are callable.  One process for all: each costs seconds of imports."""
+    code = ["import warnings"]
+    for old, names in OLD_PATHS:
+        code += [
+            "with warnings.catch_warnings(record=True) as caught:",
+            "    warnings.simplefilter('always')",
+            f"    from {old} import {', '.join(names)}",
+            f"print({old!r}, sum(issubclass(w.category, DeprecationWarning) and"
+            f" str(w.message).startswith('{old} is deprecated') for w in caught),"
+            f" all(callable(n) for n in ({', '.join(names)},)))",
+        ]
+    lines = _run("\n".join(code)).splitlines()
+    return {line.split()[0].strip("'"): line.split()[1:] for line in lines}
+
+
+@pytest.mark.parametrize(("old", "names"), OLD_PATHS)
+def test_old_module_paths_warn_and_forward(old, names, old_path_imports):
+    assert old_path_imports[old] == ["1", "True"]
 
 
 def test_version_matches_pyproject():
