@@ -221,6 +221,92 @@ def test_tuner_recovers_a_known_optimum_of_a_noisy_objective(tmp_path, sampler):
     }
 
 
+class _ScalarLoop:
+    """A simple loop whose optimum is analytic, simulated with python-control.
+
+    Plant x' = u + w with a constant disturbance w drawn per run (common random numbers:
+    the draws are fixed), x(0) = X0, proportional control u = -k x, prescribed bound
+    |x(t)| < rho(t) = (RHO0 - RHO_INF) exp(-A t) + RHO_INF on [0, T].  In closed form
+    x(t) = X0 exp(-k t) + (w / k)(1 - exp(-k t)), which for w >= 0 decreases with k at
+    every t: run i holds exactly for k above a threshold k_i, and the peak thrust
+    max |u| = k X0 grows with k.  The lexicographic optimum (every run held, then the least
+    thrust) is therefore k* = max_i k_i, found here by bisection on the closed form.
+    """
+
+    X0, RHO0, RHO_INF, A, T = 0.5, 1.0, 0.05, 2.0, 4.0
+    key = "controller.lambda1"  # a key of the campaign's loop, so the space is checked
+
+    def __init__(self, runs=16):
+        self.w = np.random.default_rng(7).uniform(0.0, 0.1, runs)
+        self.t = np.linspace(0.0, self.T, 401)
+        self.rho = (self.RHO0 - self.RHO_INF) * np.exp(-self.A * self.t) + self.RHO_INF
+
+    def closed_form(self, k, w):
+        return self.X0 * np.exp(-k * self.t) + (w / k) * (1.0 - np.exp(-k * self.t))
+
+    def threshold(self, w):
+        lo, hi = 0.1, 100.0  # held at hi, lost at lo (checked)
+        assert np.all(self.closed_form(hi, w) < self.rho)
+        assert not np.all(self.closed_form(lo, w) < self.rho)
+        for _ in range(60):
+            mid = np.sqrt(lo * hi)
+            lo, hi = (lo, mid) if np.all(self.closed_form(mid, w) < self.rho) else (mid, hi)
+        return hi
+
+    def optimum(self):
+        return max(self.threshold(w) for w in self.w)
+
+    def simulate(self, k, runs):
+        import control as ct
+
+        w = self.w[:runs]
+        loop = ct.nlsys(lambda t, x, u, p: -k * x + w, None, states=runs, inputs=0)
+        res = ct.input_output_response(
+            loop, self.t, 0, np.full(runs, self.X0), solve_ivp_method="RK45",
+            solve_ivp_kwargs=dict(rtol=1e-9, atol=1e-11),
+        )  # fmt: skip
+        return res.states
+
+    def __call__(self, values, runs):
+        from ftcblocks.tuning.objective import Objective
+
+        k = values[self.key]
+        x = self.simulate(k, runs)
+        held = np.all(np.abs(x) < self.rho, axis=1)
+        table = pd.DataFrame({
+            "run": np.arange(runs), "status": "ok", "controllable": True,
+            "outcome": np.where(held, "held", "bound_lost"),
+            "max_abs_u": np.max(np.abs(k * x), axis=1),
+        })  # fmt: skip
+        return table_statistics(table, Objective())
+
+
+def test_scalar_loop_simulation_equals_its_closed_form():
+    loop = _ScalarLoop()
+    k = loop.optimum()
+    assert_allclose(loop.simulate(k, 16), [loop.closed_form(k, w) for w in loop.w], atol=1e-8)
+
+
+@pytest.mark.slow  # about 45 s: 40 trials of python-control simulations and SQLite writes
+def test_tuner_recovers_the_analytic_optimum_of_a_simple_loop(tmp_path):
+    loop = _ScalarLoop()
+    k_star = loop.optimum()
+    config = tuning_from_dict(
+        _doc(
+            tuning={"name": "scalar", "sampler": "tpe", "trials": 40, "sampler_seed": 2},
+            space={loop.key: {"low": 0.5, "high": 20.0, "log": True}},
+            racing={"first": 4, "factor": 2, "runs": 16},
+        )
+    )
+    res = run_tuning(config, tmp_path / "scalar", evaluator=loop, progress=False)
+    k_best = res["best"][loop.key]
+    # Every run held (k above the threshold, up to the solver's accuracy), and the least
+    # thrust among those: within 5 % above k* (the sampler is seeded; measured 1.0 % above).
+    assert k_star * (1 - 1e-4) <= k_best <= k_star * 1.05, (k_best, k_star)
+    stats = loop({loop.key: k_best}, 16)
+    assert stats["held_controllable"] == 16
+
+
 def _toml(doc) -> str:
     """A small TOML writer for the test documents (tables of scalars and lists)."""
 
