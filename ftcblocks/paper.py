@@ -23,6 +23,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import names
 from .blocks.actuators import actuator_lag, transport_delay
 from .blocks.affine_model import MODELS
 from .blocks.controllers import (
@@ -60,29 +61,16 @@ __all__ = [
 PAPER_ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
 
 #: Signals the paper's loop outputs, by base name (length 3 unless thrust: m), in this order;
-#: blocks added or inserted later follow with all their outputs.
-PAPER_OUTPUTS = (
-    "chi1",
-    "chi2",
-    "e",
-    "bound",
-    "bound_lo",
-    "bound_hi",
-    "u",
-    "ua",
-    "dhat",
-    "d_l",
-    "chi2hat",
-    "yd",
-    "d",
-)
+#: blocks added or inserted later follow with all their outputs.  The lists of this module
+#: are defined once, in :mod:`ftcblocks.names`, where the commands' ``--help`` reads them.
+PAPER_OUTPUTS = names.PAPER_OUTPUTS
 
 #: Plant variants :func:`paper_loop` builds by name.
-PLANTS = ("paper", "rigid-body")
+PLANTS = names.PLANTS
 #: Observer variants (improved / traditional learning observer).
-OBSERVERS = ("ilo", "tlo")
+OBSERVERS = names.OBSERVERS
 #: Controller variants (with / without the prescribed performance bound).
-CONTROLLERS = ("ppb", "backstepping")
+CONTROLLERS = names.CONTROLLERS
 
 
 def _variant(value, valid: tuple, role: str):

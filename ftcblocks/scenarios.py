@@ -18,6 +18,7 @@ from .blocks.observers import LearningObserverGains
 from .blocks.performance import PerformanceFunction
 from .blocks.plant import LEO_OMEGA0, PlantModel
 from .blocks.sources import DisturbanceSignal, ReferenceSignal
+from .names import SCENARIO_NAMES
 
 __all__ = [
     "Scenario",
@@ -260,26 +261,29 @@ def scenario_variants() -> dict[str, Scenario]:
         setting, not a scenario.
     """
     base = paper_scenario()
-    return {
-        "paper": base,
-        "as-printed": as_printed_scenario(),
-        "alt-bias": base.with_(
+    # Keyed by the names of ftcblocks.names (one list, which the commands' --help reads);
+    # each scenario carries its name, which the tests hold to its key.
+    variants = (
+        base,
+        as_printed_scenario(),
+        base.with_(
             name="alt-bias",
             description="Bias on the faulty thrusters: du = [2, 0, 0, 3]",
             fault=ActuatorFault([0.5, 1.0, 1.0, 0.7], [2.0, 0.0, 0.0, 3.0]),
         ),
-        "leo-omega0": base.with_(
+        base.with_(
             name="leo-omega0",
             description="Physical LEO orbit rate omega0 = 1.0312e-3 rad/s",
             plant=replace(base.plant, omega0=LEO_OMEGA0),
         ),
-        "sigma+1": base.with_(
+        base.with_(
             name="sigma+1",
             description="Last term of f3 with the derived sign sigma = +1",
             plant=replace(base.plant, sigma=1.0),
         ),
-        "flight": flight_scenario(),
-    }
+        flight_scenario(),
+    )
+    return dict(zip(SCENARIO_NAMES, variants, strict=True))
 
 
 #: Named presets for the command line.

@@ -32,6 +32,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import names
 from ..kernels import LayoutTemplate, Param, inline_kernel, kernel
 from .plant import (
     MODEL_ENTRIES,
@@ -59,8 +60,9 @@ __all__ = [
     "affine_model",
 ]
 
-#: Nominal models the exact-model blocks take by name.
-MODELS = ("paper", "rigid-body")
+#: Nominal models the exact-model blocks take by name; defined once, in
+#: :data:`ftcblocks.names.MODELS`, where the commands' ``--help`` reads them.
+MODELS = names.MODELS
 #: Kind codes stored as the first float of a model entry.
 PAPER_MODEL, RIGID_BODY_MODEL = 0, 1
 #: Length of the array :func:`affine_terms` fills: F (3), G (3 × 3), G⁻¹ = E (3 × 3).

@@ -47,6 +47,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import names
 from .._validation import as_positive_scalar, as_vector, diagonal_gain, timebase_dt
 from ..kernels import (
     BOUND_LOST,
@@ -99,7 +100,7 @@ __all__ = [
     "check_thrust_limit",
 ]
 
-ROBUST_TERMS = ("sgn", "tanh")
+ROBUST_TERMS = names.ROBUST_TERMS
 
 
 @dataclass(frozen=True)
@@ -566,8 +567,9 @@ class SaturationCompensator:
         return {f"{prefix}.k_xi": self.k_xi, f"{prefix}.xi0": self.xi0}
 
 
-#: Saturation handling of the controllers: the paper's law, or the auxiliary compensator.
-SATURATION_MODES = ("none", "auxiliary")
+#: Saturation handling of the controllers: the paper's law, or the auxiliary compensator;
+#: defined once, in :data:`ftcblocks.names.SATURATION_MODES`.
+SATURATION_MODES = names.SATURATION_MODES
 
 
 def check_thrust_limit(value, key, m=None):

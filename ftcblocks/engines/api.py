@@ -22,6 +22,7 @@ import control as ct
 import numpy as np
 import pandas as pd
 
+from .. import names
 from ..errors import SimulationError
 from ..overrides import check_parameter_keys
 from ..runrules import (
@@ -50,19 +51,16 @@ __all__ = [
 #: ``matrices`` (a batch may disperse matrix parameters such as ``plant.J``),
 #: ``parallel`` (a batch's runs are spread over threads), ``python_blocks`` (runs a
 #: diagram with a block that has no kernel: the compiled engine by handing it to the
-#: interpreter).
-ENGINE_CAPABILITIES: dict[str, dict[str, bool]] = {
-    "compiled": dict(batch=True, matrices=True, parallel=True, python_blocks=True),
-    "interpreted": dict(batch=True, matrices=True, parallel=False, python_blocks=True),
-    "control": dict(batch=False, matrices=False, parallel=False, python_blocks=True),
-}
+#: interpreter).  The engines' names are defined once, in :mod:`ftcblocks.names`, where the
+#: commands' ``--help`` reads them.
+ENGINE_CAPABILITIES = names.ENGINE_CAPABILITIES
 #: Engines of :func:`simulate`, the default first.
-ENGINES = tuple(ENGINE_CAPABILITIES)
+ENGINES = names.ENGINES
 #: Engines of :func:`simulate_batch`, the default first.
 BATCH_ENGINES = tuple(e for e, can in ENGINE_CAPABILITIES.items() if can["batch"])
 #: Former engine names, accepted (with a DeprecationWarning) for one release: name → the
 #: engine it runs now.
-DEPRECATED_ENGINES = {"fast": "compiled"}
+DEPRECATED_ENGINES = names.DEPRECATED_ENGINES
 _BATCH = {"compiled": compiled.simulate_batch, "interpreted": interpreted.simulate_batch}
 
 
