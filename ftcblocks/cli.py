@@ -30,7 +30,7 @@ _COMMANDS = {
     "reproduce": ("ftcblocks.studies.reproduce", "reproduce the paper's Section 5 study"),
     "margins": ("ftcblocks.studies.margins", "stability margins at steady state"),
     "observer-gains": (
-        "ftcblocks.studies.observer_gains",
+        "ftcblocks.studies.observer_gains_cmd",
         "exact stability/accuracy analysis of the learning observers' gains",
     ),
     "campaign": (

@@ -20,7 +20,6 @@ One function per table, each returning a DataFrame, and :func:`run`, the writer 
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 from pathlib import Path
@@ -29,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from .. import observer_analysis as oa
-from ..cli_options import int_at_least
+from .observer_gains_cmd import _DEFAULT_OUT, add_parser, main
 
 __all__ = [
     "run",
@@ -49,7 +48,6 @@ __all__ = [
     "pade_table",
 ]
 
-_DEFAULT_OUT = "results/observer_gains/"
 #: File names keep the paper's symbol T for the delay (``chart_q_T_ILO.csv``).
 _FILE_SYMBOL = {"delay": "T"}
 
@@ -706,41 +704,3 @@ def _report(spec, samp, est, cond, charts, decay, dc, pade, elapsed) -> str:
         )
     lines += ["", f"Run time: {elapsed:.1f} s.", ""]
     return "\n".join(lines)
-
-
-def main(args: argparse.Namespace) -> int:
-    """Entry point of the ``observer-gains`` sub-command; returns the exit code."""
-    res = run(args.out, grid_size=args.grid_size)
-    print(
-        f"observer-gains: wrote {len(res['files'])} files to {args.out} in {res['elapsed']:.1f} s"
-    )
-    return 0
-
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register the ``observer-gains`` sub-command.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The sub-command registry of the ``ftcblocks`` parser.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The sub-command's parser (``func`` set to :func:`main`).
-    """
-    p = subparsers.add_parser(
-        "observer-gains",
-        help="exact stability/accuracy analysis of the learning observers' gains",
-        description=__doc__.splitlines()[0],
-    )
-    p.add_argument("--out", default=_DEFAULT_OUT, help=f"output folder (default {_DEFAULT_OUT})")
-    p.add_argument(
-        "--grid-size",
-        type=int_at_least(3),
-        default=21,
-        help="points per axis of the stability charts (default 21)",
-    )
-    p.set_defaults(func=main)
-    return p

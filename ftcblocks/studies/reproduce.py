@@ -18,12 +18,10 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..cli_options import positive_float
-from ..engines.api import DEPRECATED_ENGINES, ENGINES, resolve_engine
-from ..scenarios import scenario_variants
-from . import paper_figures as figs
-from . import paper_tables as tabs
-from .paper_report import render_report
-from .paper_runs import VARIANTS, Case, default_engine, run_cases, study_cases
+from ..names import DEPRECATED_ENGINES, ENGINES
+
+# The runs, tables and figures are imported by the functions that make them, so that
+# ``ftcblocks reproduce --help`` and its argument errors import nothing heavy.
 
 __all__ = ["run", "add_parser", "QUICK_T_FINAL", "QUICK_VARIANTS", "TABLES"]
 
@@ -44,6 +42,8 @@ TABLES = (
 
 
 def _variant_list(variants: bool | Iterable[str]) -> tuple[str, ...]:
+    from .paper_runs import VARIANTS
+
     if variants is True:
         return VARIANTS
     if variants is False or variants is None:
@@ -61,6 +61,8 @@ def _variant_list(variants: bool | Iterable[str]) -> tuple[str, ...]:
 
 
 def _variant_notes(variants: tuple[str, ...]) -> dict[str, str]:
+    from ..scenarios import scenario_variants
+
     sv = scenario_variants()
     notes = {"paper": sv["paper"].description + "; h = 1 ms (Ti = 20 steps)"}
     for v in variants:
@@ -71,6 +73,9 @@ def _variant_notes(variants: tuple[str, ...]) -> dict[str, str]:
 
 
 def _write_figures(results: dict, out: Path, variants: tuple[str, ...]) -> dict[str, str]:
+    from . import paper_figures as figs
+    from .paper_runs import Case
+
     def frame(obs, ctrl, variant="paper"):
         return results[Case(variant, obs, ctrl)].frame
 
@@ -125,6 +130,12 @@ def run(
         ``tables`` (name → DataFrame), ``figures`` (name → file name), ``report`` (Path of
         report.md), ``runtime_s``, ``runs`` (Case → RunResult), ``summaries``, ``settings``.
     """
+    from ..engines.api import resolve_engine
+    from ..scenarios import scenario_variants
+    from . import paper_tables as tabs
+    from .paper_report import render_report
+    from .paper_runs import default_engine, run_cases, study_cases
+
     start = time.perf_counter()
     engine = default_engine() if engine is None else engine
     engine = resolve_engine(engine)

@@ -8,21 +8,27 @@ import json
 import time
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from ..blocks.affine_model import MODELS
-from ..blocks.controllers import SATURATION_MODES
 from ..cli_options import positive_float
-from ..engines.api import DEPRECATED_ENGINES, ENGINES, simulate, trajectory_frame
-from ..errors import BoundViolationError
-from ..metrics import signal_block, tracking_metrics
-from ..outcomes import OUTCOME_DEFINITIONS, OUTCOMES, classify_outcome, controllability
-from ..overrides import loop_parameters, parse_overrides
-from ..paper import PAPER_OUTPUTS as LOOP_OUTPUTS
-from ..paper import PLANTS, paper_loop
-from ..scenario_files import resolve_scenario
-from ..scenarios import Scenario
+from ..names import (
+    CONTROLLERS,
+    DEPRECATED_ENGINES,
+    ENGINES,
+    MODELS,
+    OBSERVERS,
+    PLANTS,
+    ROBUST_TERMS,
+    SATURATION_MODES,
+    SCENARIO_NAMES,
+)
+from ..names import PAPER_OUTPUTS as LOOP_OUTPUTS
+
+if TYPE_CHECKING:
+    from ..scenarios import Scenario
+
+# The loop, the engines, numpy and pandas are imported by the functions that run, so that
+# ``ftcblocks simulate --help`` and its argument errors import nothing heavy.
 
 __all__ = ["run", "add_parser", "TRAJECTORY_COLUMNS", "write_float_csv"]
 
@@ -59,6 +65,8 @@ def write_float_csv(frame, path) -> None:
     path : path-like
         The file to write.
     """
+    import numpy as np
+
     rows = np.asarray(frame.to_numpy(dtype=float)).tolist()
     lines = [",".join(str(c) for c in frame.columns)]
     for row in rows:
@@ -153,6 +161,14 @@ def run(
     dict
         The metrics written to ``metrics.json``.
     """
+    from ..engines.api import simulate, trajectory_frame
+    from ..errors import BoundViolationError
+    from ..metrics import tracking_metrics
+    from ..overrides import loop_parameters, parse_overrides
+    from ..paper import paper_loop
+    from ..scenario_files import resolve_scenario
+    from ..scenarios import Scenario
+
     out = Path(out_dir)
     sc = resolve_scenario(scenario)
     loop = paper_loop(
@@ -212,6 +228,12 @@ def run(
 
 def _outcome_entries(loop, frame, violation, params: dict, t_final: float) -> dict:
     """metrics.json's ``outcome``, ``sigma_min`` and ``controllable`` (ftcblocks.outcomes)."""
+    import numpy as np
+
+    from ..metrics import signal_block
+    from ..outcomes import OUTCOME_DEFINITIONS, OUTCOMES, classify_outcome, controllability
+    from ..overrides import loop_parameters
+
     e = signal_block(frame, "e")
     lo, hi = signal_block(frame, "bound_lo"), signal_block(frame, "bound_hi")
     values = {**loop_parameters(loop), **params}
@@ -288,9 +310,6 @@ def _main(args: argparse.Namespace) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``simulate`` on an argparse sub-parser collection."""
-    from ..blocks.controllers import ROBUST_TERMS
-    from ..scenarios import scenario_variants
-
     p = subparsers.add_parser(
         "simulate",
         help="simulate one closed loop",
@@ -301,11 +320,11 @@ def add_parser(subparsers) -> None:
         "--scenario",
         default="paper",
         metavar="NAME|FILE.toml",
-        help=f"a preset ({', '.join(sorted(scenario_variants()))}) or a scenario file "
+        help=f"a preset ({', '.join(sorted(SCENARIO_NAMES))}) or a scenario file "
         "(schema: ftcblocks.scenario_files)",
     )
-    p.add_argument("--observer", default="ilo", choices=["ilo", "tlo"])
-    p.add_argument("--controller", default="ppb", choices=["ppb", "backstepping"])
+    p.add_argument("--observer", default="ilo", choices=list(OBSERVERS))
+    p.add_argument("--controller", default="ppb", choices=list(CONTROLLERS))
     p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
     p.add_argument(
         "--h", type=positive_float, default=1e-3, help="sample time of the sampled model [s]"
