@@ -13,7 +13,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import ftcblocks
-from ftcblocks.cli import main
+from ftcblocks.cli import _COMMANDS, main
 from ftcblocks.overrides import parse_overrides
 from ftcblocks.paper import paper_loop
 
@@ -285,50 +285,79 @@ def test_a_scenario_vector_of_the_wrong_length_is_blamed_on_itself(tmp_path, cap
 
 
 HEAVY = ("control", "numba", "pandas", "scipy", "matplotlib", "numpy", "ftcblocks.studies")
+#: What no sub-command's ``--help`` or argument error may import (the modules that do the
+#: work import these lazily; numpy and the command's own module are allowed).
+HEAVY_WORK = ("control", "numba", "pandas", "scipy", "matplotlib", "llvmlite")
+
+
+def _run_cli_in_a_fresh_process(argv: list[str], heavy: tuple[str, ...]):
+    """Run ``ftcblocks ARGV`` in a new interpreter; (exit code, process, heavy modules loaded)."""
+    code = (
+        "import sys, runpy\n"
+        f"sys.argv = ['ftcblocks', *{argv!r}]\n"
+        "status = 0\n"
+        "try:\n"
+        "    runpy.run_module('ftcblocks', run_name='__main__')\n"
+        "except SystemExit as exc:\n"
+        "    status = exc.code\n"
+        f"heavy = [m for m in {heavy!r} if m in sys.modules]\n"
+        "print('EXIT', status, 'HEAVY', heavy, file=sys.stderr)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    status, _, loaded = proc.stderr.splitlines()[-1].removeprefix("EXIT ").partition(" HEAVY ")
+    return int(status), proc, loaded
 
 
 @pytest.mark.parametrize("flag", ["--version", "--help"])
 def test_version_and_help_import_nothing_heavy(flag):
-    code = (
-        "import sys, runpy\n"
-        f"sys.argv = ['ftcblocks', {flag!r}]\n"
-        "try:\n"
-        "    runpy.run_module('ftcblocks', run_name='__main__')\n"
-        "except SystemExit as exc:\n"
-        "    assert exc.code == 0, exc.code\n"
-        f"heavy = [m for m in {HEAVY!r} if m in sys.modules]\n"
-        "print('HEAVY', heavy, file=sys.stderr)\n"
-    )
-    proc = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=False
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert "HEAVY []" in proc.stderr, proc.stderr
+    status, proc, loaded = _run_cli_in_a_fresh_process([flag], HEAVY)
+    assert status == 0, proc.stderr
+    assert loaded == "[]", proc.stderr
     assert "simulate" in proc.stdout or flag == "--version"
 
 
-#: Sub-commands whose ``--help`` imports nothing heavy (their modules import the work lazily).
-LIGHT_HELP = ("margins", "campaign", "tune", "sensitivity")
-
-
-@pytest.mark.parametrize("command", LIGHT_HELP)
+@pytest.mark.parametrize("command", sorted(_COMMANDS))
 def test_sub_command_help_imports_nothing_heavy(command):
-    code = (
-        "import sys, runpy\n"
-        f"sys.argv = ['ftcblocks', {command!r}, '--help']\n"
-        "try:\n"
-        "    runpy.run_module('ftcblocks', run_name='__main__')\n"
-        "except SystemExit as exc:\n"
-        "    assert exc.code == 0, exc.code\n"
-        f"heavy = [m for m in {HEAVY[:5]!r} if m in sys.modules]\n"
-        "print('HEAVY', heavy, file=sys.stderr)\n"
-    )
-    proc = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=False
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert "HEAVY []" in proc.stderr, proc.stderr
+    """Before, simulate, reproduce and observer-gains loaded python-control, numba, pandas
+    and SciPy (about 6 s of CPU) to print their help."""
+    status, proc, loaded = _run_cli_in_a_fresh_process([command, "--help"], HEAVY_WORK)
+    assert status == 0, proc.stderr
+    assert loaded == "[]", proc.stderr
     assert f"ftcblocks {command}" in proc.stdout  # the sub-command's own usage
+
+
+#: A bad option value of each sub-command (every one of ``cli._COMMANDS`` must have one).
+BAD_ARGUMENT = {
+    "simulate": ["--t-final", "nan"],
+    "reproduce": ["--engine", "nope"],
+    "margins": ["--skew", "inf"],
+    "observer-gains": ["--grid-size", "2"],
+    "campaign": ["c.toml", "--runs", "0"],
+    "tune": ["c.toml", "--out", "o", "--seed", "-1"],
+    "sensitivity": ["c.toml", "--out", "o", "--n", "0"],
+}
+
+
+@pytest.mark.parametrize("command", sorted(_COMMANDS))
+def test_an_argument_error_imports_nothing_heavy(command):
+    argv = [command, *BAD_ARGUMENT[command]]
+    status, proc, loaded = _run_cli_in_a_fresh_process(argv, HEAVY_WORK)
+    assert status == 2, proc.stderr
+    option = next(w for w in BAD_ARGUMENT[command][::-1] if w.startswith("--"))
+    assert f"ftcblocks {command}: error: argument {option}: " in proc.stderr
+    assert loaded == "[]", proc.stderr
+
+
+def test_the_preset_names_the_help_lists_are_the_scenarios_names():
+    from ftcblocks.names import SCENARIO_NAMES
+    from ftcblocks.scenarios import scenario_variants
+
+    variants = scenario_variants()
+    assert tuple(variants) == SCENARIO_NAMES
+    assert [sc.name for sc in variants.values()] == list(SCENARIO_NAMES)
 
 
 def test_help_lists_every_sub_command(capsys):
