@@ -481,9 +481,18 @@ def _alone(role, timebase):
 
 
 ROLES = ("plant", "fault", "observer", "controller", "reference", "disturbance", "monitor")
+#: Each block alone is one more compiled diagram (seconds on a fresh machine); every block is
+#: also in the paper loops checked against python-control below, so the default run keeps
+#: the two with the most logic; the others run with ``-m slow`` (they say which block
+#: differs when a loop test fails).
+DEFAULT_ALONE = ("observer", "controller")
 
 
-@pytest.mark.parametrize("role", ROLES)
+def _roles(roles):
+    return [r if r in DEFAULT_ALONE else pytest.param(r, marks=pytest.mark.slow) for r in roles]
+
+
+@pytest.mark.parametrize("role", _roles(ROLES))
 def test_each_library_block_alone_sampled(role):
     diagram, x0 = _alone(role, "sampled")
     assert compilable(diagram) == {}
@@ -495,7 +504,7 @@ def test_each_library_block_alone_sampled(role):
     assert np.abs(res.outputs).max() > 0  # the block was driven
 
 
-@pytest.mark.parametrize("role", ["plant", "observer", "controller", "fault"])
+@pytest.mark.parametrize("role", _roles(["plant", "observer", "controller", "fault"]))
 def test_each_library_block_alone_continuous(role):
     diagram, x0 = _alone(role, "continuous")
     assert compilable(diagram) == {}
