@@ -57,10 +57,10 @@ def test_study_writes_files(tmp_path):
 
 def test_cli_registers_subcommand(tmp_path):
     from ftcblocks.cli import build_parser
-    from ftcblocks.studies import observer_gains
+    from ftcblocks.studies import observer_gains_cmd
 
     args = build_parser().parse_args(["observer-gains", "--out", str(tmp_path)])
-    assert args.func is observer_gains.main
+    assert args.func is observer_gains_cmd.main
     assert args.out == str(tmp_path)
     default = build_parser().parse_args(["observer-gains"])
     assert default.out == "results/observer_gains/"

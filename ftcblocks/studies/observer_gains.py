@@ -28,12 +28,9 @@ import numpy as np
 import pandas as pd
 
 from .. import observer_analysis as oa
-from .observer_gains_cmd import _DEFAULT_OUT, add_parser, main
 
 __all__ = [
     "run",
-    "add_parser",
-    "main",
     "paper_observers",
     "spectral_results",
     "spectrum_table",
@@ -491,7 +488,7 @@ def _save_csv(frame: pd.DataFrame, path: Path) -> Path:
 
 
 def run(
-    out_dir: str | Path = _DEFAULT_OUT,
+    out_dir: str | Path,
     *,
     grid_size: int = 21,
     sampled_steps: tuple[int, ...] = (1, 2, 4, 10, 20, 50, 200),

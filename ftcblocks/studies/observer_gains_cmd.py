@@ -2,8 +2,8 @@
 
 The ``ftcblocks observer-gains`` command.  The study itself (its tables and the writer
 :func:`~ftcblocks.studies.observer_gains.run`) is :mod:`ftcblocks.studies.observer_gains`,
-which re-exports :func:`add_parser` and :func:`main`; it is imported by :func:`main`, so
-that ``ftcblocks observer-gains --help`` and its argument errors import nothing heavy.
+imported by :func:`main` only, so that ``ftcblocks observer-gains --help`` and its argument
+errors import nothing heavy.
 """
 
 from __future__ import annotations
