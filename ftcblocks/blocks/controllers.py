@@ -56,6 +56,7 @@ from ..kernels import (
     Kernel,
     LayoutTemplate,
     Param,
+    _stack_scratch,
     inline_kernel,
     kernel,
     kernel_system,
@@ -300,19 +301,18 @@ def ppb_output(t, x, u, p, y, info):
     γ is undefined outside the band: an axis outside it stops the kernel before any
     output is written (axes in order, so ``info`` names the first one outside).
     """
-    f0, f1, f2 = _nominal_drift(u, p, _MODEL_PPB)
+    # The axes in a loop: the law's helpers are inlined once, not once per axis (a third
+    # of the code for numba to type and LLVM to optimise); per-axis values on the stack.
+    w = _stack_scratch(9)
+    w[3], w[4], w[5] = _nominal_drift(u, p, _MODEL_PPB)
     delta = _DELTA
-    e0, e1, e2 = decay_factors(t, p[delta], p[delta + 1], p[delta + 2])
-    code, a0 = _ppb_axis(e0, u, p, 0, f0, info)
-    if code != OK:
-        return code
-    code, a1 = _ppb_axis(e1, u, p, 1, f1, info)
-    if code != OK:
-        return code
-    code, a2 = _ppb_axis(e2, u, p, 2, f2, info)
-    if code != OK:
-        return code
-    _thrust(a0, a1, a2, p, _PINV_PPB[0] + _PINV_PPB[1] * y.size, y)
+    w[0], w[1], w[2] = decay_factors(t, p[delta], p[delta + 1], p[delta + 2])
+    for i in range(3):
+        code, a = _ppb_axis(w[i], u, p, i, w[3 + i], info)
+        if code != OK:
+            return code
+        w[6 + i] = a
+    _thrust(w[6], w[7], w[8], p, _PINV_PPB[0] + _PINV_PPB[1] * y.size, y)
     return OK
 
 
@@ -336,11 +336,11 @@ def _backstepping_axis(u, p, i, f):
 @kernel
 def backstepping_output(t, x, u, p, y, info):
     """No-PPB controller kernel: z₁ = e₁, η = 1."""
-    f0, f1, f2 = _nominal_drift(u, p, _MODEL_BS)
-    a0 = _backstepping_axis(u, p, 0, f0)
-    a1 = _backstepping_axis(u, p, 1, f1)
-    a2 = _backstepping_axis(u, p, 2, f2)
-    _thrust(a0, a1, a2, p, _PINV_BS[0] + _PINV_BS[1] * y.size, y)
+    w = _stack_scratch(6)  # the axes in a loop, as in ppb_output
+    w[0], w[1], w[2] = _nominal_drift(u, p, _MODEL_BS)
+    for i in range(3):
+        w[3 + i] = _backstepping_axis(u, p, i, w[i])
+    _thrust(w[3], w[4], w[5], p, _PINV_BS[0] + _PINV_BS[1] * y.size, y)
     return OK
 
 
