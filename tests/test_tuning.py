@@ -381,6 +381,26 @@ def test_every_candidate_sees_the_same_draws_and_the_holdout_others(tmp_path):
     assert "[controller_gains]" in best and "lambda2" in best
 
 
+def test_best_files_carry_a_tuned_key_that_is_not_a_scenario_value(tmp_path):
+    """The saturation-aware law's k_xi is a loop key but no scenario field: best.toml names
+    it in a comment and still loads; best_params.toml carries it."""
+    from ftcblocks._toml import tomllib
+    from ftcblocks.paper import paper_loop
+    from ftcblocks.scenario_files import load_scenario
+    from ftcblocks.tuning.report import _write_best
+
+    camp = {**CAMPAIGN, "variants": [{"name": "sat", "saturation": "auxiliary"}]}
+    space = {k: {"low": 1.0, "high": 9.0} for k in ("controller.lambda2", "controller.k_xi")}
+    config = tuning_from_dict(_doc(campaign=camp, space=space))
+    best, params = _write_best(config, tmp_path, {"controller.lambda2": 7.0, "controller.k_xi": 3.0})
+    text = best.read_text()
+    assert "Tuned but not scenario values: controller.k_xi" in text
+    assert_allclose(paper_loop(load_scenario(best)).params["controller.lambda2"], 7.0, rtol=0)
+    table = tomllib.loads(params.read_text())["params"]
+    assert_allclose(table["controller.k_xi"], 3.0, rtol=0)
+    assert_allclose(table["controller.lambda2"], 7.0, rtol=0)
+
+
 def test_margin_constraint_marks_candidates_infeasible(tmp_path):
     config = tuning_from_dict(
         _doc(tuning={"name": "margin", "trials": 2}, constraints={"min_disk_margin": 0.99,

@@ -2,8 +2,10 @@
 
 ``best.toml`` is a scenario file (``ftcblocks simulate --scenario best.toml``, or
 ``scenario = "best.toml"`` in a campaign's ``[loop]``): the campaign's scenario with the
-tuned values written into its parameter tables.  ``best_params.toml`` holds the same values
-as a campaign ``[params]`` table, for keys of any block.
+tuned values that are scenario values written into its parameter tables (a tuned loop key
+that is not, such as the saturation-aware law's ``controller.k_xi``, is named in a comment).
+``best_params.toml`` holds every tuned value as a campaign ``[params]`` table, for keys of
+any block.
 """
 
 from __future__ import annotations
@@ -68,9 +70,24 @@ def scenario_tables(config: TuningConfig, values: Mapping[str, float]) -> tuple[
     for key, value in full.items():
         block, name = key.split(".", 1)
         table = SCENARIO_TABLES.get(block)
-        if table is not None:
+        if table is not None and name in _scenario_fields(table):
             tables.setdefault(table, {})[name] = value
     return tables, full
+
+
+def _scenario_fields(table: str) -> tuple[str, ...]:
+    """The fields a scenario file's table accepts (a loop key outside them, such as the
+    saturation-aware law's ``controller.k_xi``, is not a scenario value)."""
+    import dataclasses
+
+    from ..scenario_files import _PARAMETER_TABLES
+
+    return tuple(f.name for f in dataclasses.fields(_PARAMETER_TABLES[table]) if f.init)
+
+
+def _in_tables(key: str, tables: dict) -> bool:
+    block, name = key.split(".", 1)
+    return name in tables.get(SCENARIO_TABLES.get(block, ""), {})
 
 
 def _write_best(config: TuningConfig, out: Path, values: Mapping[str, float]) -> list[Path]:
@@ -85,6 +102,12 @@ def _write_best(config: TuningConfig, out: Path, values: Mapping[str, float]) ->
         f'base = "{base}"',
         f'name = "{config.name}-best"',
     ]
+    outside = [k for k in full if not _in_tables(k, tables)]
+    if outside:
+        lines += [
+            f"# Tuned but not scenario values: {', '.join(outside)}; every tuned value is in",
+            "# best_params.toml (a campaign [params] table, or simulate --set KEY=VALUE).",
+        ]
     for table, fields in tables.items():
         lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in fields.items()]
     path = out / "best.toml"
@@ -94,7 +117,7 @@ def _write_best(config: TuningConfig, out: Path, values: Mapping[str, float]) ->
 
     loop = paper_loop(load_scenario(path))
     for key, value in full.items():
-        if key.split(".", 1)[0] in SCENARIO_TABLES and not np.allclose(
+        if _in_tables(key, tables) and not np.allclose(
             np.asarray(loop.params[key], float), value, rtol=0, atol=0
         ):
             raise RuntimeError(f"best.toml does not give back {key} = {value}")
