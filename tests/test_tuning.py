@@ -392,7 +392,8 @@ def test_best_files_carry_a_tuned_key_that_is_not_a_scenario_value(tmp_path):
     camp = {**CAMPAIGN, "variants": [{"name": "sat", "saturation": "auxiliary"}]}
     space = {k: {"low": 1.0, "high": 9.0} for k in ("controller.lambda2", "controller.k_xi")}
     config = tuning_from_dict(_doc(campaign=camp, space=space))
-    best, params = _write_best(config, tmp_path, {"controller.lambda2": 7.0, "controller.k_xi": 3.0})
+    values = {"controller.lambda2": 7.0, "controller.k_xi": 3.0}
+    best, params = _write_best(config, tmp_path, values)
     text = best.read_text()
     assert "Tuned but not scenario values: controller.k_xi" in text
     assert_allclose(paper_loop(load_scenario(best)).params["controller.lambda2"], 7.0, rtol=0)
