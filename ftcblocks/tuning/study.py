@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 
 from ..campaigns import run_campaign
+from ..overrides import loop_parameters
 from .config import TuningConfig
 from .margin import design_margin
 from .objective import table_statistics
@@ -200,7 +201,8 @@ def _margin_params(config: TuningConfig, values: Mapping[str, float]) -> dict:
     camp = config.design_campaign()
     variant = camp.variants[0]
     loop = camp.build_loop(variant)
-    base = {k: np.array(v, float) for k, v in loop.params.items()}
+    # Every key the loop reads (model.J too, which falls back to plant.J), as campaigns do.
+    base = {k: np.array(v, float) for k, v in loop_parameters(loop).items()}
     given = {**camp.params, **values}
     full = Dispersions().apply({k: np.asarray(v, float) for k, v in given.items()}, base)
     keys = {parse_key(k).base for k in given}
