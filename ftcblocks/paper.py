@@ -157,6 +157,7 @@ def paper_loop(
     model: str = "paper",
     saturation: str = "none",
     fault: ct.InputOutputSystem | None = None,
+    lock_in_place: bool | None = None,
     observer: str | ct.InputOutputSystem = "ilo",
     controller: str | ct.InputOutputSystem = "ppb",
     reference: ct.InputOutputSystem | None = None,
@@ -201,6 +202,14 @@ def paper_loop(
         Ren 2011, observer fed with sat(u)) at the per-thruster limit ``fault.thrust_limit``.
     fault : block, optional
         Fault block (default: the scenario's :func:`~ftcblocks.blocks.faults.actuator_fault`).
+    lock_in_place : bool, optional
+        Build the default fault block with the lock-in-place states (each thruster's held
+        thrust and locked flag), so that ``fault.stuck`` can be set or dispersed (a campaign
+        drawing stuck thrusters); sampled timebase only.  Default: whether the scenario's
+        fault schedule has a stuck thruster.  With no thruster stuck the states stay zero and
+        the results are those of the block without them, bit for bit.  Not with ``fault=``
+        (build that block with :func:`~ftcblocks.blocks.faults.actuator_fault`'s own
+        ``lock_in_place``).
     observer : {'ilo', 'tlo'} or block
         Improved or traditional learning observer.
     controller : {'ppb', 'backstepping'} or block
@@ -263,6 +272,22 @@ def paper_loop(
                         ("disturbance", disturbance), ("monitor", monitor)):  # fmt: skip
         if value is not None and not isinstance(value, ct.InputOutputSystem):
             raise ValueError(f"{role} must be a python-control block; got {type(value).__name__}")
+    if lock_in_place is not None:
+        if not isinstance(lock_in_place, (bool, np.bool_)):
+            raise ValueError(
+                f"lock_in_place must be True or False (or None: the scenario's fault decides); "
+                f"got {lock_in_place!r}"
+            )
+        if fault is not None:
+            raise ValueError(
+                "lock_in_place applies to the default fault block; with fault= given, build "
+                "that block with actuator_fault(..., lock_in_place=...) instead"
+            )
+        if lock_in_place and timebase != "sampled":
+            raise ValueError(
+                "lock_in_place=True needs timebase='sampled' (the held thrust is a sampled "
+                f"state); got timebase={timebase!r}"
+            )
     cg = sc.controller_gains
     robust = robust or ("sgn" if timebase == "sampled" else "tanh")
     cg = ControllerGains(
@@ -289,7 +314,8 @@ def paper_loop(
         )  # fmt: skip
     parts = dict(
         plant=plant_block,
-        fault=fault or actuator_fault(sc.fault, J=sc.plant.J, limit=sc.thrust_limit, **kw),
+        fault=fault or actuator_fault(sc.fault, J=sc.plant.J, limit=sc.thrust_limit,
+                                      lock_in_place=lock_in_place, **kw),  # fmt: skip
         observer=obs_block,
         controller=ctrl_block,
         reference=reference or reference_source(sc.reference, **kw),

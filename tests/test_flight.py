@@ -116,3 +116,34 @@ def test_cli_runs_both_models_on_flight(tmp_path, model):
     assert metrics["controllable"]["value"] is True
     assert metrics["sigma_min"]["value"] > 0
     assert metrics["run"]["plant"] == "rigid-body" and metrics["run"]["model"] == model
+
+
+def test_lock_in_place_states_change_nothing_until_a_thruster_sticks(flight_run):
+    # The python-control path (no new compiled diagram): the fault block with its
+    # lock-in-place states gives the stateless block's run bit for bit while nothing is
+    # stuck, and a stuck thruster then holds its delivered thrust of the onset sample.
+    plain = simulate(flight_run[0], 0.3, engine="control")
+    loop = paper_loop("flight", lock_in_place=True)
+    assert loop.nstates == flight_run[0].nstates + 8  # held thrust and flag per thruster
+    held = simulate(loop, 0.3, engine="control")
+    assert list(held.output_labels) == list(plain.output_labels)
+    assert np.array_equal(held.outputs, plain.outputs)
+    onset = np.array([0.0, 0.1, 0.0, 0.0])
+    stuck = simulate(loop, 0.3, engine="control",
+                     params={"fault.stuck": [0, 1, 0, 0], "fault.onset": onset})  # fmt: skip
+    free = simulate(loop, 0.3, engine="control", params={"fault.onset": onset})
+    k = int(np.searchsorted(stuck.time, 0.1 - 1e-9))
+    ua1 = np.asarray(stuck.outputs[list(stuck.output_labels).index("ua[1]")])
+    assert np.array_equal(stuck.outputs[:, : k + 1], free.outputs[:, : k + 1])
+    assert np.all(ua1[k:] == ua1[k]) and not np.all(free.outputs[:, k:] == stuck.outputs[:, k:])
+
+
+def test_lock_in_place_keyword_is_checked():
+    for kwargs, match in [
+        (dict(lock_in_place=1), "True or False"),
+        (dict(lock_in_place=True, timebase="continuous"), "timebase='sampled'"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            paper_loop("paper", **kwargs)
+    with pytest.raises(ValueError, match="with fault= given"):
+        paper_loop("paper", fault=paper_loop("paper").info.given["fault"], lock_in_place=True)
