@@ -212,12 +212,18 @@ def return_difference(l1, l2, l3, lam, *, q=16.0, h=1e-3, n_delay=20, tau=0.02, 
     return float(rd[k]), float(f[k]), float(np.abs(H).max()), float(f[np.argmax(np.abs(H))])
 
 
+_BUILT: dict = {}
+
+
 def run_params(c, variant: str, run: int, *, factory=None) -> tuple:
     """(loop, parameter values) of one run of the campaign, as its runner gives them."""
     v = c.variants[_variant(c, variant)]
     c2 = c if factory is None else c.with_(factory=factory)
-    loop = c2.build_loop(v)
-    base = c2.base_params(loop, v)
+    key = (c2.fingerprint(), variant)
+    if key not in _BUILT:  # one loop per variant: it keeps its compiled diagram
+        loop = c2.build_loop(v)
+        _BUILT[key] = (loop, c2.base_params(loop, v))
+    loop, base = _BUILT[key]
     p = {k: base[k] for k in c2.fixed_params(v)}
     p.update(c2.dispersions.apply(c2.dispersions.draw(run, base), base))
     p.pop(INITIAL_STATE, None)
@@ -267,6 +273,8 @@ def ilo_signals(c, run: int) -> dict:
         t1 = t[-1]
         t0 = max(2.0, t1 - 8.0)
         freq, rms = oscillation(t, s["e"], t0, t1)
+        if t1 - t0 < 2.0:  # too short a window to name a frequency (resolution 1/window)
+            freq = np.full(3, np.nan)
         w = (t >= t0) & (t <= t1)
         sat = (np.abs(s["ua"][:, w]) >= LIMIT - 1e-9).mean()
         est = s["dhat"][:, w] - s["dl_obs"][:, w]

@@ -31,7 +31,8 @@ from flight_late_losses import campaign, run_params, signals  # noqa: E402
 def frozen_thrust(c, variant: str, run: int, thruster: int, onset: float) -> float:
     """The thrust thruster ``thruster`` of ``run`` freezes at (NaN if the run ends first)."""
     loop, par = run_params(c, variant, run)
-    r = simulate(loop, onset + 0.01, params=par, on_violation="truncate")
+    h = loop.dt
+    r = simulate(loop, (np.ceil(onset / h) + 2) * h, params=par, on_violation="truncate")
     if r.time[-1] < onset:
         return np.nan
     return float(signals(r, "ua")[thruster, -1])

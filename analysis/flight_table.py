@@ -4,7 +4,9 @@
 
 Prints an RST table per variant: runs simulated, P(held) and P(held | controllable) with
 their Wilson 95 % intervals, the outcome counts and the quantiles of the peak commanded
-thrust ``max_abs_u``; with ``--static`` copies the report's figures there.
+thrust ``max_abs_u``; then, when the campaign draws stuck thrusters, P(held | controllable)
+of the runs without and with a stuck thruster; with ``--static`` copies the report's
+figures there.
 """
 
 from __future__ import annotations
@@ -14,7 +16,12 @@ import shutil
 from pathlib import Path
 
 from ftcblocks.campaigns import read_runs
-from ftcblocks.campaigns.stats import held_probability, metric_quantiles, outcome_counts
+from ftcblocks.campaigns.stats import (
+    held_probability,
+    metric_quantiles,
+    outcome_counts,
+    wilson_interval,
+)
 from ftcblocks.outcomes import OUTCOMES
 
 
@@ -56,6 +63,23 @@ def figure(table, held):
     return fig
 
 
+def stuck_rows(table, stuck_cols) -> list[list[str]]:
+    """P(held | controllable) per variant for the runs without and with a stuck thruster."""
+    rows = [["variant", "n ctrl, none stuck", "P(held)", "95 % interval",
+             "n ctrl, one stuck", "P(held)", "95 % interval"]]  # fmt: skip
+    sim = table[(table["outcome"] != "error") & table["controllable"]]
+    n_stuck = (sim[stuck_cols] > 0).sum(axis=1)
+    for v in dict.fromkeys(sim["variant"]):
+        row = [v]
+        for k in (0, 1):
+            g = sim[(sim["variant"] == v) & (n_stuck == k)]
+            held = int((g["outcome"] == "held").sum())
+            lo, hi = wilson_interval(held, len(g))
+            row += [str(len(g)), f"{held / len(g):.3f}" if len(g) else "-", f"{lo:.3f}–{hi:.3f}"]
+        rows.append(row)
+    return rows
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("folder")
@@ -85,6 +109,10 @@ def main(argv=None) -> None:
             ]
         )
     print(rst_table(rows))
+    stuck_cols = [c for c in table.columns if c.startswith("fault.stuck[")]
+    if stuck_cols:
+        print()
+        print(rst_table(stuck_rows(table, stuck_cols)))
     if args.figure:
         figure(table, held).savefig(args.figure, dpi=120, bbox_inches="tight")
         print("wrote", args.figure)
