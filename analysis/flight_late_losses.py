@@ -189,7 +189,7 @@ def factor_rows(c, variant: str, groups: dict, factors: dict) -> pd.DataFrame:
 
 
 def return_difference(l1, l2, l3, lam, *, q=16.0, h=1e-3, n_delay=20, tau=0.02, d_steps=4,
-                      f_max=50.0):  # fmt: skip
+                      f_max=50.0, observer_sees_lag=False):  # fmt: skip
     """min over frequency of abs(1 - G), G the loop d_hat -> u -> thrust -> d_hat; (value, Hz).
 
     The sampled observer of one axis (Euler step h, learning delay N = n_delay samples)
@@ -199,15 +199,19 @@ def return_difference(l1, l2, l3, lam, *, q=16.0, h=1e-3, n_delay=20, tau=0.02, 
     (1 - a)/(z - a), a = exp(-h/tau), with effectiveness lam, and the observer sees it
     d_steps samples late (the measurement delay): d_l = (lam L(z) z^-d - 1) u, so the loop
     is G = H(z) (1 - lam L(z) z^-d).  A return difference near 0 is a loop near its
-    stability limit; the frequency is where it is smallest (between 0.5 Hz and f_max).
+    stability limit; the frequency is where it is smallest (between 0.05 Hz and f_max).
+    With ``observer_sees_lag`` the observer reads L(z) z^-d u instead of u (the option of
+    :func:`loop_observer_sees_lag`): d_l = (lam - 1) L(z) z^-d u, G = H(z) (1 - lam) L z^-d.
+    Returns (min abs(1 - G), its frequency [Hz], max abs(H), its frequency [Hz]).
     """
-    f = np.linspace(0.5, f_max, 20000)
+    f = np.linspace(0.05, f_max, 40000)
     z = np.exp(2j * np.pi * f * h)
     zn = z**-n_delay
     H = h * (l2 + l3 * zn) / ((1 - l1 * zn) * (z - 1 + h * q) + h * (l2 + l3 * zn))
     a = np.exp(-h / tau) if tau > 0 else 0.0
     L = (1 - a) / (z - a) if tau > 0 else np.ones_like(z)
-    rd = np.abs(1 - H * (1 - lam * L * z**-d_steps))
+    seen = L * z**-d_steps
+    rd = np.abs(1 - H * ((1 - lam) * seen if observer_sees_lag else 1 - lam * seen))
     k = int(np.argmin(rd))
     return float(rd[k]), float(f[k]), float(np.abs(H).max()), float(f[np.argmax(np.abs(H))])
 
@@ -288,28 +292,31 @@ def ilo_signals(c, run: int) -> dict:
 
 
 def sat_measures(c, runs) -> pd.DataFrame:
-    """Per run of exact-TLO-sat: how long a thruster sits at the limit, how large the
-    compensator state xi grows, when, and how large the error gets."""
+    """Per run of exact-TLO-sat: how long the live and the dead (outage) thrusters are
+    commanded beyond the limit, how long a thruster delivers at the limit, how large the
+    compensator state xi grows before the last half second and in it."""
     rows = []
-    loop = None
     for run in runs:
         loop, par = run_params(c, "exact-TLO-sat", run)
         r = simulate(loop, c.t_final, params=par, on_violation="truncate", return_states=True)
         t = np.asarray(r.time)
-        ua, e = signals(r, "ua"), signals(r, "e")
+        dt = t[1] - t[0]
+        u, ua = signals(r, "u"), signals(r, "ua")
+        dead = np.asarray(par["fault.effectiveness"]) == 0
+        beyond = np.abs(u) > LIMIT
         xi_rows = [i for i, lab in enumerate(loop.state_labels) if "_xi[" in lab]
         xi = np.linalg.norm(np.asarray(r.states)[xi_rows], axis=0)
-        at_limit = (np.abs(ua) >= LIMIT - 1e-9).any(axis=0)
+        early = t < t[-1] - 0.5
         rows.append(
             {
                 "run": run,
                 "t_end": t[-1],
                 "sigma_min": np.nan,
-                "at limit [s]": at_limit.sum() * (t[1] - t[0]),
+                "u>limit, live [s]": beyond[~dead].any(axis=0).sum() * dt,
+                "u>limit, outage [s]": beyond[dead].any(axis=0).sum() * dt if dead.any() else 0,
+                "u_a at limit [s]": (np.abs(ua) >= LIMIT - 1e-9).any(axis=0).sum() * dt,
+                "max |xi| to t_end-0.5": xi[early].max() if early.any() else np.nan,
                 "max |xi|": xi.max(),
-                "t of max |xi|": t[xi.argmax()],
-                "mean |xi|": xi.mean(),
-                "max |e|": np.abs(e).max(),
             }
         )
     return pd.DataFrame(rows)
@@ -321,12 +328,33 @@ def sat_signals(c, run: int) -> dict:
     for variant in ("exact-TLO-sat", "exact-TLO"):
         loop, par = run_params(c, variant, run)
         r = simulate(loop, c.t_final, params=par, on_violation="truncate", return_states=True)
-        s = {k: signals(r, k) for k in ("e", "bound_hi", "ua")}
+        s = {k: signals(r, k) for k in ("e", "bound_hi", "ua", "u")}
         s["t"] = np.asarray(r.time)
         xi = [i for i, lab in enumerate(loop.state_labels) if "_xi[" in lab]
         s["xi"] = np.asarray(r.states)[xi] if xi else np.zeros((3, s["t"].size))
         out[variant] = s
     return out
+
+
+def linear_part() -> None:
+    """The return difference of the compensation loop for the gains and changes tried."""
+    rows = []
+    for name, (l1, l2, l3) in GAINS.items():
+        for lam in (1.0, 0.75, 0.5):
+            rd, f, hmax, fh = return_difference(l1, l2, l3, lam)
+            rows.append({"gains": name, "lam": lam, "min |1 - G|": rd, "at Hz": f,
+                         "max |H|": hmax, "at Hz ": fh})  # fmt: skip
+    for note, kw in (("lag 10 ms", {"tau": 0.01}), ("lag off", {"tau": 0.0}),
+                     ("delay off", {"d_steps": 0})):  # fmt: skip
+        rd, f, _, _ = return_difference(*GAINS["ILO (l1 0.88, l2 9, l3 13)"], 1.0, **kw)
+        rows.append({"gains": f"ILO, {note}", "lam": 1.0, "min |1 - G|": rd, "at Hz": f})
+    for name in ("ILO (l1 0.88, l2 9, l3 13)", "TLO (l3 = 0)"):
+        for lam in (1.0, 0.75, 0.5, 0.0):
+            rd, f, _, _ = return_difference(*GAINS[name], lam, observer_sees_lag=True)
+            rows.append({"gains": f"{name}, observer reads lagged u", "lam": lam,
+                         "min |1 - G|": rd, "at Hz": f})  # fmt: skip
+    print("\nthe disturbance-compensation loop (return difference; 0 = stability limit):")
+    print(fmt(pd.DataFrame(rows).astype(object).fillna("")))
 
 
 def ilo_part(c, tabs, args) -> None:
@@ -354,19 +382,7 @@ def ilo_part(c, tabs, args) -> None:
           " a lost run up to its loss):")  # fmt: skip
     print(by.to_string(float_format=lambda v: f"{v:.3g}"))
 
-    rows = []
-    for name, (l1, l2, l3) in GAINS.items():
-        for lam in (1.0, 0.75, 0.5):
-            rd, f, hmax, fh = return_difference(l1, l2, l3, lam)
-            rows.append({"gains": name, "lam": lam, "min |1 - G|": rd, "at Hz": f,
-                         "max |H|": hmax, "at Hz ": fh})  # fmt: skip
-    for note, kw in (("lag 10 ms", {"tau": 0.01}), ("lag off", {"tau": 0.0}),
-                     ("delay off", {"d_steps": 0})):  # fmt: skip
-        rd, f, _, _ = return_difference(*GAINS["ILO (l1 0.88, l2 9, l3 13)"], 1.0, **kw)
-        rows.append({"gains": f"ILO, {note}", "lam": 1.0, "min |1 - G|": rd, "at Hz": f})
-    print("\nthe disturbance-compensation loop (return difference; 0 = stability limit):")
-    print(fmt(pd.DataFrame(rows).astype(object).fillna("")))
-
+    linear_part()
     ilo_rows = factor_rows(c, "exact-ILO", {"F (lost)": F, "H (held)": H}, ILO_FACTORS)
     print("\nexact-ILO, one factor changed at a time:")
     print(fmt(ilo_rows))
@@ -391,7 +407,7 @@ def sat_part(c, tabs, args) -> None:
     held_sat, held_plain = sat["outcome"] == "held", plain["outcome"] == "held"
     S = [r for r in both if not held_sat[r] and held_plain[r]]
     back = [r for r in both if held_sat[r] and not held_plain[r]]
-    HS = [r for r in both if held_sat[r] and held_plain[r]][: len(S)]
+    HS = [r for r in both if held_sat[r] and held_plain[r]][: max(len(S), 10)]
     print(f"\nexact-TLO-sat, first {args.runs} draws: {len(both)} clean, lost "
           f"{int((~held_sat[both]).sum())}; {len(S)} lost that exact-TLO holds (S), "
           f"{len(back)} the other way; sigma_min median over S "
@@ -409,6 +425,18 @@ def sat_part(c, tabs, args) -> None:
     print(fmt(meas.drop(columns="run").groupby("draws").median().reset_index()))
     sat_rows = factor_rows(c, "exact-TLO-sat", {"S": S, "held by both": HS}, SAT_FACTORS)
     print(fmt(sat_rows))
+    for run in S[:2]:
+        sig = sat_signals(c, run)
+        a, b = sig["exact-TLO-sat"], sig["exact-TLO"]
+        n = min(a["t"].size, b["t"].size)
+        beyond = (np.abs(a["u"]) > LIMIT).any(axis=0)
+        differ = (np.abs(a["e"][:, :n] - b["e"][:, :n]) > 1e-9).any(axis=0)
+        k = int(np.searchsorted(a["t"], 6.5))
+        print(f"  draw {run}: first command beyond the limit at {a['t'][beyond.argmax()]:.3f} s, "
+              f"the two laws' errors differ from {a['t'][differ.argmax()]:.3f} s; peak command "
+              f"per thruster, paper's law {np.abs(b['u']).max(axis=1).round(0)}; at 6.5 s "
+              f"e = {a['e'][:, k].round(3)} (saturation-aware), {b['e'][:, k].round(3)} "
+              f"(paper's), band {a['bound_hi'][0, k]:.3f}")  # fmt: skip
     if args.sat_figure:
         sig = sat_signals(c, S[0])
         sat_figure(sig, S[0], meas).savefig(args.sat_figure, dpi=110, bbox_inches="tight")
@@ -420,12 +448,15 @@ def main(argv=None) -> None:
     p.add_argument("--runs", type=int, default=400, help="draws screened (from run 0)")
     p.add_argument("--from", dest="folder", default=None,
                    help="read the screen from this finished campaign folder")  # fmt: skip
-    p.add_argument("--part", choices=("ilo", "sat", "all"), default="all")
+    p.add_argument("--part", choices=("linear", "ilo", "sat", "all"), default="all")
     p.add_argument("--held", type=int, default=None, help="held draws re-run (default |F|)")
     p.add_argument("--figure", default=None, help="the exact-ILO figure")
     p.add_argument("--sat-figure", default=None, help="the exact-TLO-sat figure")
     args = p.parse_args(argv)
     pd.set_option("display.width", 220)
+    if args.part == "linear":  # no simulation
+        linear_part()
+        return
     c = campaign(max(args.runs, 1))
     start = time.perf_counter()
     names = {"ilo": ("exact-ILO", "exact-TLO"), "sat": ("exact-TLO", "exact-TLO-sat")}
@@ -487,12 +518,14 @@ def sat_figure(sig, run, meas):
     a.set_xlabel("t [s]")
     a.set_title(f"draw {run}: lost with the saturation-aware law, held without", fontsize=9)
     a.legend(fontsize=7)
-    for name, g in meas.groupby("draws"):
-        b.scatter(g["at limit [s]"], g["max |xi|"], s=18, label=name)
-    b.set_xlabel("time with a thruster at the limit [s]")
-    b.set_ylabel("max |xi| [rad/s]")
-    b.set_yscale("log")
-    b.set_title("exact-TLO-sat: the compensator state against the saturation", fontsize=9)
+    cols = ["u>limit, live [s]", "u>limit, outage [s]", "u_a at limit [s]"]
+    xs = np.arange(len(cols))
+    groups = list(meas.groupby("draws"))
+    for k, (name, g) in enumerate(groups):
+        b.bar(xs + (k - 0.5) * 0.4, g[cols].median().to_numpy(), 0.4, label=f"{name} (median)")
+    b.set_xticks(xs, cols, fontsize=8)
+    b.set_ylabel("time [s]")
+    b.set_title("exact-TLO-sat: commands beyond the limit, by thruster", fontsize=9)
     b.legend(fontsize=7)
     fig.tight_layout()
     return fig
