@@ -8,7 +8,10 @@ hold of thruster i frozen at s needs the other three at s each: a thruster froze
 limit leaves the others little authority, which the rank test of ``controllable`` does not
 see.  For every controllable draw of ``--variant`` in the campaign folder with one stuck
 thruster, this re-runs the draw (the campaign's values, the compiled engine) to just after
-its onset, reads the frozen thrust, and prints P(held) by abs(frozen thrust).
+its onset, reads the frozen thrust, and prints P(held) by abs(frozen thrust); with
+``--option``, also how many of those draws it holds when its observer reads the command
+through the known thruster lag and measurement delay (``loop_observer_sees_lag`` of
+``flight_late_losses.py``).
 """
 
 from __future__ import annotations
@@ -25,7 +28,13 @@ from ftcblocks.campaigns import read_runs
 from ftcblocks.campaigns.stats import wilson_interval
 
 sys.path.insert(0, os.path.dirname(__file__))
-from flight_late_losses import campaign, run_params, signals  # noqa: E402
+from flight_late_losses import (  # noqa: E402
+    campaign,
+    loop_observer_sees_lag,
+    run_params,
+    run_table,
+    signals,
+)
 
 
 def frozen_thrust(c, variant: str, run: int, thruster: int, onset: float) -> float:
@@ -42,6 +51,7 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("folder")
     p.add_argument("--variant", default="exact-TLO")
+    p.add_argument("--option", action="store_true", help="also re-run with the option")
     args = p.parse_args(argv)
     table = read_runs(args.folder)
     t = table[(table["variant"] == args.variant) & table["controllable"]]
@@ -66,6 +76,14 @@ def main(argv=None) -> None:
     lost = one[~one["held"]]
     print(f"loss times of the lost ones: median {lost['loss_time'].median():.2f} s, "
           f"min {lost['loss_time'].min():.2f} s")  # fmt: skip
+    if args.option:
+        opt = run_table(c, args.variant, one["run"].tolist(), factory=loop_observer_sees_lag)
+        opt = opt.set_index("run").loc[one["run"]]
+        held = (opt["outcome"] == "held").to_numpy()
+        print(f"with the observer reading the lagged, delayed command: held {int(held.sum())} "
+              f"of {len(one)}; of those frozen at abs(thrust) >= 25: "
+              f"{int(held[one['frozen'].to_numpy() >= 25].sum())} of "
+              f"{int((one['frozen'] >= 25).sum())}")  # fmt: skip
 
 
 if __name__ == "__main__":
