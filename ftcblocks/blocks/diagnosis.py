@@ -131,6 +131,7 @@ class DiagnosisSettings:
     FIELDS = (
         "q_lambda", "tau_offset", "r", "p_lambda", "p_offset", "p_slope",
         "drift", "threshold", "arm_time", "isolation_delay", "double_ratio", "filter",
+        "whiten",
     )  # fmt: skip
 
     def __init__(
@@ -142,18 +143,19 @@ class DiagnosisSettings:
         p_lambda: float = 1.0,
         p_offset: float = 100.0,
         p_slope: float = 100.0,
-        drift: float = 2.0,
-        threshold: float = 15.8,
+        drift: float = 0.152,
+        threshold: float = 0.804,
         arm_time: float = 1.5,
         isolation_delay: float = 0.4,
         double_ratio: float = 0.5,
         filter: bool = True,
+        whiten: bool = True,
     ):
         values = dict(
             q_lambda=q_lambda, tau_offset=tau_offset, r=r, p_lambda=p_lambda,
             p_offset=p_offset, p_slope=p_slope, drift=drift, threshold=threshold,
             arm_time=arm_time, isolation_delay=isolation_delay, double_ratio=double_ratio,
-            filter=filter,
+            filter=filter, whiten=whiten,
         )  # fmt: skip
         for key, val in values.items():
             _CHECKS[key](val, key)
@@ -216,7 +218,7 @@ _CHECKS = dict(
     q_lambda=_finite_nonneg, tau_offset=_pos, r=_pos,
     p_lambda=_pos, p_offset=_pos, p_slope=_pos, drift=_finite_nonneg, threshold=_threshold,
     arm_time=_finite_nonneg, isolation_delay=_finite_nonneg, double_ratio=_fraction,
-    filter=_flag,
+    filter=_flag, whiten=_flag,
 )  # fmt: skip
 
 
@@ -337,7 +339,7 @@ _C0 = _NS + 12  # constants
 _J0 = _C0 + 4
 _Q_LAM, _TAU, _R = _S["q_lambda"], _S["tau_offset"], _S["r"]
 _P_LAM, _P_OFF, _P_SLO = _S["p_lambda"], _S["p_offset"], _S["p_slope"]
-_FILT = _S["filter"]
+_FILT, _WHITEN = _S["filter"], _S["whiten"]
 _DRIFT, _THR, _ARM, _ISO_DELAY, _RATIO = (
     _S["drift"], _S["threshold"], _S["arm_time"], _S["isolation_delay"], _S["double_ratio"]
 )  # fmt: skip
@@ -382,7 +384,7 @@ def _nstates(m: int, n_delay: int, applied: bool) -> int:
     npar, nw = m + 6, 2 * m + 3
     return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1
             + (6 + 3 * m) * stride
-            + 6 + 2 * m + 3)  # fmt: skip
+            + 6 + 2 * m + 3 + 3 * n_delay)  # fmt: skip
 
 
 @inline_kernel
@@ -515,6 +517,7 @@ def diagnosis_update(t, x, u, p, xn, info):
     """Diagnosis kernel: filtered regressors, RLS (Kalman form), CUSUM, isolation."""
     h, n_delay, m, applied = p[_C0], int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
     nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
+    ebuf = sc + _ISO + 2 * m + 3  # the innovations of the last Tᵢ (3 × N)
     J = p[_J0 : _J0 + 3 * m].reshape(3, m)
     filt = p[_FILT] != 0.0
     k = int(x[0])
@@ -629,7 +632,24 @@ def diagnosis_update(t, x, u, p, xn, info):
         S[i, i] += p[_R]
     Si = np.linalg.inv(S)
     eps = yv - phi @ theta
-    z = (eps @ (Si @ eps)) / 3.0
+    # The detector's innovation, prewhitened: d̂'s noise recirculates through the learning
+    # law d̂ = l₁ d̂(t − Tᵢ) + … , so the innovation repeats itself every Tᵢ (its lag-N
+    # correlation is about l₁) and a single noise burst, seen N, 2N, … samples later again,
+    # looks like a persisting change.  ε̃ = ε − diag(l₁) ε(t − Tᵢ), normalised by its
+    # covariance S + diag(l₁) S diag(l₁) were ε white with covariance S.
+    if p[_WHITEN] != 0.0:
+        ew = np.empty(3)
+        for i in range(3):
+            slot = ebuf + i * n_delay + ring
+            ew[i] = eps[i] - p[_G0 + 3 + i] * x[slot]
+            xn[slot] = eps[i]
+        Sw = S.copy()
+        for i in range(3):
+            for c in range(3):
+                Sw[i, c] += p[_G0 + 3 + i] * S[i, c] * p[_G0 + 3 + c]
+        z = (ew @ np.linalg.solve(Sw, ew)) / 3.0
+    else:
+        z = (eps @ (Si @ eps)) / 3.0
     K = PhT @ Si
     theta += K @ eps
     P -= K @ PhT.T
