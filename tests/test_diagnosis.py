@@ -13,6 +13,7 @@ from ftcblocks.blocks.diagnosis import (
     DiagnosisSettings,
     allocate_thrust,
     calibrate_threshold,
+    confident_effectiveness,
     cusum_step,
     fault_diagnosis,
     garwood_upper,
@@ -114,6 +115,48 @@ def test_unexcited_thruster_reported_non_identifiable():
     assert out["lam"][3] == pytest.approx(1.0, abs=1e-12)
 
 
+def _residuals_with_learning_law_noise(whiten, *, t_final=8.0, r=1e-4, seed=5):
+    """The block's residual z, fed d_l plus noise of the learning law's colour: v_k =
+    l₁ v_{k−N} + w_k, w white with variance r (the paper's ILO: l₁ = 0.88, N = 20)."""
+    blk = fault_diagnosis(DiagnosisSettings(filter=False, r=r, threshold=np.inf,
+                                            whiten=whiten))  # fmt: skip
+    k = kernel_of(blk)
+    p = k.layout.pack(blk.params)
+    x, xn = np.zeros(k.nstates), np.zeros(k.nstates)
+    rng = np.random.default_rng(seed)
+    n_delay, l1 = 20, 0.88
+    steps = int(round(t_final / H))
+    w = rng.normal(0.0, math.sqrt(r), (steps, 3))
+    v = np.zeros((steps, 3))
+    for n in range(steps):
+        v[n] = w[n] + (l1 * v[n - n_delay] if n >= n_delay else 0.0)
+    z = np.empty(steps)
+    y, info = np.zeros(k.noutputs), np.zeros(3)
+    for n in range(steps):
+        t = n * H
+        u = JP @ _virtual(t)
+        inp = np.concatenate([J @ ((np.array([1, 0.7, 1, 1]) - 1) * u) + 0.2 + v[n], u])
+        k.update(t, x, inp, p, xn, info)
+        x, xn = xn, x
+        k.output(t + H, x, inp, p, y, info)
+        z[n] = y[0]
+    return z[int(1.0 / H):]  # after the start-up of the filters
+
+
+def test_prewhitening_makes_the_residual_chi_square():
+    # With noise of the learning law's colour (v = l₁ v(t − Tᵢ) + w), the prewhitened
+    # regression's residual is χ²₃/3 of white innovations: mean 1, no lag-N correlation.
+    # The white-noise filter's residual repeats itself every Tᵢ: the CUSUM would sum each
+    # burst again and again.
+    z = _residuals_with_learning_law_noise(True)
+    zc = z - z.mean()
+    assert z.mean() == pytest.approx(1.0, abs=0.05)  # standard error ~0.01
+    assert abs(np.mean(zc[:-20] * zc[20:]) / zc.var()) < 0.05
+    z0 = _residuals_with_learning_law_noise(False)
+    zc0 = z0 - z0.mean()
+    assert np.mean(zc0[:-20] * zc0[20:]) / zc0.var() > 0.3
+
+
 @numba.njit(cache=True)
 def _cusum_run_lengths(mean, drift, threshold, n, seed):
     np.random.seed(seed)  # noqa: NPY002 (numba compiles only the legacy generator)
@@ -171,9 +214,26 @@ def test_allocator_block_follows_alarm():
     lam = np.array([1, 1, 0.5, 1.0])
     y, info = np.zeros(4), np.zeros(3)
     for alarm, iso in ((0.0, [0, 0, 1, 0]), (1.0, [0, 0, 1, 0])):
-        inp = np.concatenate([u, lam, np.zeros(4), iso, [alarm]])
+        inp = np.concatenate([u, lam, np.zeros(4), np.zeros(4), iso, [alarm]])
         k.output(0.0, np.zeros(0), inp, p, y, info)
         assert_allclose(y, u if alarm == 0 else allocate_thrust(J, u, lam), atol=1e-12)
+    # An uncertain estimate (σ = 0.5 against an estimated loss of 0.5) is shrunk towards
+    # healthy: weight 1 − 0.5³/(0.5² + 0.5²) = 0.75, not 0.5.
+    inp = np.concatenate([u, lam, np.zeros(4), [0, 0, 0.5, 0], [0, 0, 1, 0], [1.0]])
+    k.output(0.0, np.zeros(0), inp, p, y, info)
+    assert_allclose(y, allocate_thrust(J, u, [1, 1, 0.75, 1]), atol=1e-12)
+
+
+def test_confident_effectiveness_limits():
+    # A certain estimate is used as it is, an estimate lost in its spread hardly moves the
+    # weight, no estimated loss is no loss; λ̂ outside [0, 1] is clipped first.
+    assert confident_effectiveness(0.3, 0.0) == pytest.approx(0.3, abs=1e-15)
+    assert confident_effectiveness(0.3, 10.0) == pytest.approx(1 - 0.7**3 / 100.49, rel=1e-12)
+    assert confident_effectiveness(1.2, 0.1) == 1.0
+    assert confident_effectiveness(-0.5, 0.0) == pytest.approx(0.0, abs=1e-15)
+    # monotone in σ: more spread, weight nearer 1
+    w = [confident_effectiveness(0.4, s) for s in (0.0, 0.1, 0.3, 1.0)]
+    assert np.all(np.diff(w) > 0)
 
 
 @pytest.mark.parametrize(("field", "value"), [("r", 0.0), ("tau_offset", -1.0), ("filter", 2),

@@ -70,6 +70,7 @@ __all__ = [
     "fault_diagnosis",
     "reconfiguring_allocator",
     "allocate_thrust",
+    "confident_effectiveness",
 ]
 
 #: Output signal bases of the diagnosis block, in order (m-vectors except the first three).
@@ -131,7 +132,7 @@ class DiagnosisSettings:
     FIELDS = (
         "q_lambda", "tau_offset", "r", "p_lambda", "p_offset", "p_slope",
         "drift", "threshold", "arm_time", "isolation_delay", "double_ratio", "filter",
-        "whiten",
+        "whiten", "tau_confidence",
     )  # fmt: skip
 
     def __init__(
@@ -139,23 +140,24 @@ class DiagnosisSettings:
         *,
         q_lambda: float = 1e-4,
         tau_offset: float = 0.3,
-        r: float = 5e-4,
+        r: float = 7e-5,
         p_lambda: float = 1.0,
         p_offset: float = 100.0,
         p_slope: float = 100.0,
-        drift: float = 0.152,
-        threshold: float = 0.804,
+        drift: float = 2.595,
+        threshold: float = 11.54,
         arm_time: float = 1.5,
         isolation_delay: float = 0.4,
         double_ratio: float = 0.5,
         filter: bool = True,
         whiten: bool = True,
+        tau_confidence: float = 1.0,
     ):
         values = dict(
             q_lambda=q_lambda, tau_offset=tau_offset, r=r, p_lambda=p_lambda,
             p_offset=p_offset, p_slope=p_slope, drift=drift, threshold=threshold,
             arm_time=arm_time, isolation_delay=isolation_delay, double_ratio=double_ratio,
-            filter=filter, whiten=whiten,
+            filter=filter, whiten=whiten, tau_confidence=tau_confidence,
         )  # fmt: skip
         for key, val in values.items():
             _CHECKS[key](val, key)
@@ -218,7 +220,7 @@ _CHECKS = dict(
     q_lambda=_finite_nonneg, tau_offset=_pos, r=_pos,
     p_lambda=_pos, p_offset=_pos, p_slope=_pos, drift=_finite_nonneg, threshold=_threshold,
     arm_time=_finite_nonneg, isolation_delay=_finite_nonneg, double_ratio=_fraction,
-    filter=_flag, whiten=_flag,
+    filter=_flag, whiten=_flag, tau_confidence=_pos,
 )  # fmt: skip
 
 
@@ -339,7 +341,7 @@ _C0 = _NS + 12  # constants
 _J0 = _C0 + 4
 _Q_LAM, _TAU, _R = _S["q_lambda"], _S["tau_offset"], _S["r"]
 _P_LAM, _P_OFF, _P_SLO = _S["p_lambda"], _S["p_offset"], _S["p_slope"]
-_FILT, _WHITEN = _S["filter"], _S["whiten"]
+_FILT, _WHITEN, _TAU_CONF = _S["filter"], _S["whiten"], _S["tau_confidence"]
 _DRIFT, _THR, _ARM, _ISO_DELAY, _RATIO = (
     _S["drift"], _S["threshold"], _S["arm_time"], _S["isolation_delay"], _S["double_ratio"]
 )  # fmt: skip
@@ -384,7 +386,7 @@ def _nstates(m: int, n_delay: int, applied: bool) -> int:
     npar, nw = m + 6, 2 * m + 3
     return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1
             + (6 + 3 * m) * stride
-            + 6 + 2 * m + 3 + 3 * n_delay)  # fmt: skip
+            + 6 + 2 * m + 3 + 3 * (m + 2) * n_delay + 1)  # fmt: skip
 
 
 @inline_kernel
@@ -488,6 +490,8 @@ def diagnosis_output(t, x, u, p, y, info):
     """Diagnosis kernel: y = (residual, cusum, alarm, isolated, λ̂, Δû, std λ̂), from x only."""
     n_delay, m, applied = int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
     nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
+    # λ̂'s spread scaled by the residual's recent level when above its nominal 1.
+    level = max(1.0, x[sc + _ISO + 2 * m + 3 + 3 * (m + 2) * n_delay])
     y[0] = x[sc + _RES]
     y[1] = x[sc + _G]
     y[2] = x[sc + _ALARM]
@@ -495,7 +499,7 @@ def diagnosis_output(t, x, u, p, y, info):
         y[3 + j] = x[sc + _ISO + j]
         y[3 + m + j] = 1.0 + x[th + j]
         y[3 + 2 * m + j] = x[sc + _ISO + m + j]
-        y[3 + 3 * m + j] = math.sqrt(max(x[P0 + j * npar + j] + p[_P_LAM], 0.0))
+        y[3 + 3 * m + j] = math.sqrt(max(x[P0 + j * npar + j] + p[_P_LAM], 0.0) * level)
     return OK
 
 
@@ -517,7 +521,7 @@ def diagnosis_update(t, x, u, p, xn, info):
     """Diagnosis kernel: filtered regressors, RLS (Kalman form), CUSUM, isolation."""
     h, n_delay, m, applied = p[_C0], int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
     nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
-    ebuf = sc + _ISO + 2 * m + 3  # the innovations of the last Tᵢ (3 × N)
+    wbuf = sc + _ISO + 2 * m + 3  # y, s, φ_λ of the last Tᵢ (3 × (m + 2) × N)
     J = p[_J0 : _J0 + 3 * m].reshape(3, m)
     filt = p[_FILT] != 0.0
     k = int(x[0])
@@ -625,31 +629,42 @@ def diagnosis_update(t, x, u, p, xn, info):
                     acc += psi[i, a] * psi[i, c]
                 xn[win + a * nw + c] += acc
         xn[win + nw * nw + nw] += res[0] ** 2 + res[1] ** 2 + res[2] ** 2
-    # Update.
-    PhT = P @ phi.T
-    S = phi @ PhT
+    # Update, on the prewhitened regression (generalised least squares): d̂'s noise
+    # recirculates through the learning law d̂ = l₁ d̂(t − Tᵢ) + …, so the regression's noise
+    # repeats itself every Tᵢ (lag-N correlation about l₁) and a white-noise filter would
+    # count each noise burst N, 2N, … samples later again, as a persisting change and as
+    # information about λ.  Both sides pass through 1 − l₁ z⁻ᴺ: the λ columns exactly (θ_λ
+    # is constant over Tᵢ), the offset's as s − l₁ s(t − Tᵢ) and, since c(t − Tᵢ) =
+    # c − NT·ċ, the slope's as l₁ N h s(t − Tᵢ).
+    yw = yv.copy()
+    phw = phi.copy()
+    if p[_WHITEN] != 0.0:
+        for i in range(3):
+            a1 = p[_G0 + 3 + i]
+            slot = wbuf + (i * (m + 2)) * n_delay + ring
+            yw[i] -= a1 * x[slot]
+            xn[slot] = yv[i]
+            slot += n_delay
+            s_old = x[slot]
+            phw[i, m + i] -= a1 * s_old
+            phw[i, m + 3 + i] = a1 * n_delay * h * s_old
+            xn[slot] = phi[i, m + i]
+            for j in range(m):
+                slot += n_delay
+                phw[i, j] -= a1 * x[slot]
+                xn[slot] = phi[i, j]
+    PhT = P @ phw.T
+    S = phw @ PhT
     for i in range(3):
         S[i, i] += p[_R]
     Si = np.linalg.inv(S)
-    eps = yv - phi @ theta
-    # The detector's innovation, prewhitened: d̂'s noise recirculates through the learning
-    # law d̂ = l₁ d̂(t − Tᵢ) + … , so the innovation repeats itself every Tᵢ (its lag-N
-    # correlation is about l₁) and a single noise burst, seen N, 2N, … samples later again,
-    # looks like a persisting change.  ε̃ = ε − diag(l₁) ε(t − Tᵢ), normalised by its
-    # covariance S + diag(l₁) S diag(l₁) were ε white with covariance S.
-    if p[_WHITEN] != 0.0:
-        ew = np.empty(3)
-        for i in range(3):
-            slot = ebuf + i * n_delay + ring
-            ew[i] = eps[i] - p[_G0 + 3 + i] * x[slot]
-            xn[slot] = eps[i]
-        Sw = S.copy()
-        for i in range(3):
-            for c in range(3):
-                Sw[i, c] += p[_G0 + 3 + i] * S[i, c] * p[_G0 + 3 + c]
-        z = (ew @ np.linalg.solve(Sw, ew)) / 3.0
-    else:
-        z = (eps @ (Si @ eps)) / 3.0
+    eps = yw - phw @ theta
+    z = (eps @ (Si @ eps)) / 3.0
+    # The residual's level (mean 1 when the model holds): it scales the reported spread of
+    # λ̂, so that a model the data contradict (a fault that comes and goes, a wrong set)
+    # reports the estimate as uncertain as its residuals say (the least-squares s²).
+    zslot = wbuf + 3 * (m + 2) * n_delay
+    xn[zslot] = x[zslot] + min(h / p[_TAU_CONF], 1.0) * (z - x[zslot])
     K = PhT @ Si
     theta += K @ eps
     P -= K @ PhT.T
@@ -815,20 +830,45 @@ def _allocate(J, v, lam, bias, out, m):
         out[j] = lam[j] ** 3 * s
 
 
+@inline_kernel
+def confident_effectiveness(lam, std):
+    """The allocation weight of an estimate λ̂ with spread σ: shrunk towards the nominal 1.
+
+    λ̃ = 1 − w(1 − λ̂) with w = e²/(e² + σ²), e = 1 − λ̂ (λ̂ clipped to [0, 1]): the
+    minimum-mean-square-error linear shrinkage of the estimated loss e towards none when the
+    loss's size is taken as e itself.  A loss estimated many σ from zero is used as it is; one
+    within its own spread (a fault that comes and goes, whose residuals inflate σ) moves the
+    weight little.
+
+    Parameters
+    ----------
+    lam : float
+        The estimate λ̂.
+    std : float
+        Its standard deviation σ (>= 0).
+    """
+    e = 1.0 - min(max(lam, 0.0), 1.0)
+    if e == 0.0:
+        return 1.0
+    return 1.0 - e * e * e / (e * e + std * std)
+
+
 @kernel
 def allocator_output(t, x, u, p, y, info):
-    """Allocator kernel: u' from u = (u, λ̂, Δû, isolated, alarm) (see :func:`allocate_thrust`)."""
-    m = (u.size - 1) // 4
+    """Allocator kernel: u' from u = (u, λ̂, Δû, σ(λ̂), isolated, alarm) (see
+    :func:`allocate_thrust`; the isolated thrusters' weights from
+    :func:`confident_effectiveness`)."""
+    m = (u.size - 1) // 5
     J = p[0 : 3 * m].reshape(3, m)
-    if u[4 * m] == 0.0:
+    if u[5 * m] == 0.0:
         for j in range(m):
             y[j] = u[j]
         return OK
     lam = np.empty(m)
     bias = np.empty(m)
     for j in range(m):
-        iso = u[3 * m + j] != 0.0
-        lam[j] = min(max(u[m + j], 0.0), 1.0) if iso else 1.0
+        iso = u[4 * m + j] != 0.0
+        lam[j] = confident_effectiveness(u[m + j], u[3 * m + j]) if iso else 1.0
         bias[j] = u[2 * m + j] if iso else 0.0
     v = np.zeros(3)
     for i in range(3):
@@ -877,8 +917,10 @@ def reconfiguring_allocator(
     """Active reconfiguration: allocate the controller's command through J Λ̂ on an alarm.
 
     The controller's u = J⁺v gives back its virtual command v = J u (J J⁺ = I).  While the
-    diagnosis's ``alarm`` is off, u' = u; once on, u' = :func:`allocate_thrust` with λ̂ and
-    Δû of the isolated thrusters (the others taken healthy).
+    diagnosis's ``alarm`` is off, u' = u; once on, u' = :func:`allocate_thrust` with Δû of
+    the isolated thrusters and their λ̂ weighed by its confidence
+    (:func:`confident_effectiveness` of ``lambda_hat`` and ``lambda_std``; the others taken
+    healthy).
 
     Parameters
     ----------
@@ -893,14 +935,15 @@ def reconfiguring_allocator(
     Returns
     -------
     KernelBlock
-        Static; inputs ``signal[0..m-1]``, ``lambda_hat``, ``bias_hat``, ``isolated``
-        (m each), ``alarm``; outputs ``output[0..m-1]``.
+        Static; inputs ``signal[0..m-1]``, ``lambda_hat``, ``bias_hat``, ``lambda_std``,
+        ``isolated`` (m each), ``alarm``; outputs ``output[0..m-1]``.
     """
     J = validate_thruster_matrix(DEFAULT_THRUSTER_MATRIX if J is None else J)
     m = J.shape[1]
     layout = ParamLayout([Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=J)])
-    kern = Kernel(name, 0, 4 * m + 1, m, layout, allocator_output)
+    kern = Kernel(name, 0, 5 * m + 1, m, layout, allocator_output)
     inputs = (signal_names(signal, m) + signal_names("lambda_hat", m)
-              + signal_names("bias_hat", m) + signal_names("isolated", m) + ["alarm"])  # fmt: skip
+              + signal_names("bias_hat", m) + signal_names("lambda_std", m)
+              + signal_names("isolated", m) + ["alarm"])  # fmt: skip
     sys = kernel_system(kern, inputs=inputs, outputs=signal_names(output, m))
     return static_timebase(sys)
