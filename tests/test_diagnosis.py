@@ -140,7 +140,7 @@ def _residuals_with_learning_law_noise(whiten, *, t_final=8.0, r=1e-4, seed=5):
         x, xn = xn, x
         k.output(t + H, x, inp, p, y, info)
         z[n] = y[0]
-    return z[int(1.0 / H):]  # after the start-up of the filters
+    return z[int(1.0 / H) :]  # after the start-up of the filters
 
 
 def test_prewhitening_makes_the_residual_chi_square():

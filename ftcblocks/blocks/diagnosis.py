@@ -13,11 +13,14 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
   drifts as an integrated random walk (offset and slope), so a slowly varying d is tracked
   by c and never by θ_λ; G is the observer's own error dynamics (the sampled learning
   observer's d_l → d̂ map, run on the regressors: "filtered regressors"), so the lag and
-  the 8 % DC bias of d̂ do not leak into λ̂.  The covariance of each parameter is capped
+  the 8 % DC bias of d̂ do not leak into λ̂.  Both sides of the regression are
+  prewhitened by 1 − l₁ z⁻ᴺ (d̂'s noise recirculates through the learning law every Tᵢ =
+  N samples; generalised least squares).  The covariance of each parameter is capped
   (bounded-covariance regularisation): where u does not excite a thruster its variance
-  sits at the cap and the estimate stays put; ``lambda_std`` is the confidence measure;
+  sits at the cap and the estimate stays put; ``lambda_std`` is the confidence measure
+  (scaled up by the residual's recent level when the data contradict the model);
 - **detects** a change with Page's one-sided CUSUM on the normalised innovation
-  z_k = εᵀS⁻¹ε/3 (ε the RLS innovation, S its predicted covariance):
+  z_k = εᵀS⁻¹ε/3 (ε the prewhitened RLS innovation, S its predicted covariance):
   g_k = max(0, g_{k−1} + z_k − ν), alarm at g_k > H (latched).  H is set from a target
   false-alarm rate on fault-free runs (:func:`calibrate_threshold`);
 - **isolates** the thruster(s) by hypothesis tests over the 4 single and 6 double faults:
@@ -41,7 +44,8 @@ independent).  λ is identifiable when u varies; the controller's u = J⁺v is o
 [1, 1, 1, 1], which does not hide any single or double loss.
 
 Every output is computed from the block's state (no direct feedthrough), so the block can
-sit in the loop and drive the allocator (:func:`reconfiguring_allocator`).
+sit in the loop and drive the allocator (:func:`reconfiguring_allocator`), which weighs
+each isolated thruster's λ̂ by its confidence (:func:`confident_effectiveness`).
 """
 
 from __future__ import annotations
@@ -98,20 +102,26 @@ class DiagnosisSettings:
         tracking bandwidth is about 1/τ whatever r is): d's variation slower than τ goes to
         the offset, a fault's step is seen in the innovation for about τ.
     r : float
-        Variance of the regression's noise per sample [(rad/s²)²] (d̂'s noise and what
-        the model leaves out).
+        Variance of the (prewhitened) regression's noise per sample [(rad/s²)²] (d̂'s
+        noise and what the model leaves out).  The default, 7e-5, is the variance the
+        fault-free design runs of ``analysis/fdi_threshold.py`` show: with it the residual
+        z has mean 0.97 there (with the earlier 5e-4, 0.137).
     p_lambda, p_offset, p_slope : float
         Caps of the variances (bounded covariance); ``p_lambda`` is also the variance
         θ_λ restarts from at an alarm (covariance resetting).
     drift : float
         CUSUM reference ν (subtracted from the normalised innovation, whose mean is 1
-        when the model and ``r`` are right).
+        when the model and ``r`` are right).  The default, 2.595, is Page's reference
+        (μ₀ + μ₁)/2 for the smallest loss of interest: μ₀ = 0.975 the residual's mean
+        without a fault, μ₁ = 4.215 its mean over ``tau_offset`` after a 30 % loss (40
+        design runs of ``python analysis/fdi_threshold.py --design-runs 40 --runs 60
+        --rate 0.01``, gyro-noise seeds 2·10⁶ and up).
     threshold : float
         CUSUM alarm threshold H (``inf``: never alarm, for calibration).  The default,
-        15.8, is the value ``python analysis/fdi_threshold.py --runs 60 --rate 0.01
-        --engine compiled`` gives for 0.01 false alarms per hour (60 fault-free runs of
-        :func:`~ftcblocks.fault_cases.fdi_study_loop`, 20 s, gyro noise 5e-4 rad/s;
-        largest peak 11.3, tail u₀ = 6.52, θ̂ = 0.99).
+        11.54, is the value the same command gives for 0.01 false alarms per hour with that
+        ν (60 fault-free runs of :func:`~ftcblocks.fault_cases.fdi_study_loop`, 20 s, gyro
+        noise 5e-4 rad/s, seeds 10⁶ and up; largest peak 7.68, tail u₀ = 4.89,
+        θ̂ = 1.38).
     arm_time : float
         The detector starts at this time [s] (the loop's start-up transient is left out).
     isolation_delay : float
@@ -127,6 +137,14 @@ class DiagnosisSettings:
     filter : bool
         Pass the regressors through the observer's error dynamics (True in a loop; False
         when d_l itself is fed in).
+    whiten : bool
+        Prewhiten the regression (both sides through 1 − l₁ z⁻ᴺ, the learning law's own
+        recursion d̂ = l₁ d̂(t − Tᵢ) + …, which makes d̂'s noise repeat itself every Tᵢ):
+        generalised least squares, and a residual z that is white when the model holds.
+    tau_confidence : float
+        Time constant [s] of the residual's running mean, which scales the reported
+        ``lambda_std`` when above its nominal 1 (a model the data contradict reports its
+        estimate as uncertain as the residuals say).
     """
 
     FIELDS = (
