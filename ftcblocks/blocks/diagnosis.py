@@ -13,11 +13,14 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
   drifts as an integrated random walk (offset and slope), so a slowly varying d is tracked
   by c and never by θ_λ; G is the observer's own error dynamics (the sampled learning
   observer's d_l → d̂ map, run on the regressors: "filtered regressors"), so the lag and
-  the 8 % DC bias of d̂ do not leak into λ̂.  The covariance of each parameter is capped
+  the 8 % DC bias of d̂ do not leak into λ̂.  Both sides of the regression are
+  prewhitened by 1 − l₁ z⁻ᴺ (d̂'s noise recirculates through the learning law every Tᵢ =
+  N samples; generalised least squares).  The covariance of each parameter is capped
   (bounded-covariance regularisation): where u does not excite a thruster its variance
-  sits at the cap and the estimate stays put; ``lambda_std`` is the confidence measure;
+  sits at the cap and the estimate stays put; ``lambda_std`` is the confidence measure
+  (scaled up by the residual's recent level when the data contradict the model);
 - **detects** a change with Page's one-sided CUSUM on the normalised innovation
-  z_k = εᵀS⁻¹ε/3 (ε the RLS innovation, S its predicted covariance):
+  z_k = εᵀS⁻¹ε/3 (ε the prewhitened RLS innovation, S its predicted covariance):
   g_k = max(0, g_{k−1} + z_k − ν), alarm at g_k > H (latched).  H is set from a target
   false-alarm rate on fault-free runs (:func:`calibrate_threshold`);
 - **isolates** the thruster(s) by hypothesis tests over the 4 single and 6 double faults:
@@ -41,7 +44,8 @@ independent).  λ is identifiable when u varies; the controller's u = J⁺v is o
 [1, 1, 1, 1], which does not hide any single or double loss.
 
 Every output is computed from the block's state (no direct feedthrough), so the block can
-sit in the loop and drive the allocator (:func:`reconfiguring_allocator`).
+sit in the loop and drive the allocator (:func:`reconfiguring_allocator`), which weighs
+each isolated thruster's λ̂ by its confidence (:func:`confident_effectiveness`).
 """
 
 from __future__ import annotations
@@ -70,6 +74,7 @@ __all__ = [
     "fault_diagnosis",
     "reconfiguring_allocator",
     "allocate_thrust",
+    "confident_effectiveness",
 ]
 
 #: Output signal bases of the diagnosis block, in order (m-vectors except the first three).
@@ -97,20 +102,26 @@ class DiagnosisSettings:
         tracking bandwidth is about 1/τ whatever r is): d's variation slower than τ goes to
         the offset, a fault's step is seen in the innovation for about τ.
     r : float
-        Variance of the regression's noise per sample [(rad/s²)²] (d̂'s noise and what
-        the model leaves out).
+        Variance of the (prewhitened) regression's noise per sample [(rad/s²)²] (d̂'s
+        noise and what the model leaves out).  The default, 7e-5, is the variance the
+        fault-free design runs of ``analysis/fdi_threshold.py`` show: with it the residual
+        z has mean 0.97 there (with the earlier 5e-4, 0.137).
     p_lambda, p_offset, p_slope : float
         Caps of the variances (bounded covariance); ``p_lambda`` is also the variance
         θ_λ restarts from at an alarm (covariance resetting).
     drift : float
         CUSUM reference ν (subtracted from the normalised innovation, whose mean is 1
-        when the model and ``r`` are right).
+        when the model and ``r`` are right).  The default, 2.595, is Page's reference
+        (μ₀ + μ₁)/2 for the smallest loss of interest: μ₀ = 0.975 the residual's mean
+        without a fault, μ₁ = 4.215 its mean over ``tau_offset`` after a 30 % loss (40
+        design runs of ``python analysis/fdi_threshold.py --design-runs 40 --runs 60
+        --rate 0.01``, gyro-noise seeds 2·10⁶ and up).
     threshold : float
         CUSUM alarm threshold H (``inf``: never alarm, for calibration).  The default,
-        15.8, is the value ``python analysis/fdi_threshold.py --runs 60 --rate 0.01
-        --engine compiled`` gives for 0.01 false alarms per hour (60 fault-free runs of
-        :func:`~ftcblocks.fault_cases.fdi_study_loop`, 20 s, gyro noise 5e-4 rad/s;
-        largest peak 11.3, tail u₀ = 6.52, θ̂ = 0.99).
+        11.54, is the value the same command gives for 0.01 false alarms per hour with that
+        ν (60 fault-free runs of :func:`~ftcblocks.fault_cases.fdi_study_loop`, 20 s, gyro
+        noise 5e-4 rad/s, seeds 10⁶ and up; largest peak 7.68, tail u₀ = 4.89,
+        θ̂ = 1.38).
     arm_time : float
         The detector starts at this time [s] (the loop's start-up transient is left out).
     isolation_delay : float
@@ -126,11 +137,20 @@ class DiagnosisSettings:
     filter : bool
         Pass the regressors through the observer's error dynamics (True in a loop; False
         when d_l itself is fed in).
+    whiten : bool
+        Prewhiten the regression (both sides through 1 − l₁ z⁻ᴺ, the learning law's own
+        recursion d̂ = l₁ d̂(t − Tᵢ) + …, which makes d̂'s noise repeat itself every Tᵢ):
+        generalised least squares, and a residual z that is white when the model holds.
+    tau_confidence : float
+        Time constant [s] of the residual's running mean, which scales the reported
+        ``lambda_std`` when above its nominal 1 (a model the data contradict reports its
+        estimate as uncertain as the residuals say).
     """
 
     FIELDS = (
         "q_lambda", "tau_offset", "r", "p_lambda", "p_offset", "p_slope",
         "drift", "threshold", "arm_time", "isolation_delay", "double_ratio", "filter",
+        "whiten", "tau_confidence",
     )  # fmt: skip
 
     def __init__(
@@ -138,22 +158,24 @@ class DiagnosisSettings:
         *,
         q_lambda: float = 1e-4,
         tau_offset: float = 0.3,
-        r: float = 5e-4,
+        r: float = 7e-5,
         p_lambda: float = 1.0,
         p_offset: float = 100.0,
         p_slope: float = 100.0,
-        drift: float = 2.0,
-        threshold: float = 15.8,
+        drift: float = 2.595,
+        threshold: float = 11.54,
         arm_time: float = 1.5,
         isolation_delay: float = 0.4,
         double_ratio: float = 0.5,
         filter: bool = True,
+        whiten: bool = True,
+        tau_confidence: float = 1.0,
     ):
         values = dict(
             q_lambda=q_lambda, tau_offset=tau_offset, r=r, p_lambda=p_lambda,
             p_offset=p_offset, p_slope=p_slope, drift=drift, threshold=threshold,
             arm_time=arm_time, isolation_delay=isolation_delay, double_ratio=double_ratio,
-            filter=filter,
+            filter=filter, whiten=whiten, tau_confidence=tau_confidence,
         )  # fmt: skip
         for key, val in values.items():
             _CHECKS[key](val, key)
@@ -216,7 +238,7 @@ _CHECKS = dict(
     q_lambda=_finite_nonneg, tau_offset=_pos, r=_pos,
     p_lambda=_pos, p_offset=_pos, p_slope=_pos, drift=_finite_nonneg, threshold=_threshold,
     arm_time=_finite_nonneg, isolation_delay=_finite_nonneg, double_ratio=_fraction,
-    filter=_flag,
+    filter=_flag, whiten=_flag, tau_confidence=_pos,
 )  # fmt: skip
 
 
@@ -337,7 +359,7 @@ _C0 = _NS + 12  # constants
 _J0 = _C0 + 4
 _Q_LAM, _TAU, _R = _S["q_lambda"], _S["tau_offset"], _S["r"]
 _P_LAM, _P_OFF, _P_SLO = _S["p_lambda"], _S["p_offset"], _S["p_slope"]
-_FILT = _S["filter"]
+_FILT, _WHITEN, _TAU_CONF = _S["filter"], _S["whiten"], _S["tau_confidence"]
 _DRIFT, _THR, _ARM, _ISO_DELAY, _RATIO = (
     _S["drift"], _S["threshold"], _S["arm_time"], _S["isolation_delay"], _S["double_ratio"]
 )  # fmt: skip
@@ -382,7 +404,7 @@ def _nstates(m: int, n_delay: int, applied: bool) -> int:
     npar, nw = m + 6, 2 * m + 3
     return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1
             + (6 + 3 * m) * stride
-            + 6 + 2 * m + 3)  # fmt: skip
+            + 6 + 2 * m + 3 + 3 * (m + 2) * n_delay + 1)  # fmt: skip
 
 
 @inline_kernel
@@ -486,6 +508,8 @@ def diagnosis_output(t, x, u, p, y, info):
     """Diagnosis kernel: y = (residual, cusum, alarm, isolated, λ̂, Δû, std λ̂), from x only."""
     n_delay, m, applied = int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
     nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
+    # λ̂'s spread scaled by the residual's recent level when above its nominal 1.
+    level = max(1.0, x[sc + _ISO + 2 * m + 3 + 3 * (m + 2) * n_delay])
     y[0] = x[sc + _RES]
     y[1] = x[sc + _G]
     y[2] = x[sc + _ALARM]
@@ -493,7 +517,7 @@ def diagnosis_output(t, x, u, p, y, info):
         y[3 + j] = x[sc + _ISO + j]
         y[3 + m + j] = 1.0 + x[th + j]
         y[3 + 2 * m + j] = x[sc + _ISO + m + j]
-        y[3 + 3 * m + j] = math.sqrt(max(x[P0 + j * npar + j] + p[_P_LAM], 0.0))
+        y[3 + 3 * m + j] = math.sqrt(max(x[P0 + j * npar + j] + p[_P_LAM], 0.0) * level)
     return OK
 
 
@@ -515,6 +539,7 @@ def diagnosis_update(t, x, u, p, xn, info):
     """Diagnosis kernel: filtered regressors, RLS (Kalman form), CUSUM, isolation."""
     h, n_delay, m, applied = p[_C0], int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
     nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
+    wbuf = sc + _ISO + 2 * m + 3  # y, s, φ_λ of the last Tᵢ (3 × (m + 2) × N)
     J = p[_J0 : _J0 + 3 * m].reshape(3, m)
     filt = p[_FILT] != 0.0
     k = int(x[0])
@@ -622,14 +647,42 @@ def diagnosis_update(t, x, u, p, xn, info):
                     acc += psi[i, a] * psi[i, c]
                 xn[win + a * nw + c] += acc
         xn[win + nw * nw + nw] += res[0] ** 2 + res[1] ** 2 + res[2] ** 2
-    # Update.
-    PhT = P @ phi.T
-    S = phi @ PhT
+    # Update, on the prewhitened regression (generalised least squares): d̂'s noise
+    # recirculates through the learning law d̂ = l₁ d̂(t − Tᵢ) + …, so the regression's noise
+    # repeats itself every Tᵢ (lag-N correlation about l₁) and a white-noise filter would
+    # count each noise burst N, 2N, … samples later again, as a persisting change and as
+    # information about λ.  Both sides pass through 1 − l₁ z⁻ᴺ: the λ columns exactly (θ_λ
+    # is constant over Tᵢ), the offset's as s − l₁ s(t − Tᵢ) and, since c(t − Tᵢ) =
+    # c − NT·ċ, the slope's as l₁ N h s(t − Tᵢ).
+    yw = yv.copy()
+    phw = phi.copy()
+    if p[_WHITEN] != 0.0:
+        for i in range(3):
+            a1 = p[_G0 + 3 + i]
+            slot = wbuf + (i * (m + 2)) * n_delay + ring
+            yw[i] -= a1 * x[slot]
+            xn[slot] = yv[i]
+            slot += n_delay
+            s_old = x[slot]
+            phw[i, m + i] -= a1 * s_old
+            phw[i, m + 3 + i] = a1 * n_delay * h * s_old
+            xn[slot] = phi[i, m + i]
+            for j in range(m):
+                slot += n_delay
+                phw[i, j] -= a1 * x[slot]
+                xn[slot] = phi[i, j]
+    PhT = P @ phw.T
+    S = phw @ PhT
     for i in range(3):
         S[i, i] += p[_R]
     Si = np.linalg.inv(S)
-    eps = yv - phi @ theta
+    eps = yw - phw @ theta
     z = (eps @ (Si @ eps)) / 3.0
+    # The residual's level (mean 1 when the model holds): it scales the reported spread of
+    # λ̂, so that a model the data contradict (a fault that comes and goes, a wrong set)
+    # reports the estimate as uncertain as its residuals say (the least-squares s²).
+    zslot = wbuf + 3 * (m + 2) * n_delay
+    xn[zslot] = x[zslot] + min(h / p[_TAU_CONF], 1.0) * (z - x[zslot])
     K = PhT @ Si
     theta += K @ eps
     P -= K @ PhT.T
@@ -795,20 +848,45 @@ def _allocate(J, v, lam, bias, out, m):
         out[j] = lam[j] ** 3 * s
 
 
+@inline_kernel
+def confident_effectiveness(lam, std):
+    """The allocation weight of an estimate λ̂ with spread σ: shrunk towards the nominal 1.
+
+    λ̃ = 1 − w(1 − λ̂) with w = e²/(e² + σ²), e = 1 − λ̂ (λ̂ clipped to [0, 1]): the
+    minimum-mean-square-error linear shrinkage of the estimated loss e towards none when the
+    loss's size is taken as e itself.  A loss estimated many σ from zero is used as it is; one
+    within its own spread (a fault that comes and goes, whose residuals inflate σ) moves the
+    weight little.
+
+    Parameters
+    ----------
+    lam : float
+        The estimate λ̂.
+    std : float
+        Its standard deviation σ (>= 0).
+    """
+    e = 1.0 - min(max(lam, 0.0), 1.0)
+    if e == 0.0:
+        return 1.0
+    return 1.0 - e * e * e / (e * e + std * std)
+
+
 @kernel
 def allocator_output(t, x, u, p, y, info):
-    """Allocator kernel: u' from u = (u, λ̂, Δû, isolated, alarm) (see :func:`allocate_thrust`)."""
-    m = (u.size - 1) // 4
+    """Allocator kernel: u' from u = (u, λ̂, Δû, σ(λ̂), isolated, alarm) (see
+    :func:`allocate_thrust`; the isolated thrusters' weights from
+    :func:`confident_effectiveness`)."""
+    m = (u.size - 1) // 5
     J = p[0 : 3 * m].reshape(3, m)
-    if u[4 * m] == 0.0:
+    if u[5 * m] == 0.0:
         for j in range(m):
             y[j] = u[j]
         return OK
     lam = np.empty(m)
     bias = np.empty(m)
     for j in range(m):
-        iso = u[3 * m + j] != 0.0
-        lam[j] = min(max(u[m + j], 0.0), 1.0) if iso else 1.0
+        iso = u[4 * m + j] != 0.0
+        lam[j] = confident_effectiveness(u[m + j], u[3 * m + j]) if iso else 1.0
         bias[j] = u[2 * m + j] if iso else 0.0
     v = np.zeros(3)
     for i in range(3):
@@ -857,8 +935,10 @@ def reconfiguring_allocator(
     """Active reconfiguration: allocate the controller's command through J Λ̂ on an alarm.
 
     The controller's u = J⁺v gives back its virtual command v = J u (J J⁺ = I).  While the
-    diagnosis's ``alarm`` is off, u' = u; once on, u' = :func:`allocate_thrust` with λ̂ and
-    Δû of the isolated thrusters (the others taken healthy).
+    diagnosis's ``alarm`` is off, u' = u; once on, u' = :func:`allocate_thrust` with Δû of
+    the isolated thrusters and their λ̂ weighed by its confidence
+    (:func:`confident_effectiveness` of ``lambda_hat`` and ``lambda_std``; the others taken
+    healthy).
 
     Parameters
     ----------
@@ -873,14 +953,15 @@ def reconfiguring_allocator(
     Returns
     -------
     KernelBlock
-        Static; inputs ``signal[0..m-1]``, ``lambda_hat``, ``bias_hat``, ``isolated``
-        (m each), ``alarm``; outputs ``output[0..m-1]``.
+        Static; inputs ``signal[0..m-1]``, ``lambda_hat``, ``bias_hat``, ``lambda_std``,
+        ``isolated`` (m each), ``alarm``; outputs ``output[0..m-1]``.
     """
     J = validate_thruster_matrix(DEFAULT_THRUSTER_MATRIX if J is None else J)
     m = J.shape[1]
     layout = ParamLayout([Param("model.J", (3, m), fallback="plant.J", check=_check_J, default=J)])
-    kern = Kernel(name, 0, 4 * m + 1, m, layout, allocator_output)
+    kern = Kernel(name, 0, 5 * m + 1, m, layout, allocator_output)
     inputs = (signal_names(signal, m) + signal_names("lambda_hat", m)
-              + signal_names("bias_hat", m) + signal_names("isolated", m) + ["alarm"])  # fmt: skip
+              + signal_names("bias_hat", m) + signal_names("lambda_std", m)
+              + signal_names("isolated", m) + ["alarm"])  # fmt: skip
     sys = kernel_system(kern, inputs=inputs, outputs=signal_names(output, m))
     return static_timebase(sys)
