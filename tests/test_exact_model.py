@@ -104,9 +104,14 @@ def test_observer_estimates_the_body_frame_lumped_disturbance():
     "kwargs",
     [
         dict(model="rigid-body"),
-        dict(model="rigid-body", observer="tlo", controller="backstepping"),
+        # Each variant is one more diagram to compile (CI time): the default run keeps the
+        # exact model and the flight law (exact model with the saturation-aware law).
+        pytest.param(
+            dict(model="rigid-body", observer="tlo", controller="backstepping"),
+            marks=pytest.mark.slow,
+        ),
         dict(model="rigid-body", saturation="auxiliary"),
-        dict(model="paper", saturation="auxiliary"),
+        pytest.param(dict(model="paper", saturation="auxiliary"), marks=pytest.mark.slow),
     ],
 )
 def test_compiled_engine_equals_python_control_sampled(kwargs):
