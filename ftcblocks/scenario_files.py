@@ -104,6 +104,17 @@ _SCALAR_KEYS = ("base", "name", "description", "chi1_0", "chi2_0", "t_final", *_
 TOP_LEVEL_KEYS = (*_SCALAR_KEYS, *_PARAMETER_TABLES, *_SIGNAL_KINDS)
 
 
+def table_fields(table: str) -> tuple[str, ...]:
+    """The fields a parameter table of a scenario file accepts.
+
+    Parameters
+    ----------
+    table : str
+        One of the parameter tables (``'controller_gains'``, ``'observer_gains'``, ...).
+    """
+    return tuple(f.name for f in dataclasses.fields(_PARAMETER_TABLES[table]) if f.init)
+
+
 def _reject_unknown(keys, allowed, where: str) -> None:
     unknown = sorted(set(keys) - set(allowed))
     if unknown:
@@ -195,11 +206,10 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
     base = get_scenario(base_name)
     changes: dict[str, Any] = {}
     try:
-        for key, cls in _PARAMETER_TABLES.items():
+        for key in _PARAMETER_TABLES:
             if key in data:
                 table = _table(data, key, source)
-                fields = [f.name for f in dataclasses.fields(cls) if f.init]
-                _reject_unknown(table, fields, f"{source} [{key}]")
+                _reject_unknown(table, table_fields(key), f"{source} [{key}]")
                 _check_sizes(table, getattr(base, key), f"{source} [{key}]")
                 try:
                     changes[key] = dataclasses.replace(getattr(base, key), **table)

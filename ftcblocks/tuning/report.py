@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..campaigns.stats import QUANTILE_DEFINITION, sample_quantile, wilson_interval
+from ..scenario_files import table_fields
 from .config import TuningConfig
 from .objective import THRUST_MEASURES
 from .study import (
@@ -70,19 +71,9 @@ def scenario_tables(config: TuningConfig, values: Mapping[str, float]) -> tuple[
     for key, value in full.items():
         block, name = key.split(".", 1)
         table = SCENARIO_TABLES.get(block)
-        if table is not None and name in _scenario_fields(table):
+        if table is not None and name in table_fields(table):
             tables.setdefault(table, {})[name] = value
     return tables, full
-
-
-def _scenario_fields(table: str) -> tuple[str, ...]:
-    """The fields a scenario file's table accepts (a loop key outside them, such as the
-    saturation-aware law's ``controller.k_xi``, is not a scenario value)."""
-    import dataclasses
-
-    from ..scenario_files import _PARAMETER_TABLES
-
-    return tuple(f.name for f in dataclasses.fields(_PARAMETER_TABLES[table]) if f.init)
 
 
 def _in_tables(key: str, tables: dict) -> bool:
