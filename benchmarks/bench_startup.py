@@ -1,35 +1,43 @@
 """Start-up benchmark: warm and cold ``ftcblocks simulate`` and ``reproduce`` vs ``import control``.
 
-Every figure is a whole process (start-up included), timed from outside, in turn within
-each repeat so that a machine whose speed drifts still gives meaningful ratios:
+The package is timed as ``pip install`` leaves it: the benchmark builds its wheel twice,
+with the build-time compilation of the standard diagrams (:mod:`ftcblocks.engines.prebuild`)
+and without it (``FTCBLOCKS_PREBUILD=0``), timing both builds, and runs each command from
+a fresh unpacking of a wheel (``PYTHONPATH``; the working directory is a temporary folder,
+so the source tree is never imported).  Every figure is a whole process (start-up
+included), timed from outside, in turn within each repeat so that a machine whose speed
+drifts still gives meaningful ratios:
 
 - ``python -c "import control"``: the floor any python-control user pays;
-- ``ftcblocks simulate`` warm: numba's cache and the compiled-diagram cache filled (by a
-  warm-up run that is not counted);
-- ``ftcblocks simulate`` cold: both caches empty, as on a fresh machine;
+- ``ftcblocks simulate`` warm: an unpacked wheel whose caches a warm-up run (not counted)
+  filled;
+- ``ftcblocks simulate`` cold: a fresh unpacking of the wheel and empty caches, as right
+  after ``pip install`` on a fresh machine; once with the prebuilt wheel ("cold"), once
+  with the plain one ("cold, not prebuilt": every kernel and diagram compiled on the spot);
 - ``ftcblocks reproduce`` warm and cold, likewise.
 
-The caches are emptied here, not assumed: every process gets its own ``NUMBA_CACHE_DIR``,
-``FTCBLOCKS_CACHE_DIR`` and ``XDG_CACHE_HOME`` under a temporary folder; a cold run gets
-fresh, empty ones, a warm run the ones its warm-up filled.  (numba writes its cache next to
-the sources unless ``NUMBA_CACHE_DIR`` is set, so setting it is what makes a run cold.)
-matplotlib's font cache is kept (``MPLCONFIGDIR``, one folder for every run): it is
-matplotlib's, built once per machine.
+The caches are emptied here, not assumed: every process gets its own
+``FTCBLOCKS_CACHE_DIR`` and ``XDG_CACHE_HOME`` under a temporary folder, and
+``NUMBA_CACHE_DIR`` unset, so numba reads and writes next to the unpacked sources, as it
+does in an installed package; a cold run's unpacking is fresh.  matplotlib's font cache is
+kept (``MPLCONFIGDIR``, one folder for every run): it is matplotlib's, built once per
+machine.
 
 Targets (medians of the ratios taken repeat by repeat): warm simulate <= 2x ``import
 control``; cold simulate <= 2x warm simulate; cold reproduce <= 1.5x warm reproduce.  Each
 is printed for wall time and for CPU time (user + sys of the process and its children), the
-figure that the other jobs of a shared machine do not inflate.
+figure that the other jobs of a shared machine do not inflate.  The build times say what
+the prebuilt wheel costs at install instead.
 
 Usage::
 
-    PYTHONPATH=. python benchmarks/bench_startup.py                    # 3 repeats
-    PYTHONPATH=. python benchmarks/bench_startup.py --repeats 5
-    PYTHONPATH=. python benchmarks/bench_startup.py --no-reproduce     # simulate only
-    PYTHONPATH=. python benchmarks/bench_startup.py --reproduce-args=--quick
+    python benchmarks/bench_startup.py                    # 3 repeats
+    python benchmarks/bench_startup.py --repeats 5
+    python benchmarks/bench_startup.py --no-reproduce     # simulate only
+    python benchmarks/bench_startup.py --reproduce-args=--quick
 
-A full cold ``reproduce`` takes minutes on a slow machine: the repeats multiply it.  The
-machine may be shared: read the medians and the ratios, and rerun when in doubt.
+A full cold ``reproduce`` takes about a minute on a slow machine: the repeats multiply it.
+The machine may be shared: read the medians and the ratios, and rerun when in doubt.
 """
 
 from __future__ import annotations
@@ -43,6 +51,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 #: (figure, numerator, denominator, target ratio).
@@ -50,16 +59,43 @@ TARGETS = (
     ("warm simulate / import control", "simulate warm", "import control", 2.0),
     ("cold simulate / warm simulate", "simulate cold", "simulate warm", 2.0),
     ("cold reproduce / warm reproduce", "reproduce cold", "reproduce warm", 1.5),
+    ("(not prebuilt) cold / warm simulate", "simulate cold, not prebuilt", "simulate warm", 2.0),
+    ("(not prebuilt) cold / warm reproduce", "reproduce cold, not prebuilt", "reproduce warm", 1.5),
 )
 
+REPO = Path(__file__).resolve().parents[1]
 
-def _caches(folder: Path) -> dict[str, str]:
+
+def _caches(folder: Path, site: Path | None = None) -> dict[str, str]:
+    """Empty cache folders under ``folder``; the package from ``site`` (an unpacked wheel)."""
     folder.mkdir(parents=True, exist_ok=True)
-    return {
-        "NUMBA_CACHE_DIR": str(folder / "numba"),
+    env = {
         "FTCBLOCKS_CACHE_DIR": str(folder / "compiled"),
         "XDG_CACHE_HOME": str(folder / "xdg"),
     }
+    if site is not None:
+        env["PYTHONPATH"] = str(site)
+    return env
+
+
+def _build_wheel(out: Path, *, prebuild: bool) -> tuple[Path, float, float]:
+    """(wheel, wall s, CPU s) of ``pip wheel`` on this repository."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTHONPATH")}
+    env["FTCBLOCKS_PREBUILD"] = "1" if prebuild else "0"
+    argv = [sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "-q", "-w", str(out)]
+    cpu, start = _cpu(), time.perf_counter()
+    proc = subprocess.run(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    elapsed = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"{shlex.join(argv)} failed: {proc.stderr[-2000:]}")
+    (wheel,) = out.glob("ftcblocks-*.whl")
+    return wheel, elapsed, _cpu() - cpu
+
+
+def _unpack(wheel: Path, site: Path) -> Path:
+    with zipfile.ZipFile(wheel) as z:
+        z.extractall(site)
+    return site
 
 
 def _cpu() -> float:
@@ -70,9 +106,14 @@ def _cpu() -> float:
 def _run(argv: list[str], caches: dict[str, str]) -> tuple[float, float]:
     """(wall, CPU) seconds of one process; CPU (user + sys) is what a shared machine's load
     does not inflate."""
-    env = {**os.environ, **caches, "MPLBACKEND": "Agg"}
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTHONPATH")}
+    caches = dict(caches)
+    cwd = caches.pop("cwd", None)
+    env.update(caches, MPLBACKEND="Agg")
     cpu, start = _cpu(), time.perf_counter()
-    proc = subprocess.run(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.run(
+        argv, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
     elapsed = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"{shlex.join(argv)} failed ({proc.returncode}): {proc.stderr[-2000:]}")
@@ -81,7 +122,7 @@ def _run(argv: list[str], caches: dict[str, str]) -> tuple[float, float]:
 
 def _line(name: str, values: list[float]) -> str:
     return (
-        f"{name:<16} median {statistics.median(values):7.1f} s"
+        f"{name:<28} median {statistics.median(values):7.1f} s"
         f"   (min {min(values):.1f}, max {max(values):.1f}, n = {len(values)})"
     )
 
@@ -103,18 +144,18 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="ftcblocks-startup-") as tmp:
         root = Path(tmp)
         out = root / "out"
+        wheels, builds = {}, {}
+        for prebuild in (True, False):
+            label = "prebuilt" if prebuild else "not prebuilt"
+            print(f"building the {label} wheel ...", flush=True)
+            wheel, wall, cpu = _build_wheel(root / f"wheel-{label}", prebuild=prebuild)
+            wheels[prebuild], builds[label] = wheel, (wall, cpu)
+            print(f"  pip wheel ({label}): {wall:.1f} s ({cpu:.1f} s CPU)", flush=True)
         commands = {
             "import control": [py, "-c", "import control"],
-            "simulate": [
-                py,
-                "-m",
-                "ftcblocks",
-                "simulate",
-                "--out",
-                str(out / "simulate"),
-                *shlex.split(args.simulate_args),
-            ],  # fmt: skip
-        }
+            "simulate": [py, "-m", "ftcblocks", "simulate", "--out", str(out / "simulate"),
+                         *shlex.split(args.simulate_args)],
+        }  # fmt: skip
         if not args.no_reproduce:
             commands["reproduce"] = [py, "-m", "ftcblocks", "reproduce",
                                      "--out", str(out / "reproduce"),
@@ -122,22 +163,37 @@ def main(argv: list[str] | None = None) -> int:
         # matplotlib's font cache (built on a first import, under XDG_CACHE_HOME otherwise)
         # is not ftcblocks' to empty: one folder for every run, filled by the warm-up.
         os.environ["MPLCONFIGDIR"] = str(root / "matplotlib")
-        warm = _caches(root / "warm")
+        work = root / "cwd"
+        work.mkdir()
+
+        def env_for(name: str, prebuilt: bool | None) -> dict[str, str]:
+            # prebuilt None: the warm install; otherwise a fresh unpacking of that wheel
+            if prebuilt is None:
+                return {**warm, "cwd": str(work)}
+            folder = root / f"cold-{name}-{len(list(root.glob('cold-*')))}"
+            site = _unpack(wheels[prebuilt], folder / "site")
+            return {**_caches(folder, site), "cwd": str(work)}
+
+        warm = _caches(root / "warm", _unpack(wheels[True], root / "warm" / "site"))
         print("warm-up (not counted): filling the warm caches ...", flush=True)
         for argv_ in commands.values():
-            _run(argv_, warm)
+            _run(argv_, env_for("warm", None))
         times: dict[str, list[tuple[float, float]]] = {}
         for k in range(args.repeats):
-            row = {"import control": _run(commands["import control"], warm)}
+            row = {"import control": _run(commands["import control"], env_for("", None))}
             for name in ("simulate", "reproduce"):
                 if name not in commands:
                     continue
-                row[f"{name} warm"] = _run(commands[name], warm)
-                row[f"{name} cold"] = _run(commands[name], _caches(root / f"cold-{name}-{k}"))
+                row[f"{name} warm"] = _run(commands[name], env_for(name, None))
+                row[f"{name} cold"] = _run(commands[name], env_for(name, True))
+                row[f"{name} cold, not prebuilt"] = _run(commands[name], env_for(name, False))
             for key, value in row.items():
                 times.setdefault(key, []).append(value)
             cells = [f"{n} {w:.1f} s ({c:.1f} s CPU)" for n, (w, c) in row.items()]
             print(f"repeat {k + 1}: " + ", ".join(cells), flush=True)
+    print("\nbuild (what the prebuilt wheel costs at install):")
+    for label, (wall, cpu) in builds.items():
+        print(f"  pip wheel, {label:<13} {wall:7.1f} s wall, {cpu:7.1f} s CPU")
     for j, kind in enumerate(("wall", "CPU (user + sys)")):
         print(f"\n{kind}:")
         for name, values in times.items():
@@ -148,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
             ratios = [a[j] / b[j] for a, b in zip(times[num], times[den], strict=True)]
             median = statistics.median(ratios)
             verdict = "met" if median <= target else "MISSED"
-            print(f"{label:<32} median {median:5.2f}  (target <= {target:g}: {verdict})")
+            print(f"{label:<38} median {median:5.2f}  (target <= {target:g}: {verdict})")
     return 0
 
 

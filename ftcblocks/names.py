@@ -13,6 +13,8 @@ __all__ = [
     "MODELS",
     "PLANTS",
     "OBSERVERS",
+    "COMBOS",
+    "TIMEBASES",
     "CONTROLLERS",
     "PAPER_OUTPUTS",
     "ROBUST_TERMS",
@@ -33,6 +35,10 @@ PLANTS = ("paper", "rigid-body")
 OBSERVERS = ("ilo", "tlo")
 #: Controller variants (with / without the prescribed performance bound).
 CONTROLLERS = ("ppb", "backstepping")
+#: The two timebases of a block (:data:`ftcblocks.validation.TIMEBASES`).
+TIMEBASES = ("continuous", "sampled")
+#: (observer, controller) pairs the paper compares, in its order.
+COMBOS = (("ilo", "ppb"), ("tlo", "ppb"), ("ilo", "backstepping"), ("tlo", "backstepping"))
 
 #: Signals the paper's loop outputs, by base name (length 3 unless thrust: m), in this order;
 #: blocks added or inserted later follow with all their outputs

@@ -18,7 +18,7 @@ from .blocks.observers import LearningObserverGains
 from .blocks.performance import PerformanceFunction
 from .blocks.plant import LEO_OMEGA0, PlantModel
 from .blocks.sources import DisturbanceSignal, ReferenceSignal
-from .names import SCENARIO_NAMES
+from .names import PLANTS, SCENARIO_NAMES
 
 __all__ = [
     "Scenario",
@@ -33,7 +33,7 @@ __all__ = [
 ]
 
 #: Truth plants a scenario can name (:attr:`Scenario.truth`).
-TRUTH_PLANTS = ("paper", "rigid-body")
+TRUTH_PLANTS = PLANTS
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .names import TIMEBASES  # the two timebases of a block (defined where --help reads it)
+
 __all__ = [
     "as_vector",
     "as_real_scalar",
@@ -193,8 +195,6 @@ class EntryCheck:
         return arr
 
 
-#: The two timebases of a block.
-TIMEBASES = ("continuous", "sampled")
 
 
 def timebase_dt(timebase: str, h: float | None):

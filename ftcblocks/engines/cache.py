@@ -10,7 +10,9 @@ that builds the same diagram imports the file and loads the machine code instead
 compiling it.
 
 The directory is ``$FTCBLOCKS_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/ftcblocks/compiled``
-(``~/.cache/ftcblocks/compiled``).  Deleting it is always safe.
+(``~/.cache/ftcblocks/compiled``).  Deleting it is always safe.  Before it, the diagrams
+compiled when the package was built are looked up (:mod:`~ftcblocks.engines.prebuild`): a
+file there with the same name holds the same source, by construction of the name.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-__all__ = ["CACHE_ENV", "cache_dir", "source_key", "load_source"]
+__all__ = ["CACHE_ENV", "cache_dir", "prebuilt_dir", "source_key", "load_source"]
 
 #: Environment variable naming the cache directory.
 CACHE_ENV = "FTCBLOCKS_CACHE_DIR"
@@ -41,6 +43,12 @@ def cache_dir() -> Path:
         return Path(env).expanduser()
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "ftcblocks" / "compiled"
+
+
+def prebuilt_dir() -> Path:
+    """The directory of the diagrams compiled when the package was built
+    (:mod:`~ftcblocks.engines.prebuild`)."""
+    return _PACKAGE / "_prebuilt"
 
 
 def _modules_reached(names) -> list:
@@ -106,6 +114,10 @@ def load_source(source: str, modules: tuple = ()):
     key = source_key(source, tuple(modules))
     if key in _loaded:
         return _loaded[key]
+    name = f"ftcblocks_diagram_{key}"
+    shipped = prebuilt_dir() / f"{name}.py"
+    if shipped.is_file() and shipped.read_text() == source:
+        return _import(name, shipped, key)
     directory = cache_dir()
     try:
         directory.mkdir(parents=True, exist_ok=True)
@@ -115,12 +127,15 @@ def load_source(source: str, modules: tuple = ()):
     if not writable:
         # No usable cache: compile in a private directory (nothing persists).
         directory = Path(tempfile.mkdtemp(prefix="ftcblocks-compiled-"))
-    name = f"ftcblocks_diagram_{key}"
     path = directory / f"{name}.py"
     if not path.exists() or path.read_text() != source:
         tmp = directory / f".{name}.{os.getpid()}.tmp"
         tmp.write_text(source)
         os.replace(tmp, path)  # atomic: concurrent processes never read half a file
+    return _import(name, path, key)
+
+
+def _import(name: str, path: Path, key: str):
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module

@@ -28,6 +28,7 @@ from ..engines.api import (
     trajectory_frame,
 )
 from ..errors import SimulationError
+from ..names import COMBOS  # (observer, controller) pairs run for every variant
 from ..paper import paper_loop
 from ..runrules import kept_sample_count
 from ..scenarios import scenario_variants
@@ -39,6 +40,7 @@ __all__ = [
     "RunResult",
     "default_engine",
     "study_cases",
+    "case_loop",
     "run_cases",
     "H_DEFAULT",
     "H_HALF",
@@ -52,8 +54,6 @@ H_HALF = 5e-4
 #: Interpretation variants besides the paper's defaults, in report order.
 VARIANTS = ("as-printed", "alt-bias", "leo-omega0", "sigma+1", "h-half")
 
-#: (observer, controller) pairs run for every variant.
-COMBOS = (("ilo", "ppb"), ("tlo", "ppb"), ("ilo", "backstepping"), ("tlo", "backstepping"))
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,14 @@ def study_cases(variants: tuple[str, ...] = VARIANTS) -> list[Case]:
     return [Case(v, obs, ctrl) for v in order for obs, ctrl in COMBOS]
 
 
-def _loop(case: Case):
+def case_loop(case: Case):
+    """The loop of one case (its scenario, observer, controller, sample time).
+
+    Parameters
+    ----------
+    case : Case
+        From :func:`study_cases`.
+    """
     return paper_loop(
         case.scenario,
         observer=case.observer,
@@ -193,10 +200,10 @@ def _batches(cases: list[Case], *, matrices: bool = False) -> list[list[Case]]:
         groups.setdefault((case.controller, case.h), []).append(case)
     out = []
     for members in groups.values():
-        base = _loop(members[0])
+        base = case_loop(members[0])
         joined, alone = [], []
         for case in members:
-            loop = _loop(case)
+            loop = case_loop(case)
             same = (
                 _param_diff(base.params, loop.params, matrices=matrices) is not None
                 and loop.nstates == base.nstates
@@ -211,9 +218,9 @@ def _batches(cases: list[Case], *, matrices: bool = False) -> list[list[Case]]:
 
 def _run_batch(members: list[Case], t_final: float, engine: str = "compiled") -> list[tuple]:
     """Simulate one batch; picklable records (for worker processes: errors pickle)."""
-    base = _loop(members[0])
+    base = case_loop(members[0])
     matrices = ENGINE_CAPABILITIES[engine]["matrices"]
-    diffs = [_param_diff(base.params, _loop(c).params, matrices=matrices) for c in members]
+    diffs = [_param_diff(base.params, case_loop(c).params, matrices=matrices) for c in members]
     start = time.perf_counter()
     batch = simulate_batch(base, t_final, engine=engine, params_batch=diffs, progress=False)
     wall = (time.perf_counter() - start) / len(members)
@@ -296,7 +303,7 @@ def run_cases(
         else:
             for case in cases:
                 start = time.perf_counter()
-                resp = simulate(_loop(case), t_final, engine=engine, on_violation="truncate")
+                resp = simulate(case_loop(case), t_final, engine=engine, on_violation="truncate")
                 results[case] = RunResult(
                     case, trajectory_frame(resp), resp.violation, time.perf_counter() - start
                 )

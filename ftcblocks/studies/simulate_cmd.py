@@ -21,6 +21,7 @@ from ..names import (
     ROBUST_TERMS,
     SATURATION_MODES,
     SCENARIO_NAMES,
+    TIMEBASES,
 )
 from ..names import PAPER_OUTPUTS as LOOP_OUTPUTS
 
@@ -50,7 +51,6 @@ _CHECKED_BY = {
 }
 
 
-
 def write_float_csv(frame, path) -> None:
     """Write a frame of float columns as ``frame.to_csv(path, index=False)`` would.
 
@@ -75,6 +75,7 @@ def write_float_csv(frame, path) -> None:
             line = ",".join("" if x != x else repr(x) for x in row)
         lines.append(line)
     Path(path).write_text("\n".join(lines) + "\n")
+
 
 def _check_overrides(sc: Scenario, params: dict, *, model: str = "paper") -> None:
     """Raise the parameter class's ValueError for an override it would refuse."""
@@ -325,7 +326,7 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--observer", default="ilo", choices=list(OBSERVERS))
     p.add_argument("--controller", default="ppb", choices=list(CONTROLLERS))
-    p.add_argument("--timebase", default="sampled", choices=["sampled", "continuous"])
+    p.add_argument("--timebase", default="sampled", choices=TIMEBASES)
     p.add_argument(
         "--h", type=positive_float, default=1e-3, help="sample time of the sampled model [s]"
     )
