@@ -134,12 +134,17 @@ def evaluator(sys: ct.StateSpace) -> Response:
 
     if nx > _BATCHED_STATES:
         from slycot import tb05ad
+        from threadpoolctl import threadpool_limits
 
         # One O(n³) Hessenberg reduction (TB05AD 'NG' at a point far from every eigenvalue),
         # then O(n²) per frequency, on a grid and at the single points of the margins'
         # refinements alike (TB05AD's 'NH' costs more than that on a hundred states).
         far = 1j * (1.0 + np.max(np.abs(A))) * 1e3
-        at, bt, ct_ = tb05ad(nx, nu, ny, far, A, B, C, job="NG")[:3]
+        # One BLAS thread: slycot carries its own OpenBLAS, loaded here (after any limit a
+        # caller set), whose threads make this reduction of ~250 states take 0.5-3 s
+        # instead of 15 ms on two busy cores.
+        with threadpool_limits(limits=1, user_api="blas"):
+            at, bt, ct_ = tb05ad(nx, nu, ny, far, A, B, C, job="NG")[:3]
 
         at, bt, ct_ = (np.ascontiguousarray(m, float) for m in (at, bt, ct_))
 
