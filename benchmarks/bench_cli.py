@@ -4,8 +4,8 @@ Both commands are run as whole processes (start-up included), in turn: one warm-
 (not counted: it fills the compiled and numba caches), then ``--repeats`` pairs
 margins, reproduce, margins, reproduce, ...  The ratio is taken pair by pair, so a machine
 whose speed drifts during the run still gives a meaningful ratio.  Prints each command's
-wall-time median (min, max), each pair's ratio and the median ratio; the target is a ratio
-of at most 1.
+wall-time and CPU-time (user + sys) median (min, max), each pair's ratios and the median
+ratios; the target is a ratio of at most 1.
 
 Usage::
 
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -26,15 +27,21 @@ import tempfile
 import time
 
 
-def _run(args: list[str], out: str) -> float:
-    start = time.perf_counter()
+def _cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _run(args: list[str], out: str) -> tuple[float, float]:
+    """(wall, CPU) seconds; CPU (user + sys) is what a shared machine's load does not inflate."""
+    cpu, start = _cpu(), time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "ftcblocks", *args, "--out", out],
         check=True,
         stdout=subprocess.DEVNULL,
         env=os.environ.copy(),
     )
-    return time.perf_counter() - start
+    return time.perf_counter() - start, _cpu() - cpu
 
 
 def _line(name: str, values: list[float]) -> str:
@@ -60,12 +67,16 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(args.repeats):
             tm.append(_run(margins, m_out))
             tr.append(_run(reproduce, r_out))
-            print(f"pair {k + 1}: margins {tm[-1]:.1f} s, reproduce {tr[-1]:.1f} s, "
-                  f"ratio {tm[-1] / tr[-1]:.2f}", flush=True)  # fmt: skip
-    ratios = [a / b for a, b in zip(tm, tr, strict=True)]
-    print(_line("ftcblocks margins", tm))
-    print(_line("ftcblocks reproduce", tr))
-    print(f"ratio margins / reproduce: median {statistics.median(ratios):.2f} (target <= 1)")
+            (mw, mc), (rw, rc) = tm[-1], tr[-1]
+            print(f"pair {k + 1}: margins {mw:.1f} s ({mc:.1f} s CPU), reproduce {rw:.1f} s "
+                  f"({rc:.1f} s CPU), ratio {mw / rw:.2f} ({mc / rc:.2f} CPU)",
+                  flush=True)  # fmt: skip
+    for j, kind in enumerate(("wall", "CPU (user + sys)")):
+        print(f"\n{kind}:")
+        print(_line("ftcblocks margins", [v[j] for v in tm]))
+        print(_line("ftcblocks reproduce", [v[j] for v in tr]))
+        ratios = [a[j] / b[j] for a, b in zip(tm, tr, strict=True)]
+        print(f"ratio margins / reproduce: median {statistics.median(ratios):.2f} (target <= 1)")
     return 0
 
 
