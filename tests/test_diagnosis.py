@@ -115,6 +115,69 @@ def test_unexcited_thruster_reported_non_identifiable():
     assert out["lam"][3] == pytest.approx(1.0, abs=1e-12)
 
 
+def _observer_copy(w, gains=(16.0, 0.88, 9.0, 13.0), n_delay=20):
+    """The sampled learning observer's error dynamics d_l → d̂ (the paper's ILO) run on w
+    (steps × 3): what d̂ is without noise, written out independently of the block."""
+    q, l1, l2, l3 = gains
+    out = np.zeros_like(w)
+    e = np.zeros(3)
+    e_hist, v_hist = np.zeros((n_delay, 3)), np.zeros((n_delay, 3))
+    for n in range(w.shape[0]):
+        ring = n % n_delay
+        val = l1 * v_hist[ring] + l2 * e + l3 * e_hist[ring]
+        out[n] = val
+        v_hist[ring], e_hist[ring] = val, e
+        e = e + H * (w[n] - val - q * e)
+    return out
+
+
+def _run_through_observer(settings, lam, *, onset=3.0, t_final=6.0, fast=0.03):
+    """The block fed d̂ = G[d_l] (noise-free) with a loop-like thrust: a slow part that
+    cancels the paper's disturbance shape and a small fast part (``fast`` times
+    :func:`_virtual`); λ̂ and its spread of the faulty thruster every 0.5 s from the onset."""
+    steps = int(round(t_final / H))
+    tt = np.arange(steps) * H
+    slow = np.stack([1.5 * np.sin(tt), 2 * np.cos(0.5 * tt), np.ones_like(tt)], axis=1)
+    u = (slow + fast * np.stack([_virtual(t) for t in tt])) @ JP.T
+    theta = np.where(tt[:, None] >= onset, np.asarray(lam) - 1.0, 0.0)
+    dhat = _observer_copy((theta * u) @ J.T + np.array([0.3, -0.2, 0.1]))
+    blk = fault_diagnosis(settings)
+    k = kernel_of(blk)
+    p = k.layout.pack(blk.params)
+    x, xn = np.zeros(k.nstates), np.zeros(k.nstates)
+    y, info = np.zeros(k.noutputs), np.zeros(3)
+    j = int(np.argmin(lam))
+    rows = []
+    for n in range(steps):
+        k.update(tt[n], x, np.concatenate([dhat[n], u[n]]), p, xn, info)
+        x, xn = xn, x
+        after = tt[n] + H - onset
+        if after > 0 and round(after / H) % 500 == 0:
+            k.output(tt[n] + H, x, np.zeros(0), p, y, info)
+            rows.append((y[2], y[7 + j], y[15 + j]))
+    return np.array(rows)  # (alarm, λ̂_j, σ_j) at onset + 0.5, 1, …
+
+
+def test_lambda_step_seen_through_the_observer_is_estimated_consistently():
+    # A loss seen through the observer's own dynamics (noise-free d̂ = G[d_l]) with the
+    # loop's kind of thrust (mostly the slow part cancelling d).  After the alarm the
+    # regression is the change model: the pre-change part at θ_ref through the full
+    # regressors, the new θ through the ones restarted at the change point.  λ̂ is then
+    # within 0.05 and within 3σ of λ from 0.5 s after the onset on.  The no-change model
+    # θ·G[J diag(u)] (``change_model=False``) gives d̂ the observer's memory of the
+    # pre-onset thrust at the new θ: its λ̂ falls far below λ, with a spread far below
+    # its error.
+    lam = np.array([1.0, 0.4, 1.0, 1.0])
+    rows = _run_through_observer(DiagnosisSettings(arm_time=0.5), lam)
+    assert np.all(rows[:, 0] == 1.0)
+    err = np.abs(rows[:, 1] - 0.4)
+    assert np.all(err < 0.05)
+    assert np.all(err < 3 * rows[:, 2])
+    old = _run_through_observer(DiagnosisSettings(arm_time=0.5, change_model=False), lam)
+    assert np.abs(old[:, 1] - 0.4)[:2].min() > 0.3
+    assert np.all(np.abs(old[:2, 1] - 0.4) > 3 * old[:2, 2])
+
+
 def _residuals_with_learning_law_noise(whiten, *, t_final=8.0, r=1e-4, seed=5):
     """The block's residual z, fed d_l plus noise of the learning law's colour: v_k =
     l₁ v_{k−N} + w_k, w white with variance r (the paper's ILO: l₁ = 0.88, N = 20)."""

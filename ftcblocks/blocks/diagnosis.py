@@ -18,7 +18,11 @@ and, in a reconfigured loop, the thrust u' actually sent to the thrusters, and:
   N samples; generalised least squares).  The covariance of each parameter is capped
   (bounded-covariance regularisation): where u does not excite a thruster its variance
   sits at the cap and the estimate stays put; ``lambda_std`` is the confidence measure
-  (scaled up by the residual's recent level when the data contradict the model);
+  (scaled up by the residual's recent level when the data contradict the model).  After
+  the alarm the regression is the **change model**: θ_λ was θ_ref (the estimate at the
+  change point t₀) before t₀ and is θ_λ since, so by G's linearity
+  y − G[J diag(u') 1(t < t₀)] θ_ref = G[J diag(u') 1(t ≥ t₀)] θ_λ + c + noise, with the
+  observer copies restarted at t₀ (those of the isolation window);
 - **detects** a change with Page's one-sided CUSUM on the normalised innovation
   z_k = εᵀS⁻¹ε/3 (ε the prewhitened RLS innovation, S its predicted covariance):
   g_k = max(0, g_{k−1} + z_k − ν), alarm at g_k > H (latched).  H is set from a target
@@ -108,7 +112,8 @@ class DiagnosisSettings:
         z has mean 0.97 there (with the earlier 5e-4, 0.137).
     p_lambda, p_offset, p_slope : float
         Caps of the variances (bounded covariance); ``p_lambda`` is also the variance
-        θ_λ restarts from at an alarm (covariance resetting).
+        θ_λ restarts from at an alarm (covariance resetting; its mean restarts from θ_ref,
+        the estimate at the change point).
     drift : float
         CUSUM reference ν (subtracted from the normalised innovation, whose mean is 1
         when the model and ``r`` are right).  The default, 2.595, is Page's reference
@@ -145,12 +150,20 @@ class DiagnosisSettings:
         Time constant [s] of the residual's running mean, which scales the reported
         ``lambda_std`` when above its nominal 1 (a model the data contradict reports its
         estimate as uncertain as the residuals say).
+    change_model : bool
+        After the alarm, regress on the change model (True): the pre-change part of d̂ at
+        θ_ref through the full regressors, the new θ_λ through the regressors restarted at
+        the change point t₀, the estimate restarted from its value at t₀.  False gives
+        the no-change regression θ_λ·G[J diag(u')] of the earlier code, which after a step
+        of λ credits the observer's memory of the thrust before t₀ to the new θ_λ (and, in
+        the whitened regression, the l₁-delayed half of each λ column too, for Tᵢ).
+        Before the alarm both are the same.
     """
 
     FIELDS = (
         "q_lambda", "tau_offset", "r", "p_lambda", "p_offset", "p_slope",
         "drift", "threshold", "arm_time", "isolation_delay", "double_ratio", "filter",
-        "whiten", "tau_confidence",
+        "whiten", "tau_confidence", "change_model",
     )  # fmt: skip
 
     def __init__(
@@ -170,12 +183,14 @@ class DiagnosisSettings:
         filter: bool = True,
         whiten: bool = True,
         tau_confidence: float = 1.0,
+        change_model: bool = True,
     ):
         values = dict(
             q_lambda=q_lambda, tau_offset=tau_offset, r=r, p_lambda=p_lambda,
             p_offset=p_offset, p_slope=p_slope, drift=drift, threshold=threshold,
             arm_time=arm_time, isolation_delay=isolation_delay, double_ratio=double_ratio,
             filter=filter, whiten=whiten, tau_confidence=tau_confidence,
+            change_model=change_model,
         )  # fmt: skip
         for key, val in values.items():
             _CHECKS[key](val, key)
@@ -239,6 +254,7 @@ _CHECKS = dict(
     p_lambda=_pos, p_offset=_pos, p_slope=_pos, drift=_finite_nonneg, threshold=_threshold,
     arm_time=_finite_nonneg, isolation_delay=_finite_nonneg, double_ratio=_fraction,
     filter=_flag, whiten=_flag, tau_confidence=_pos,
+    change_model=_flag,
 )  # fmt: skip
 
 
@@ -350,7 +366,7 @@ def calibrate_threshold(
             "n_runs": int(peaks.size), "max_peak": float(peaks.max())}  # fmt: skip
 
 
-# Parameter vector: the settings (13, FIELDS order), observer gains q, l1, l2, l3 (3 each),
+# Parameter vector: the settings (FIELDS order), observer gains q, l1, l2, l3 (3 each),
 # then the constants h, N, m, applied (whether u' is an input), then the nominal J (3m).
 _S = {k: i for i, k in enumerate(DiagnosisSettings.FIELDS)}
 _NS = len(DiagnosisSettings.FIELDS)
@@ -360,6 +376,7 @@ _J0 = _C0 + 4
 _Q_LAM, _TAU, _R = _S["q_lambda"], _S["tau_offset"], _S["r"]
 _P_LAM, _P_OFF, _P_SLO = _S["p_lambda"], _S["p_offset"], _S["p_slope"]
 _FILT, _WHITEN, _TAU_CONF = _S["filter"], _S["whiten"], _S["tau_confidence"]
+_CHANGE = _S["change_model"]
 _DRIFT, _THR, _ARM, _ISO_DELAY, _RATIO = (
     _S["drift"], _S["threshold"], _S["arm_time"], _S["isolation_delay"], _S["double_ratio"]
 )  # fmt: skip
@@ -378,7 +395,9 @@ def _filter_value(x, base, ring, n_delay, i, p):
 def _layout(m, n_delay, applied):
     """Offsets of the state: counter, regressor filters, θ, P − diag(caps), θ_ref, the
     window's sums (A, b, rr), the window's step and thrust filters (restarted with it), the
-    step filters from t = 0, then the scalars, isolated (m), Δû (m), fitted y (3)."""
+    step filters from t = 0, then the scalars, isolated (m), Δû (m), fitted y (3), the
+    whitening's history of y, s, φ_λ (3 × (m + 2) × N), the residual's level (1) and the
+    history of the restarted λ regressors φ_r (3 × m × N)."""
     nfilt = 3 * m * (2 if applied else 1)
     stride = 1 + 2 * n_delay
     th = 1 + nfilt * stride
@@ -404,7 +423,7 @@ def _nstates(m: int, n_delay: int, applied: bool) -> int:
     npar, nw = m + 6, 2 * m + 3
     return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1
             + (6 + 3 * m) * stride
-            + 6 + 2 * m + 3 + 3 * (m + 2) * n_delay + 1)  # fmt: skip
+            + 6 + 2 * m + 3 + 3 * (m + 2) * n_delay + 1 + 3 * m * n_delay)  # fmt: skip
 
 
 @inline_kernel
@@ -654,13 +673,29 @@ def diagnosis_update(t, x, u, p, xn, info):
     # information about λ.  Both sides pass through 1 − l₁ z⁻ᴺ: the λ columns exactly (θ_λ
     # is constant over Tᵢ), the offset's as s − l₁ s(t − Tᵢ) and, since c(t − Tᵢ) =
     # c − NT·ċ, the slope's as l₁ N h s(t − Tᵢ).
+    # After the alarm, the change model.  θ_λ was θ_ref (the estimate at the change point t₀,
+    # the window's start) up to t₀ and is θ since; G being linear, the λ part of d̂ is then
+    # G[J diag(u)]θ_ref + G[J diag(u) 1(t ≥ t₀)](θ − θ_ref), so the regression becomes
+    # y − (φ − φ_r)θ_ref = φ_r θ + s c + v with φ_r the window's restarted regressors (zero
+    # before t₀).  The no-change model θ·G[J diag(u)] would give d̂ the observer's memory of
+    # the thrust before t₀ at the new θ, and in the whitened regression a step of θ would
+    # leave the λ columns' l₁-delayed part at the old θ for Tᵢ: both are exact here.
+    changed = alarm and p[_CHANGE] != 0.0
+    rbuf = wbuf + 3 * (m + 2) * n_delay + 1  # φ_r of the last Tᵢ (3 × m × N)
     yw = yv.copy()
     phw = phi.copy()
+    phr = np.empty((3, m))
+    for i in range(3):
+        for j in range(m):
+            phr[i, j] = J[i, j] * ufac[i, j]
+            if changed:
+                yw[i] -= (phi[i, j] - phr[i, j]) * x[ref + j]
+                phw[i, j] = phr[i, j]
     if p[_WHITEN] != 0.0:
         for i in range(3):
             a1 = p[_G0 + 3 + i]
             slot = wbuf + (i * (m + 2)) * n_delay + ring
-            yw[i] -= a1 * x[slot]
+            y_old = x[slot]
             xn[slot] = yv[i]
             slot += n_delay
             s_old = x[slot]
@@ -669,8 +704,17 @@ def diagnosis_update(t, x, u, p, xn, info):
             xn[slot] = phi[i, m + i]
             for j in range(m):
                 slot += n_delay
-                phw[i, j] -= a1 * x[slot]
+                ph_old = x[slot]
                 xn[slot] = phi[i, j]
+                rslot = rbuf + (i * m + j) * n_delay + ring
+                phr_old = x[rslot]
+                xn[rslot] = phr[i, j]
+                if changed:
+                    y_old -= (ph_old - phr_old) * x[ref + j]
+                    phw[i, j] -= a1 * phr_old
+                else:
+                    phw[i, j] -= a1 * ph_old
+            yw[i] -= a1 * y_old
     PhT = P @ phw.T
     S = phw @ PhT
     for i in range(3):
@@ -701,7 +745,16 @@ def diagnosis_update(t, x, u, p, xn, info):
             alarm = True
             xn[sc + _ALARM] = 1.0
             xn[sc + _TALARM] = t
-            # Covariance resetting: θ_λ may move again.
+            # The change model from now on (see above), started from the estimate at the
+            # change point t₀ (the data since t₀ were fitted by the no-change model: the
+            # offset took part of the change), with θ_λ's covariance reset (covariance
+            # resetting): θ_λ may move again.
+            if p[_CHANGE] != 0.0:
+                for a in range(m):
+                    theta[a] = x[ref + a]
+                for i in range(3):
+                    theta[m + 3 + i] = x[ref + m + 3 + i]
+                    theta[m + i] = x[ref + m + i] + (t - x[sc + _T0]) * x[ref + m + 3 + i]
             for a in range(m):
                 for b in range(npar):
                     P[a, b] = 0.0
@@ -718,6 +771,16 @@ def diagnosis_update(t, x, u, p, xn, info):
     if restart:
         for a in range(win, step0):
             xn[a] = 0.0
+        for a in range(rbuf, rbuf + 3 * m * n_delay):
+            xn[a] = 0.0  # φ_r is zero before the window's start
+        # The window's observer copies restart fed this sample's input: y up to now showed
+        # no change and G delays by one sample, so a change seen from the next sample on
+        # is a change of d_l from this one (their state after one step from zero).
+        for i in range(3):
+            xn[stepf + i * stride] = h
+            for j in range(m):
+                ua = u[3 + m + j] if applied else u[3 + j]
+                xn[stepf + (3 + i * m + j) * stride] = h * ua
         xn[sc + _T0] = t  # the window's start
         for i in range(3):
             fitted = phi[i, m + i] * theta[m + i]
