@@ -8,7 +8,7 @@ isolation rate, the fraction and median of abs(λ̂ − λ) five seconds after o
 alarms of the fault-free runs (with Garwood's one-sided 95 % bound per hour), and passive
 against active P(held), median peak thrust (whole run and after the onset) and the fraction
 of runs whose post-onset peak the active loop lowers, per cell (fault kind × number of
-thrusters).
+thrusters), and for the target cell the post-onset peak by the loss's λ.
 """
 
 from __future__ import annotations
@@ -21,6 +21,23 @@ from ftcblocks.blocks.diagnosis import garwood_upper
 from ftcblocks.campaigns.fdi import fdi_summary
 from ftcblocks.campaigns.runner import read_runs
 from ftcblocks.fault_cases import FAULT_KINDS, thruster_set
+
+
+def _peak_by_severity(table) -> None:
+    """Target cell: post-onset peak thrust, passive against active, by the loss's λ."""
+    cell = table[(table["kind"] == "loss") & (table["n_faulty"] == 1)]
+    if "fault.case_severity" not in cell or cell["variant"].nunique() != 2:
+        return
+    p, a = (cell[cell["variant"] == v].set_index("run") for v in cell["variant"].unique())
+    diff = a["fdi_peak_thrust_post"] - p["fdi_peak_thrust_post"]
+    lam = p["fault.case_severity"]
+    print("\nsingle loss, post-onset peak thrust by lambda (median passive / active, "
+          "fraction of runs the active loop lowers):")
+    for lo, hi in ((0.0, 0.2), (0.2, 0.4), (0.4, 0.55), (0.55, 0.7)):
+        s = (lam >= lo) & (lam < hi) if hi < 0.7 else (lam >= lo)
+        print(f"  lambda in [{lo:g}, {hi:g}): {int(s.sum())} runs, "
+              f"{p['fdi_peak_thrust_post'][s].median():.3g} / "
+              f"{a['fdi_peak_thrust_post'][s].median():.3g}, lower in {(diff[s] < 0).mean():.2f}")
 
 
 def main(argv=None) -> int:
@@ -50,6 +67,7 @@ def main(argv=None) -> int:
                 if len(cell) else None)  # fmt: skip
         print("single-loss isolation (true mask, isolated mask -> runs):", conf.to_dict()
               if conf is not None else {})  # fmt: skip
+    _peak_by_severity(table)
     summ = fdi_summary(table)
     if summ.get("paired"):
         keys = list(summ["paired"][0])
