@@ -269,26 +269,6 @@ def test_allocation_moves_thrust_to_healthy_thrusters():
     assert_allclose(J @ (np.array([1, 1, 0.5, 1]) * half), J @ u, atol=1e-7)
 
 
-def test_allocation_is_the_least_command():
-    # u' is the least-norm solution of J Λ u' = v: orthogonal to the null space of J Λ, so no
-    # command delivering the same torque is smaller, the passive loop's fixed point
-    # u = J⁺(v − J(Λ − I)u) (its observer cancelling the loss) included.  (The earlier
-    # weighting, Σ u'²/λ², moved a weakened thruster's share to the others at the cost of
-    # a larger command: here |u'| 0.9928 against the passive loop's 0.9916.)
-    lam = np.array([1.0, 1.0, 0.6, 1.0])
-    v = np.array([1.0, -0.5, 0.3])
-    up = allocate_thrust(J, JP @ v, lam)
-    B = J * lam
-    null = np.linalg.svd(B)[2][-1]  # B null = 0
-    assert_allclose(B @ null, 0.0, atol=1e-12)
-    assert abs(null @ up) < 1e-7
-    passive = JP @ v
-    for _ in range(500):
-        passive = JP @ (v - J @ ((lam - 1) * passive))
-    assert_allclose(B @ passive, v, atol=1e-10)
-    assert np.linalg.norm(up) < np.linalg.norm(passive)
-
-
 def test_allocator_block_follows_alarm():
     blk = reconfiguring_allocator()
     k = kernel_of(blk)

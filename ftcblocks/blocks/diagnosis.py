@@ -887,7 +887,7 @@ def _check_J(value, key):
 
 @inline_kernel
 def _allocate(J, v, lam, bias, out, m):
-    """u' = Bᵀ(B Bᵀ)⁻¹(v − JΔû), B = J Λ̃: the least-norm u' with J Λ̃ u' = v − JΔû."""
+    """u' = D Bᵀ(B D Bᵀ)⁻¹(v − JΔû), B = J Λ̃, D = Λ̃²: J Λ̃ u' = v − JΔû."""
     M = np.zeros((3, 3))
     r = np.empty(3)
     for i in range(3):
@@ -898,7 +898,7 @@ def _allocate(J, v, lam, bias, out, m):
         for c in range(3):
             s = 0.0
             for j in range(m):
-                s += J[i, j] * lam[j] ** 2 * J[c, j]
+                s += J[i, j] * lam[j] ** 4 * J[c, j]
             M[i, c] = s
     tr = M[0, 0] + M[1, 1] + M[2, 2]
     for i in range(3):
@@ -908,7 +908,7 @@ def _allocate(J, v, lam, bias, out, m):
         s = 0.0
         for i in range(3):
             s += J[i, j] * r[i]
-        out[j] = lam[j] * s
+        out[j] = lam[j] ** 3 * s
 
 
 @inline_kernel
@@ -963,13 +963,9 @@ def allocate_thrust(J: ArrayLike, u: ArrayLike, effectiveness: ArrayLike,
                     bias: ArrayLike | None = None) -> np.ndarray:  # fmt: skip
     """The reconfigured thrust for one command (numpy wrapper of the allocator's kernel).
 
-    u' minimises the commanded thrust Σ u'ⱼ² subject to J Λ̃ u' = J u − J Δû: the virtual
-    command v = J u of the controller is delivered by the estimated thrusters with the
-    least command (the pseudo-inverse of the estimated effector matrix J Λ̃).  A lost
-    thruster (λ̃ = 0) gets none; a weakened one is commanded more than its healthy share
-    only as far as that costs less command than moving its share to the others.  (With
-    λ̃ = λ no command delivering the same torque has a smaller norm, the passive loop's
-    included.)
+    u' minimises Σ u'ⱼ²/λ̃ⱼ² subject to J Λ̃ u' = J u − J Δû: the virtual command v = J u
+    of the controller is delivered by the estimated thrusters, the weights moving thrust
+    away from the degraded ones (a lost one, λ̃ = 0, gets none).
 
     Parameters
     ----------
