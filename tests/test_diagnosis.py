@@ -269,6 +269,36 @@ def test_allocation_moves_thrust_to_healthy_thrusters():
     assert_allclose(J @ (np.array([1, 1, 0.5, 1]) * half), J @ u, atol=1e-7)
 
 
+def test_allocation_least_command_for_one_weakened_thruster():
+    # One weakened thruster (the other three span the torques): u' is the least-norm
+    # solution of J Λ u' = v, orthogonal to the null space of J Λ, so no command delivering
+    # the same torque is smaller, the passive loop's fixed point u = J⁺(v − J(Λ − I)u)
+    # included (Σ u'²/λ² gave 0.9928 here against the passive loop's 0.9916), and the
+    # weakened thruster's command stays below the norm of the healthy three's own solution
+    # however small λ is.  A weakened pair keeps the Σ u'²/λ² allocation.
+    v = np.array([1.0, -0.5, 0.3])
+    lam = np.array([1.0, 1.0, 0.6, 1.0])
+    up = allocate_thrust(J, JP @ v, lam)
+    B = J * lam
+    null = np.linalg.svd(B)[2][-1]
+    assert_allclose(B @ null, 0.0, atol=1e-12)
+    assert abs(null @ up) < 1e-7
+    passive = JP @ v
+    for _ in range(500):
+        passive = JP @ (v - J @ ((lam - 1) * passive))
+    assert_allclose(B @ passive, v, atol=1e-10)
+    assert np.linalg.norm(up) < np.linalg.norm(passive)
+    healthy = np.linalg.norm(np.linalg.solve(J[:, [0, 1, 3]], v))
+    for small in (1e-2, 1e-4):
+        weak = allocate_thrust(J, JP @ v, [1.0, 1.0, small, 1.0])
+        assert abs(weak[2]) <= healthy
+    pair = np.array([1.0, 0.5, 0.6, 1.0])
+    D = np.diag(pair**2)
+    Bp = J * pair
+    weighted = D @ Bp.T @ np.linalg.solve(Bp @ D @ Bp.T, v)
+    assert_allclose(allocate_thrust(J, JP @ v, pair), weighted, atol=1e-7)
+
+
 def test_allocator_block_follows_alarm():
     blk = reconfiguring_allocator()
     k = kernel_of(blk)

@@ -887,7 +887,19 @@ def _check_J(value, key):
 
 @inline_kernel
 def _allocate(J, v, lam, bias, out, m):
-    """u' = D Bᵀ(B D Bᵀ)⁻¹(v − JΔû), B = J Λ̃, D = Λ̃²: J Λ̃ u' = v − JΔû."""
+    """u' = D Bᵀ(B D Bᵀ)⁻¹(v − JΔû), B = J Λ̃: J Λ̃ u' = v − JΔû.  D = I (the least command)
+    when the thrusters with λ̃ = 1 span the torques, else D = Λ̃² (Σ u'²/λ̃² least)."""
+    H = np.zeros((3, 3))
+    for j in range(m):
+        if lam[j] >= 1.0:
+            for i in range(3):
+                for c in range(3):
+                    H[i, c] += J[i, j] * J[c, j]
+    tr = H[0, 0] + H[1, 1] + H[2, 2]
+    det = (H[0, 0] * (H[1, 1] * H[2, 2] - H[1, 2] * H[2, 1])
+           - H[0, 1] * (H[1, 0] * H[2, 2] - H[1, 2] * H[2, 0])
+           + H[0, 2] * (H[1, 0] * H[2, 1] - H[1, 1] * H[2, 0]))  # fmt: skip
+    least = tr > 0.0 and det > 1e-9 * tr**3
     M = np.zeros((3, 3))
     r = np.empty(3)
     for i in range(3):
@@ -898,7 +910,7 @@ def _allocate(J, v, lam, bias, out, m):
         for c in range(3):
             s = 0.0
             for j in range(m):
-                s += J[i, j] * lam[j] ** 4 * J[c, j]
+                s += J[i, j] * lam[j] ** (2 if least else 4) * J[c, j]
             M[i, c] = s
     tr = M[0, 0] + M[1, 1] + M[2, 2]
     for i in range(3):
@@ -908,7 +920,7 @@ def _allocate(J, v, lam, bias, out, m):
         s = 0.0
         for i in range(3):
             s += J[i, j] * r[i]
-        out[j] = lam[j] ** 3 * s
+        out[j] = lam[j] ** (1 if least else 3) * s
 
 
 @inline_kernel
@@ -963,9 +975,15 @@ def allocate_thrust(J: ArrayLike, u: ArrayLike, effectiveness: ArrayLike,
                     bias: ArrayLike | None = None) -> np.ndarray:  # fmt: skip
     """The reconfigured thrust for one command (numpy wrapper of the allocator's kernel).
 
-    u' minimises Σ u'ⱼ²/λ̃ⱼ² subject to J Λ̃ u' = J u − J Δû: the virtual command v = J u
-    of the controller is delivered by the estimated thrusters, the weights moving thrust
-    away from the degraded ones (a lost one, λ̃ = 0, gets none).
+    The virtual command v = J u of the controller is delivered by the estimated thrusters,
+    J Λ̃ u' = J u − J Δû.  When the thrusters with λ̃ = 1 alone span the torques (one
+    weakened thruster of the paper's four), u' is the least command, minimising Σ u'ⱼ²: a
+    lost thruster gets none, a weakened one keeps as much of its share as costs less
+    command than moving it, and whatever λ̃ is its command is at most the norm of the
+    healthy thrusters' own solution (which is feasible), so a wrong λ̃ cannot ask it for
+    1/λ̃ times its share.  Otherwise (a weakened pair: a direction only they can produce) u'
+    minimises Σ u'ⱼ²/λ̃ⱼ², which gives the weakened thrusters no more than that direction
+    needs.
 
     Parameters
     ----------
