@@ -9,6 +9,7 @@ install starts warm.  ``FTCBLOCKS_PREBUILD=0`` skips it; a failure only prints a
 
 import importlib.util
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -41,9 +42,7 @@ def _compile_requirements() -> list:
         return []
     with open(ROOT / "pyproject.toml", "rb") as f:
         deps = tomllib.load(f)["project"]["dependencies"]
-    names = {d: d.split(";")[0].replace(" ", "") for d in deps}
-    return [d for d, spec in names.items() if spec.split(">")[0].split("<")[0].split("=")[0]
-            in _COMPILE_NEEDS]
+    return [d for d in deps if re.match(r"[A-Za-z0-9_.-]+", d).group() in _COMPILE_NEEDS]
 
 
 def _clear_compiled(package: Path) -> None:
