@@ -43,6 +43,7 @@ The machine may be shared: read the medians and the ratios, and rerun when in do
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import resource
 import shlex
@@ -166,11 +167,13 @@ def main(argv: list[str] | None = None) -> int:
         work = root / "cwd"
         work.mkdir()
 
+        fresh = itertools.count()
+
         def env_for(name: str, prebuilt: bool | None) -> dict[str, str]:
             # prebuilt None: the warm install; otherwise a fresh unpacking of that wheel
             if prebuilt is None:
                 return {**warm, "cwd": str(work)}
-            folder = root / f"cold-{name}-{len(list(root.glob('cold-*')))}"
+            folder = root / f"cold-{name}-{next(fresh)}"
             site = _unpack(wheels[prebuilt], folder / "site")
             return {**_caches(folder, site), "cwd": str(work)}
 

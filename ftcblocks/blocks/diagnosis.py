@@ -417,13 +417,20 @@ def _layout(m, n_delay, applied):
 _G, _ALARM, _TALARM, _DECIDED, _RES, _T0, _ISO = 0, 1, 2, 3, 4, 5, 6
 
 
+@inline_kernel
+def _tail(sc, m, n_delay):
+    """Offsets of the state after the scalars at ``sc``: the whitening's history of y, s,
+    φ_λ (3 × (m + 2) × N), the residual's level (1), the restarted λ regressors' history
+    φ_r (3 × m × N), and the end of the state."""
+    wbuf = sc + _ISO + 2 * m + 3
+    zslot = wbuf + 3 * (m + 2) * n_delay
+    rbuf = zslot + 1
+    return wbuf, zslot, rbuf, rbuf + 3 * m * n_delay
+
+
 def _nstates(m: int, n_delay: int, applied: bool) -> int:
-    nfilt = 3 * m * (2 if applied else 1)
-    stride = 1 + 2 * n_delay
-    npar, nw = m + 6, 2 * m + 3
-    return (1 + nfilt * stride + npar + npar * npar + npar + nw * nw + nw + 1
-            + (6 + 3 * m) * stride
-            + 6 + 2 * m + 3 + 3 * (m + 2) * n_delay + 1 + 3 * m * n_delay)  # fmt: skip
+    sc = _layout.py_func(m, n_delay, applied)[-1]
+    return _tail.py_func(sc, m, n_delay)[-1]
 
 
 @inline_kernel
@@ -528,7 +535,7 @@ def diagnosis_output(t, x, u, p, y, info):
     n_delay, m, applied = int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
     nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
     # λ̂'s spread scaled by the residual's recent level when above its nominal 1.
-    level = max(1.0, x[sc + _ISO + 2 * m + 3 + 3 * (m + 2) * n_delay])
+    level = max(1.0, x[_tail(sc, m, n_delay)[1]])
     y[0] = x[sc + _RES]
     y[1] = x[sc + _G]
     y[2] = x[sc + _ALARM]
@@ -558,7 +565,8 @@ def diagnosis_update(t, x, u, p, xn, info):
     """Diagnosis kernel: filtered regressors, RLS (Kalman form), CUSUM, isolation."""
     h, n_delay, m, applied = p[_C0], int(p[_C0 + 1]), int(p[_C0 + 2]), p[_C0 + 3] != 0.0
     nfilt, stride, th, npar, P0, ref, win, stepf, step0, sc = _layout(m, n_delay, applied)
-    wbuf = sc + _ISO + 2 * m + 3  # y, s, φ_λ of the last Tᵢ (3 × (m + 2) × N)
+    # y, s, φ_λ of the last Tᵢ; the residual's level; φ_r of the last Tᵢ
+    wbuf, zslot, rbuf, _end = _tail(sc, m, n_delay)
     J = p[_J0 : _J0 + 3 * m].reshape(3, m)
     filt = p[_FILT] != 0.0
     k = int(x[0])
@@ -681,7 +689,6 @@ def diagnosis_update(t, x, u, p, xn, info):
     # the thrust before t₀ at the new θ, and in the whitened regression a step of θ would
     # leave the λ columns' l₁-delayed part at the old θ for Tᵢ: both are exact here.
     changed = alarm and p[_CHANGE] != 0.0
-    rbuf = wbuf + 3 * (m + 2) * n_delay + 1  # φ_r of the last Tᵢ (3 × m × N)
     yw = yv.copy()
     phw = phi.copy()
     phr = np.empty((3, m))
@@ -725,7 +732,6 @@ def diagnosis_update(t, x, u, p, xn, info):
     # The residual's level (mean 1 when the model holds): it scales the reported spread of
     # λ̂, so that a model the data contradict (a fault that comes and goes, a wrong set)
     # reports the estimate as uncertain as its residuals say (the least-squares s²).
-    zslot = wbuf + 3 * (m + 2) * n_delay
     xn[zslot] = x[zslot] + min(h / p[_TAU_CONF], 1.0) * (z - x[zslot])
     K = PhT @ Si
     theta += K @ eps
